@@ -1,0 +1,59 @@
+"""The FastAPI application factory."""
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from backend import __version__
+from backend.api import goals, health, prompt_versions, tokens
+from backend.db import migrate
+from backend.db.session import make_engine, make_session_factory, session_scope
+from backend.services.prompts import PromptError, seed_defaults
+from backend.settings import Settings, get_settings
+
+log = logging.getLogger("oni.backend")
+
+FRONTEND_MISSING = """<!doctype html><title>ONI Lab</title>
+<p>The dashboard is not built. Run <code>make run</code> (it builds <code>frontend/</code>).
+The REST API is at <a href="/docs">/docs</a>.</p>"""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+    url = settings.resolved_database_url
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        migrate.upgrade(url)
+        app.state.engine = make_engine(url)
+        app.state.session_factory = make_session_factory(app.state.engine)
+        for session in session_scope(app.state.session_factory):
+            seed_defaults(session)
+        log.info("database ready: %s", app.state.engine.url.render_as_string(hide_password=True))
+        yield
+        app.state.engine.dispose()
+
+    app = FastAPI(title="ONI Lab", version=__version__, lifespan=lifespan)
+    app.state.settings = settings
+
+    @app.exception_handler(PromptError)
+    async def _prompt_error(_request: Request, err: PromptError) -> JSONResponse:
+        detail = [{"loc": ["body", err.field], "msg": str(err), "type": "prompt_error"}]
+        return JSONResponse(status_code=err.status, content={"detail": detail})
+
+    for module in (health, goals, prompt_versions, tokens):
+        app.include_router(module.router, prefix="/api")
+
+    if (settings.frontend_dist / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=settings.frontend_dist, html=True), name="dashboard")
+    else:
+
+        @app.get("/", include_in_schema=False)
+        def _no_frontend() -> HTMLResponse:
+            return HTMLResponse(FRONTEND_MISSING)
+
+    return app

@@ -1,0 +1,212 @@
+"""The SQL schema (DESIGN §6). Alembic migrations in ``migrations/`` must match this file."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    CheckConstraint,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    UniqueConstraint,
+    event,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+# The kinds of prompt and which strict parser reads their answers.
+PROMPT_KINDS = {"label": "label_tag", "pair": "best_description"}
+ROLES = ("admin", "automation")
+RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
+Timestamp = DateTime(timezone=True)
+
+
+def one_of(column: str, values: tuple[str, ...]) -> str:
+    return f"{column} IN ({', '.join(repr(v) for v in values)})"
+
+
+class Goal(Base):
+    __tablename__ = "goals"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(64), unique=True)
+    description: Mapped[str] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+
+    prompt_versions: Mapped[list[PromptVersion]] = relationship(back_populates="goal")
+
+
+class PromptVersion(Base):
+    """An immutable prompt; editing creates a child row (see the ``before_update`` guard)."""
+
+    __tablename__ = "prompt_versions"
+    __table_args__ = (
+        UniqueConstraint("goal_id", "kind", "version"),
+        CheckConstraint(one_of("kind", tuple(PROMPT_KINDS)), name="ck_prompt_versions_kind"),
+    )
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    goal_id: Mapped[int] = mapped_column(ForeignKey("goals.id", ondelete="RESTRICT"))
+    kind: Mapped[str] = mapped_column(String(16))
+    version: Mapped[int] = mapped_column(Integer)
+    system_prompt: Mapped[str] = mapped_column(Text)
+    template: Mapped[str] = mapped_column(Text)
+    parser: Mapped[str] = mapped_column(String(32))
+    parent_id: Mapped[int | None] = mapped_column(ForeignKey("prompt_versions.id"))
+    author: Mapped[str] = mapped_column(String(128))
+    note: Mapped[str] = mapped_column(Text, default="")
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+
+    goal: Mapped[Goal] = relationship(back_populates="prompt_versions", lazy="joined")
+
+    @property
+    def goal_name(self) -> str:
+        return self.goal.name
+
+
+class ImmutableRowError(RuntimeError):
+    pass
+
+
+@event.listens_for(PromptVersion, "before_update")
+def _forbid_prompt_version_update(_mapper: Any, _conn: Any, target: PromptVersion) -> None:
+    # Runs pin prompt versions; changing one in place would silently change what old labels mean.
+    raise ImmutableRowError(f"prompt version {target.id} is immutable; create a new version")
+
+
+class Run(Base):
+    __tablename__ = "runs"
+    __table_args__ = (CheckConstraint(one_of("status", RUN_STATUSES), name="ck_runs_status"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(128))
+    task: Mapped[str] = mapped_column(String(64))
+    method: Mapped[str] = mapped_column(String(64))
+    seed: Mapped[int] = mapped_column(Integer, default=0)
+    config: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    prompt_version_id: Mapped[int | None] = mapped_column(ForeignKey("prompt_versions.id"))
+    status: Mapped[str] = mapped_column(String(16), default="queued")
+    scheduler: Mapped[str] = mapped_column(String(16), default="local")
+    scheduler_id: Mapped[str | None] = mapped_column(String(128))
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(Timestamp)
+    finished_at: Mapped[datetime | None] = mapped_column(Timestamp)
+    exit_code: Mapped[int | None] = mapped_column(Integer)
+    exit_reason: Mapped[str | None] = mapped_column(Text)
+
+
+class Metric(Base):
+    __tablename__ = "metrics"
+    __table_args__ = (Index("ix_metrics_run_key_step", "run_id", "key", "env_step"),)
+
+    id: Mapped[int] = mapped_column(BigInteger().with_variant(Integer, "sqlite"), primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"))
+    key: Mapped[str] = mapped_column(String(128))
+    env_step: Mapped[int] = mapped_column(BigInteger)
+    wall_time: Mapped[float] = mapped_column(Float)
+    value: Mapped[float] = mapped_column(Float)
+
+
+class Caption(Base):
+    __tablename__ = "captions"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    text: Mapped[str] = mapped_column(Text)
+    # sha256 of the text: a fixed-size unique key, since captions are up to 256 bytes of any text.
+    hash: Mapped[str] = mapped_column(String(64), unique=True)
+
+
+class Label(Base):
+    __tablename__ = "labels"
+    __table_args__ = (UniqueConstraint("caption_id", "prompt_version_id", "model"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    caption_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))
+    prompt_version_id: Mapped[int] = mapped_column(ForeignKey("prompt_versions.id"))
+    model: Mapped[str] = mapped_column(String(256))
+    # 1.0 helpful / 0.0 not; a soft label in [0, 1] in score mode; NULL when parsing failed.
+    value: Mapped[float | None] = mapped_column(Float)
+    raw_response: Mapped[str] = mapped_column(Text, default="")
+    parse_status: Mapped[str] = mapped_column(String(32))
+    latency_ms: Mapped[float | None] = mapped_column(Float)
+    run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+
+
+class PairLabel(Base):
+    __tablename__ = "pair_labels"
+    __table_args__ = (CheckConstraint("preference IN (0, 1, 2)", name="ck_pair_labels_preference"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    caption_a_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))
+    caption_b_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))
+    prompt_version_id: Mapped[int] = mapped_column(ForeignKey("prompt_versions.id"))
+    model: Mapped[str] = mapped_column(String(256))
+    # 1: caption_a preferred, 2: caption_b preferred, 0: tie; NULL when parsing failed.
+    preference: Mapped[int | None] = mapped_column(Integer)
+    raw_response: Mapped[str] = mapped_column(Text, default="")
+    parse_status: Mapped[str] = mapped_column(String(32))
+    latency_ms: Mapped[float | None] = mapped_column(Float)
+    run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"))
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+
+
+class LabelOverride(Base):
+    __tablename__ = "label_overrides"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    caption_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))
+    prompt_version_id: Mapped[int] = mapped_column(ForeignKey("prompt_versions.id"))
+    value: Mapped[float] = mapped_column(Float)
+    author: Mapped[str] = mapped_column(String(128))
+    note: Mapped[str] = mapped_column(Text, default="")
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+
+
+class CaptionStat(Base):
+    __tablename__ = "caption_stats"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    caption_id: Mapped[int] = mapped_column(ForeignKey("captions.id"), primary_key=True)
+    count: Mapped[int] = mapped_column(BigInteger, default=0)
+
+
+class Token(Base):
+    __tablename__ = "tokens"
+    __table_args__ = (CheckConstraint(one_of("role", ROLES), name="ck_tokens_role"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(128))
+    # sha256 of the secret; the secret itself is shown once at creation and never stored.
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    role: Mapped[str] = mapped_column(String(16))
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    revoked_at: Mapped[datetime | None] = mapped_column(Timestamp)
+
+
+class Event(Base):
+    __tablename__ = "events"
+    __table_args__ = (Index("ix_events_run_created", "run_id", "created_at"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"))
+    kind: Mapped[str] = mapped_column(String(64))
+    message: Mapped[str] = mapped_column(Text, default="")
+    payload: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)

@@ -1,0 +1,111 @@
+"""Goals and prompt versions: the paper's defaults as seed data, and versioned edits."""
+
+from importlib import resources
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.db.models import PROMPT_KINDS, Goal, PromptVersion
+from backend.schemas import PromptVersionCreate
+from backend.services.templates import validate_template
+
+SEED_GOALS = ("default", "combat", "gold")
+SEED_AUTHOR = "seed"
+
+
+class PromptError(ValueError):
+    """Bad prompt input; ``field`` names the request field at fault."""
+
+    def __init__(self, field: str, message: str, status: int = 422) -> None:
+        super().__init__(message)
+        self.field = field
+        self.status = status
+
+
+def _shipped(name: str) -> str:
+    return resources.files("backend.prompts").joinpath(f"{name}.txt").read_text()
+
+
+def seed_defaults(session: Session) -> None:
+    """Insert the paper's goals and v1 prompts where missing; never touches existing rows."""
+    system_prompt = _shipped("system")
+    for goal_name in SEED_GOALS:
+        goal = session.scalar(select(Goal).where(Goal.name == goal_name))
+        if goal is None:
+            goal = Goal(name=goal_name, description=_shipped(f"goal_{goal_name}").strip())
+            session.add(goal)
+            session.flush()
+        for kind, parser in PROMPT_KINDS.items():
+            exists = session.scalar(
+                select(PromptVersion.id).where(
+                    PromptVersion.goal_id == goal.id, PromptVersion.kind == kind
+                )
+            )
+            if exists is None:
+                session.add(
+                    PromptVersion(
+                        goal_id=goal.id,
+                        kind=kind,
+                        version=1,
+                        system_prompt=system_prompt,
+                        template=_shipped(f"{kind}_{goal_name}"),
+                        parser=parser,
+                        author=SEED_AUTHOR,
+                        note="ONI paper, appendix B",
+                    )
+                )
+    session.commit()
+
+
+def create_version(session: Session, spec: PromptVersionCreate, author: str) -> PromptVersion:
+    """Add a new immutable version (commit is the caller's)."""
+    if spec.parent_id is not None:
+        parent = session.get(PromptVersion, spec.parent_id)
+        if parent is None:
+            raise PromptError("parent_id", f"prompt version {spec.parent_id} does not exist", 404)
+        goal_id, kind = parent.goal_id, parent.kind
+        template = spec.template if spec.template is not None else parent.template
+        system_prompt = (
+            spec.system_prompt if spec.system_prompt is not None else parent.system_prompt
+        )
+    else:
+        goal = session.scalar(select(Goal).where(Goal.name == spec.goal))
+        if goal is None:
+            raise PromptError("goal", f"goal {spec.goal!r} does not exist", 404)
+        assert spec.kind is not None and spec.template is not None  # checked by the schema
+        goal_id, kind, template = goal.id, spec.kind, spec.template
+        if _latest_version(session, goal_id, kind) is not None:
+            raise PromptError(
+                "parent_id",
+                f"goal {spec.goal!r} already has {kind} prompts; edit one by giving parent_id",
+                409,
+            )
+        system_prompt = spec.system_prompt if spec.system_prompt is not None else ""
+
+    try:
+        validate_template(template, kind)
+    except ValueError as err:
+        raise PromptError("template", str(err)) from err
+
+    version = PromptVersion(
+        goal_id=goal_id,
+        kind=kind,
+        version=(_latest_version(session, goal_id, kind) or 0) + 1,
+        system_prompt=system_prompt,
+        template=template,
+        parser=PROMPT_KINDS[kind],
+        parent_id=spec.parent_id,
+        author=author,
+        note=spec.note,
+    )
+    session.add(version)
+    session.flush()
+    return version
+
+
+def _latest_version(session: Session, goal_id: int, kind: str) -> int | None:
+    return session.scalar(
+        select(func.max(PromptVersion.version)).where(
+            PromptVersion.goal_id == goal_id, PromptVersion.kind == kind
+        )
+    )

@@ -1,0 +1,36 @@
+"""API tokens: random secrets shown once, stored only as sha256 digests.
+
+A digest (not a slow password hash) is right here: the secrets are 256-bit random, so there is
+nothing to brute-force, and every request must verify one quickly.
+"""
+
+import hashlib
+import secrets
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.db.models import ROLES, Token
+
+TOKEN_PREFIX = "oni_"
+
+
+def hash_token(secret: str) -> str:
+    return hashlib.sha256(secret.encode()).hexdigest()
+
+
+def create_token(session: Session, name: str, role: str) -> tuple[Token, str]:
+    """Add a token to the session and return it with its secret (the only time it exists)."""
+    if role not in ROLES:
+        raise ValueError(f"role must be one of {list(ROLES)}, not {role!r}")
+    secret = TOKEN_PREFIX + secrets.token_urlsafe(32)
+    token = Token(name=name, role=role, token_hash=hash_token(secret))
+    session.add(token)
+    return token, secret
+
+
+def find_token(session: Session, secret: str) -> Token | None:
+    token = session.scalar(select(Token).where(Token.token_hash == hash_token(secret)))
+    if token is None or token.revoked_at is not None:
+        return None
+    return token
