@@ -1,0 +1,74 @@
+import { afterEach, describe, expect, it } from "vitest";
+import { cleanup, fireEvent, render, screen, within } from "@testing-library/react";
+import App from "./App";
+import { goals, health, promptVersion } from "./fixtures";
+import { jsonResponse, mockFetch } from "./testUtils";
+
+afterEach(cleanup);
+
+const defaultVersions = [
+  promptVersion({ id: 3, kind: "label", version: 1, template: "Old: {caption}" }),
+  promptVersion({ id: 5, kind: "label", version: 2, template: "New: {caption}" }),
+  promptVersion({ id: 4, kind: "pair", version: 1, template: "A: {caption_a} B: {caption_b}" }),
+];
+
+describe("App", () => {
+  it("shows backend health, goals, and the newest label template", async () => {
+    mockFetch({
+      "/api/health": () => jsonResponse(health),
+      "/api/goals": () => jsonResponse(goals),
+      "/api/prompt-versions?goal=default": () => jsonResponse(defaultVersions),
+    });
+    render(<App />);
+
+    expect(await screen.findByText(/backend ok · sqlite/)).toBeTruthy();
+    expect(await screen.findByText("Prefer agents that survive")).toBeTruthy();
+
+    const template = await screen.findByTestId("template");
+    expect(template.tagName).toBe("PRE");
+    expect(template.textContent).toBe("New: {caption}");
+
+    const labelGroup = screen.getByTestId("kind-label");
+    const labelButtons = within(labelGroup).getAllByRole("button").map((b) => b.textContent ?? "");
+    expect(labelButtons[0]).toMatch(/^v2/);
+    expect(labelButtons[1]).toMatch(/^v1/);
+
+    fireEvent.click(within(screen.getByTestId("kind-pair")).getByRole("button"));
+    expect(screen.getByTestId("template").textContent).toBe("A: {caption_a} B: {caption_b}");
+  });
+
+  it("shows an error banner with status and detail when a request fails", async () => {
+    mockFetch({
+      "/api/health": () => jsonResponse(health),
+      "/api/goals": () => jsonResponse({ detail: "database locked" }, 503, "Service Unavailable"),
+    });
+    render(<App />);
+    const alert = await screen.findByRole("alert");
+    expect(alert.textContent).toContain("503");
+    expect(alert.textContent).toContain("database locked");
+  });
+
+  it("shows the health failure rather than swallowing it", async () => {
+    mockFetch({
+      "/api/health": () => {
+        throw new TypeError("Failed to fetch");
+      },
+      "/api/goals": () => jsonResponse([]),
+    });
+    render(<App />);
+    expect(await screen.findByText("backend unreachable")).toBeTruthy();
+    expect((await screen.findByRole("alert")).textContent).toContain("Failed to fetch");
+  });
+
+  it("switches to the Runs placeholder tab", async () => {
+    mockFetch({
+      "/api/health": () => jsonResponse(health),
+      "/api/goals": () => jsonResponse(goals),
+      "/api/prompt-versions?goal=default": () => jsonResponse(defaultVersions),
+    });
+    render(<App />);
+    fireEvent.click(screen.getByRole("tab", { name: "Runs" }));
+    expect(screen.getByText(/No runs yet — launching arrives with the scheduler/)).toBeTruthy();
+    expect(screen.getByRole("tab", { name: "Runs" }).getAttribute("aria-selected")).toBe("true");
+  });
+});

@@ -1,0 +1,32 @@
+import { fetchHealth } from "../api";
+import { useApi } from "../useApi";
+import ErrorBanner from "./ErrorBanner";
+
+export default function Header() {
+  const health = useApi("health", fetchHealth);
+
+  let status: string;
+  let tone: "ok" | "bad" | "pending";
+  if (health.loading) {
+    status = "checking backend…";
+    tone = "pending";
+  } else if (health.data) {
+    status = `backend ${health.data.status} · ${health.data.database} · v${health.data.version}`;
+    tone = health.data.status === "ok" ? "ok" : "bad";
+  } else {
+    status = "backend unreachable";
+    tone = "bad";
+  }
+
+  return (
+    <header className="header">
+      <div className="header-bar">
+        <h1>ONI Lab</h1>
+        <span className={`health health-${tone}`} data-testid="health">
+          {status}
+        </span>
+      </div>
+      <ErrorBanner message={health.error && `Health check failed — ${health.error}`} />
+    </header>
+  );
+}
