@@ -1,4 +1,4 @@
-"""`oni serve` as `make run` starts it: a real uvicorn process, health, seeded data, token hygiene."""
+"""`oni serve` as `make run` starts it: health, seeded data, and no token in any log."""
 
 import os
 import socket
