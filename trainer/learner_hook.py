@@ -1,0 +1,92 @@
+"""ONI's hook into Sample Factory's learner: the intrinsic reward is added to each batch.
+
+Sample Factory builds ``Learner(...)`` by name inside ``LearnerWorker.__init__`` in the parent
+process, then hands the worker to the learner process. Rebinding that name (``install``) before the
+runner is built is the one place where ONI substitutes its subclass; nothing else is patched.
+"""
+
+import time
+from typing import Any
+
+import numpy as np
+import sample_factory.algo.learning.learner_worker as learner_worker_module
+import torch
+from sample_factory.algo.learning.learner import Learner
+from sample_factory.algo.utils.misc import TRAIN_STATS
+from sample_factory.algo.utils.tensor_dict import TensorDict
+
+from trainer.labels import LabelSource
+from trainer.methods import make_label_source, make_method
+from trainer.rewards.composite import RewardConfig, composite_reward, decode_captions
+
+CHECKPOINT_KEY = "oni_reward"
+
+
+class OniLearner(Learner):
+    def init(self) -> Any:
+        self.reward_cfg = RewardConfig(
+            ext_coeff=self.cfg.oni_ext_coeff,
+            beta=self.cfg.oni_beta,
+            count_exponent=self.cfg.oni_count_exponent,
+        )
+        self.method = make_method(self.cfg)
+        self.label_source: LabelSource | None = make_label_source(self.cfg, self.method)
+        self.oni_stats: dict[str, float] = {}
+        # The base init loads the checkpoint, which calls _load_state: the method must exist first.
+        return super().init()
+
+    def _prepare_batch(self, batch: TensorDict) -> Any:
+        start = time.perf_counter()
+        with torch.no_grad():
+            self._add_intrinsic_reward(batch)
+        self.oni_stats["oni_reward_time_s"] = time.perf_counter() - start
+        return super()._prepare_batch(batch)
+
+    def _add_intrinsic_reward(self, batch: TensorDict) -> None:
+        if self.label_source is not None:
+            labels = self.label_source.poll()
+            if labels:
+                self.method.add_labels(labels)
+
+        # The reward of step t belongs to the caption its action produced: the next observation's.
+        # After a terminal step the next observation starts a new episode, so that step gets none.
+        obs = batch["obs"]
+        messages = obs["message"][:, 1:].cpu().numpy()
+        counts = obs["caption_count"][:, 1:].cpu().numpy().reshape(messages.shape[:2])
+        dones = batch["dones"].cpu().numpy().astype(bool)
+        captions, inverse = decode_captions(messages)  # one lookup per unique caption
+        r_int = self.method.rewards(captions)[inverse]
+        r_int[dones] = 0.0
+
+        env_rewards = batch["rewards"].cpu().numpy()
+        total = composite_reward(self.reward_cfg, env_rewards, r_int, counts)
+        batch["rewards"].copy_(torch.from_numpy(total))
+
+        unlabelled = np.array([self.method.wants_annotation(c) for c in captions])
+        if self.label_source is not None and unlabelled.any():
+            self.label_source.offer([c for c, u in zip(captions, unlabelled, strict=True) if u])
+        self.oni_stats.update(
+            oni_intrinsic_reward_mean=float(r_int.mean()),
+            oni_unique_captions=float(len(captions)),
+            oni_label_coverage=float(1.0 - unlabelled[inverse].mean()),
+        )
+
+    def train(self, batch: TensorDict) -> dict | None:
+        stats = super().train(batch)
+        if stats is not None and TRAIN_STATS in stats:
+            stats[TRAIN_STATS].update(self.oni_stats)
+        return stats
+
+    def _get_checkpoint_dict(self) -> dict[str, Any]:
+        checkpoint = super()._get_checkpoint_dict()
+        checkpoint[CHECKPOINT_KEY] = self.method.state_dict()
+        return checkpoint
+
+    def _load_state(self, checkpoint_dict: dict[str, Any], load_progress: bool = True) -> None:
+        super()._load_state(checkpoint_dict, load_progress)
+        if CHECKPOINT_KEY in checkpoint_dict:
+            self.method.load_state_dict(checkpoint_dict[CHECKPOINT_KEY])
+
+
+def install() -> None:
+    learner_worker_module.Learner = OniLearner

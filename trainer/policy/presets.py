@@ -1,0 +1,25 @@
+"""Network sizes per preset; kept free of torch so the CLI can list them cheaply."""
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class EncoderPreset:
+    crop: int  # side of the square map crop around the agent, in cells
+    cell_embedding: int
+    conv_channels: tuple[int, int, int]
+    branch_hidden: int  # message and blstats MLP widths
+    out_size: int  # the FC layer before the GRU
+
+
+PRESETS = {
+    "cdgpt5": EncoderPreset(
+        crop=12, cell_embedding=16, conv_channels=(32, 64, 128), branch_hidden=128, out_size=512
+    ),
+    # For CPU tests and the demo: same shape of network, a fraction of the arithmetic.
+    "small": EncoderPreset(
+        crop=9, cell_embedding=4, conv_channels=(8, 16, 16), branch_hidden=32, out_size=64
+    ),
+}
+# The GRU width Sample Factory builds after the encoder, per preset (cfg.rnn_size).
+RNN_SIZES = {"cdgpt5": 512, "small": 64}

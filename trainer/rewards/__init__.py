@@ -1,0 +1,1 @@
+"""Intrinsic reward methods, each in its own file next to its equation."""

@@ -1,0 +1,25 @@
+"""What every intrinsic reward method provides to the learner."""
+
+from typing import Any, Protocol
+
+import numpy as np
+
+
+class IntrinsicReward(Protocol):
+    name: str
+
+    def rewards(self, captions: list[str]) -> np.ndarray:
+        """r_int(c) for each caption (float32); called once per unique caption of a batch."""
+        ...
+
+    def add_labels(self, labels: dict[str, float]) -> None:
+        """New LLM (or human) labels: caption -> value in [0, 1]."""
+        ...
+
+    def wants_annotation(self, caption: str) -> bool:
+        """Whether this caption should be offered to the annotator."""
+        ...
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
