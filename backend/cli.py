@@ -83,6 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
     create.add_argument("--role", required=True, choices=["admin", "automation"])
     create.add_argument("--name", default="cli")
     create.set_defaults(func=_token_create)
+
+    from trainer.cli import add_train_parser
+
+    add_train_parser(commands)
     return parser
 
 

@@ -1,0 +1,108 @@
+"""Real Sample Factory training on NLE with the small preset, each run under a timeout."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+import torch
+
+ONI = [sys.executable, "-m", "backend.cli"]
+ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
+TINY = [
+    "--preset",
+    "small",
+    "--workers",
+    "1",
+    "--max-episode-steps",
+    "300",
+    "--save-every-sec",
+    "5",
+]
+
+
+def train(
+    out: Path, *args: str, steps: int = 1500, timeout: float = 240
+) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [*ONI, "train", "--out", str(out), "--steps", str(steps), *TINY, *args],
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def records(out: Path, kind: str) -> list[dict]:
+    lines = (out / "metrics.jsonl").read_text().splitlines()
+    return [r for r in map(json.loads, lines) if r["kind"] == kind]
+
+
+def latest_checkpoint(out: Path) -> dict:
+    paths = sorted((out / "run" / "checkpoint_p0").glob("checkpoint_*.pth"))
+    assert paths, "no checkpoint written"
+    return torch.load(paths[-1], map_location="cpu", weights_only=False)
+
+
+@pytest.mark.parametrize("task", ["score", "oracle", "staircase_lvl3", "staircase_lvl4"])
+def test_short_run_of_every_task(tmp_path: Path, task: str) -> None:
+    result = train(tmp_path, "--task", task, "--method", "retrieval", "--beta", "0.5")
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    (summary,) = records(tmp_path, "summary")
+    assert summary["env_step"] >= 1500
+    episodes = records(tmp_path, "episode")
+    assert episodes, "no episode finished"
+    assert {"score", "dungeon_level", "gold", "scout", "kills", "success"} <= set(episodes[0])
+    assert latest_checkpoint(tmp_path)["oni_reward"]["table"], "hash table stayed empty"
+
+
+def test_resume_continues_steps_and_hash_table(tmp_path: Path) -> None:
+    first = train(tmp_path, "--method", "retrieval")
+    assert first.returncode == 0, first.stderr[-3000:]
+    table = latest_checkpoint(tmp_path)["oni_reward"]["table"]
+    steps = latest_checkpoint(tmp_path)["env_steps"]
+
+    second = train(tmp_path, "--method", "retrieval", steps=steps + 1500)
+    assert second.returncode == 0, second.stderr[-3000:]
+    resumed = latest_checkpoint(tmp_path)
+    assert resumed["env_steps"] >= steps + 1500
+    assert table.items() <= resumed["oni_reward"]["table"].items()
+    first_summary, second_summary = records(tmp_path, "summary")
+    assert second_summary["steps_this_session"] < second_summary["env_step"]
+
+
+def test_dead_worker_fails_fast(tmp_path: Path) -> None:
+    proc = subprocess.Popen(
+        [*ONI, "train", "--out", str(tmp_path), "--steps", "1e7", *TINY],
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not (tmp_path / "metrics.jsonl").exists() and not list(tmp_path.rglob("*.pth")):
+            assert proc.poll() is None, proc.stdout.read()
+            assert time.monotonic() < deadline, "training did not start"
+            time.sleep(1)
+        # Sample Factory's components are multiprocessing "spawn" children of the trainer.
+        workers = [
+            child
+            for child in psutil.Process(proc.pid).children()
+            if "spawn_main" in " ".join(child.cmdline())
+        ]
+        assert len(workers) >= 3, "expected learner, inference and rollout worker processes"
+        os.kill(workers[-1].pid, signal.SIGKILL)
+        output, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            for child in psutil.Process(proc.pid).children(recursive=True):
+                child.kill()
+            proc.kill()
+    assert proc.returncode != 0
+    assert "died" in output

@@ -1,0 +1,47 @@
+"""The NetHack env as Sample Factory sees it: the policy's observation keys plus N(c).
+
+``caption_count`` rides in the observation (not the info dict) because only observations reach
+the learner's batch, where the episodic normalisation r_int / N(c)^z is applied.
+"""
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from trainer.envs.factory import make_env
+
+POLICY_KEYS = ("chars", "colors", "blstats", "message")
+
+
+class SampleFactoryNetHack(gym.Wrapper):
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        spaces = {key: env.observation_space[key] for key in POLICY_KEYS}
+        spaces["caption_count"] = gym.spaces.Box(0, np.inf, (1,), np.float32)
+        self.observation_space = gym.spaces.Dict(spaces)
+
+    def _obs(self, obs: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
+        out = {key: obs[key] for key in POLICY_KEYS}
+        out["caption_count"] = np.array([info["caption_count"]], dtype=np.float32)
+        return out
+
+    def reset(self, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        return self._obs(obs, info), info
+
+    def step(self, action: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if "episode_stats" in info:
+            # Sample Factory forwards this dict to the runner's episodic statistics.
+            info["episode_extra_stats"] = info["episode_stats"]
+        return self._obs(obs, info), reward, terminated, truncated, info
+
+
+def make_sf_env(full_env_name: str, cfg: Any, env_config: Any, render_mode: str | None = None):
+    seed = None
+    if cfg.seed is not None and env_config is not None:
+        # Distinct, reproducible seeds per env instance.
+        seed = cfg.seed * 10_000 + env_config.worker_index * 100 + env_config.env_id
+    env = make_env(cfg.oni_task, seed=seed, max_episode_steps=cfg.oni_max_episode_steps)
+    return SampleFactoryNetHack(env)

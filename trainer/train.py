@@ -1,0 +1,245 @@
+"""`oni train`: one APPO run on a NetHack task with an ONI reward, standalone (no backend).
+
+All Sample Factory settings ONI uses are chosen here, per policy preset; everything under
+``--out`` belongs to the run: Sample Factory's checkpoints and TensorBoard summaries,
+``metrics.jsonl``, and ``config.json``. Starting again on the same ``--out`` resumes.
+"""
+
+import argparse
+import json
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import psutil
+from sample_factory.algo.runners.runner import AlgoObserver, Runner
+from sample_factory.algo.utils.context import global_model_factory
+from sample_factory.algo.utils.misc import EPISODIC, ExperimentStatus
+from sample_factory.cfg.arguments import parse_full_cfg, parse_sf_args
+from sample_factory.envs.env_utils import register_env
+from sample_factory.train import make_runner
+
+from trainer import learner_hook
+from trainer.envs.tasks import TASKS
+from trainer.methods import LABEL_SOURCES, METHODS
+from trainer.policy.cdgpt5 import make_nethack_encoder
+from trainer.policy.presets import PRESETS, RNN_SIZES
+from trainer.sf_env import make_sf_env
+
+ENV_NAME = "oni_nethack"
+EXPERIMENT = "run"
+
+# APPO settings from the paper's table 2 where they apply; the rest are Sample Factory's.
+APPO_ARGS = {
+    "ppo_clip_ratio": 0.1,
+    "ppo_clip_value": 1.0,
+    "num_epochs": 1,
+    "max_grad_norm": 4.0,
+    "value_loss_coeff": 0.5,
+    "exploration_loss": "entropy",
+    "exploration_loss_coeff": 0.001,
+    "gamma": 0.999,
+    "learning_rate": 1e-4,
+    "use_rnn": True,
+    "rnn_type": "gru",
+    "decoder_mlp_layers": [],
+    # ONI applies ext_coeff itself (trainer/rewards/composite.py): no scaling or clipping before.
+    "reward_scale": 1.0,
+    "reward_clip": 1e6,
+    "normalize_input": False,
+    "device": "cpu",
+}
+# Throughput-shaped settings per preset: the paper's scale on a GPU box, a tiny one on CPU.
+SCALE_ARGS = {
+    "cdgpt5": {"num_workers": 16, "num_envs_per_worker": 30, "batch_size": 4096, "rollout": 32},
+    "small": {"num_workers": 2, "num_envs_per_worker": 4, "batch_size": 256, "rollout": 32},
+}
+
+
+def add_oni_args(parser: argparse.ArgumentParser) -> None:
+    oni = parser.add_argument_group("ONI")
+    oni.add_argument("--oni_task", default="score", choices=sorted(TASKS))
+    oni.add_argument("--oni_method", default="none", choices=sorted(METHODS))
+    oni.add_argument("--oni_beta", type=float, default=0.1)
+    oni.add_argument("--oni_ext_coeff", type=float, default=None)
+    oni.add_argument("--oni_count_exponent", type=float, default=3.0)
+    oni.add_argument("--oni_label_source", default="scripted", choices=["none", *LABEL_SOURCES])
+    oni.add_argument("--oni_max_episode_steps", type=int, default=None)
+    oni.add_argument("--policy_preset", default="small", choices=sorted(PRESETS))
+
+
+def build_cfg(args: argparse.Namespace) -> Any:
+    """Sample Factory's full config for our CLI arguments (theirs validated by their parser)."""
+    scale = {**SCALE_ARGS[args.preset], **({"num_workers": args.workers} if args.workers else {})}
+    task = TASKS[args.task]
+    sf_args = {
+        **APPO_ARGS,
+        **scale,
+        "rnn_size": RNN_SIZES[args.preset],
+        "algo": "APPO",
+        "env": ENV_NAME,
+        "experiment": EXPERIMENT,
+        "train_dir": str(args.out),
+        "train_for_env_steps": int(args.steps),
+        "seed": args.seed,
+        "save_every_sec": args.save_every_sec,
+        "keep_checkpoints": 2,
+        "restart_behavior": "resume",
+        "experiment_summaries_interval": 10,
+        "oni_task": args.task,
+        "oni_method": args.method,
+        "oni_beta": args.beta,
+        "oni_ext_coeff": task.ext_coeff if args.ext_coeff is None else args.ext_coeff,
+        "oni_label_source": args.label_source,
+        "policy_preset": args.preset,
+    }
+    if args.max_episode_steps:
+        sf_args["oni_max_episode_steps"] = args.max_episode_steps
+    argv = _sf_argv(sf_args)
+    parser, _ = parse_sf_args(argv)
+    add_oni_args(parser)
+    return parse_full_cfg(parser, argv)
+
+
+def _sf_argv(sf_args: dict[str, Any]) -> list[str]:
+    argv: list[str] = []
+    for key, value in sf_args.items():
+        # List options (nargs="*") take their items as separate tokens; [] is the bare flag.
+        argv += [f"--{key}", *map(str, value)] if isinstance(value, list) else [f"--{key}={value}"]
+    return argv
+
+
+def register_components() -> None:
+    register_env(ENV_NAME, make_sf_env)
+    global_model_factory().register_encoder_factory(make_nethack_encoder)
+    learner_hook.install()
+
+
+class MetricsRecorder(AlgoObserver):
+    """Writes every episode's stats to metrics.jsonl and prints a progress line."""
+
+    def __init__(self, out: Path, total_steps: int, every_s: float = 10.0) -> None:
+        self.path = out / "metrics.jsonl"
+        self.total_steps = total_steps
+        self.every_s = every_s
+        self.started = time.monotonic()
+        self.last_print = 0.0
+        self.start_steps: int | None = None
+
+    def on_episode(self, runner: Runner, msg: dict, policy_id: int) -> None:
+        record = {
+            "kind": "episode",
+            "env_step": runner.env_steps.get(policy_id, 0),
+            "wall_time": time.time(),
+            **{k: _scalar(v) for k, v in msg[EPISODIC].items() if k != "episode_extra_stats"},
+            **{k: _scalar(v) for k, v in msg[EPISODIC].get("episode_extra_stats", {}).items()},
+        }
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+
+    def on_training_step(self, runner: Runner, training_iteration_since_resume: int) -> None:
+        steps = sum(runner.env_steps.values())
+        now = time.monotonic()
+        if self.start_steps is None:
+            self.start_steps = steps
+        if now - self.last_print < self.every_s:
+            return
+        self.last_print = now
+        fps = (steps - self.start_steps) / max(now - self.started, 1e-6)
+        eta = (self.total_steps - steps) / fps if fps > 0 else float("inf")
+        print(
+            f"[oni] steps {steps:,}/{self.total_steps:,} ({100 * steps / self.total_steps:.1f}%)"
+            f"  fps {fps:,.0f}  eta {_duration(eta)}",
+            flush=True,
+        )
+
+    def on_stop(self, runner: Runner) -> None:
+        steps = sum(runner.env_steps.values())
+        elapsed = time.monotonic() - self.started
+        record = {
+            "kind": "summary",
+            "env_step": steps,
+            "wall_time": time.time(),
+            "steps_this_session": steps - (self.start_steps or 0),
+            "seconds": elapsed,
+            "fps": (steps - (self.start_steps or 0)) / max(elapsed, 1e-6),
+        }
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+
+
+def _scalar(value: Any) -> Any:
+    return value.item() if hasattr(value, "item") else value
+
+
+def _duration(seconds: float) -> str:
+    if seconds == float("inf"):
+        return "?"
+    minutes, secs = divmod(int(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}h{minutes:02d}m{secs:02d}s" if hours else f"{minutes}m{secs:02d}s"
+
+
+class WorkerWatchdog(threading.Thread, AlgoObserver):
+    """Sample Factory waits forever when a worker process dies; this makes the trainer exit 1.
+
+    Armed once the workers are up (``on_start``); disarmed when the runner itself begins stopping
+    (``on_stop``), since then the workers exit on purpose.
+    """
+
+    def __init__(self, poll_s: float = 1.0) -> None:
+        super().__init__(name="oni-watchdog", daemon=True)
+        self.poll_s = poll_s
+        self.stopping = threading.Event()
+
+    def on_start(self, runner: Runner) -> None:
+        self.start()
+
+    def on_stop(self, runner: Runner) -> None:
+        self.stopping.set()
+
+    def run(self) -> None:
+        me = psutil.Process()
+        watched: dict[int, psutil.Process] = {}
+        while not self.stopping.wait(self.poll_s):
+            for child in me.children(recursive=False):
+                watched.setdefault(child.pid, child)
+            for pid, child in list(watched.items()):
+                if self.stopping.is_set():
+                    return
+                try:
+                    dead = child.status() == psutil.STATUS_ZOMBIE
+                except psutil.NoSuchProcess:
+                    dead = True
+                if dead:
+                    print(
+                        f"[oni] error: worker process {pid} died; stopping the run "
+                        "(Sample Factory would wait for it forever)",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+                    for other in me.children(recursive=True):
+                        other.kill()
+                    os._exit(1)
+
+
+def train(args: argparse.Namespace) -> int:
+    args.out.mkdir(parents=True, exist_ok=True)
+    register_components()
+    cfg, runner = make_runner(build_cfg(args))
+    recorder = MetricsRecorder(args.out, cfg.train_for_env_steps)
+    runner.register_observer(recorder)
+    runner.register_episodic_stats_handler(recorder.on_episode)
+
+    watchdog = WorkerWatchdog()
+    runner.register_observer(watchdog)
+    status = runner.init()
+    if status == ExperimentStatus.SUCCESS:
+        try:
+            status = runner.run()
+        finally:
+            watchdog.stopping.set()
+    return 0 if status == ExperimentStatus.SUCCESS else 1
