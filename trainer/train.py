@@ -137,6 +137,9 @@ class MetricsRecorder(AlgoObserver):
             **{k: _scalar(v) for k, v in msg[EPISODIC].items() if k != "episode_extra_stats"},
             **{k: _scalar(v) for k, v in msg[EPISODIC].get("episode_extra_stats", {}).items()},
         }
+        self._append(record)
+
+    def _append(self, record: dict[str, Any]) -> None:
         with self.path.open("a") as f:
             f.write(json.dumps(record) + "\n")
 
@@ -167,8 +170,7 @@ class MetricsRecorder(AlgoObserver):
             "seconds": elapsed,
             "fps": (steps - (self.start_steps or 0)) / max(elapsed, 1e-6),
         }
-        with self.path.open("a") as f:
-            f.write(json.dumps(record) + "\n")
+        self._append(record)
 
 
 def _scalar(value: Any) -> Any:

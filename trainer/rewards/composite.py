@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trainer.envs.captions import decode_caption
+
 MESSAGE_BYTES = 256
 
 
@@ -27,7 +29,7 @@ def decode_captions(messages: np.ndarray) -> tuple[list[str], np.ndarray]:
     unique_rows, inverse = np.unique(
         rows.view(np.dtype((np.void, MESSAGE_BYTES))).ravel(), return_inverse=True
     )
-    captions = [bytes(row).decode("latin-1").rstrip("\x00") for row in unique_rows]
+    captions = [decode_caption(bytes(row)) for row in unique_rows]
     return captions, inverse.reshape(messages.shape[:-1])
 
 
