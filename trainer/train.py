@@ -17,7 +17,7 @@ from typing import Any
 import psutil
 from sample_factory.algo.runners.runner import AlgoObserver, Runner
 from sample_factory.algo.utils.context import global_model_factory
-from sample_factory.algo.utils.misc import EPISODIC, ExperimentStatus
+from sample_factory.algo.utils.misc import EPISODIC, TRAIN_STATS, ExperimentStatus
 from sample_factory.cfg.arguments import parse_full_cfg, parse_sf_args
 from sample_factory.envs.env_utils import register_env
 from sample_factory.train import make_runner
@@ -119,12 +119,20 @@ def register_components() -> None:
 
 
 class MetricsRecorder(AlgoObserver):
-    """Writes every episode's stats to metrics.jsonl and prints a progress line."""
+    """Writes episode and training stats to metrics.jsonl and prints a progress line.
 
-    def __init__(self, out: Path, total_steps: int, every_s: float = 10.0) -> None:
+    Training records carry the learner's scalars (losses and ONI's ``oni_*`` reward statistics) at
+    most once per ``train_every_s``: every batch would be thousands of lines per run.
+    """
+
+    def __init__(
+        self, out: Path, total_steps: int, every_s: float = 10.0, train_every_s: float = 2.0
+    ) -> None:
         self.path = out / "metrics.jsonl"
         self.total_steps = total_steps
         self.every_s = every_s
+        self.train_every_s = train_every_s
+        self.last_train_record = -float("inf")
         self.started = time.monotonic()
         self.last_print = 0.0
         self.start_steps: int | None = None
@@ -136,6 +144,20 @@ class MetricsRecorder(AlgoObserver):
             "wall_time": time.time(),
             **{k: _scalar(v) for k, v in msg[EPISODIC].items() if k != "episode_extra_stats"},
             **{k: _scalar(v) for k, v in msg[EPISODIC].get("episode_extra_stats", {}).items()},
+        }
+        self._append(record)
+
+    def on_train_stats(self, runner: Runner, msg: dict, policy_id: int) -> None:
+        now = time.monotonic()
+        if now - self.last_train_record < self.train_every_s:
+            return
+        self.last_train_record = now
+        stats = {k: _scalar(v) for k, v in msg[TRAIN_STATS].items()}
+        record = {
+            "kind": "train",
+            "env_step": runner.env_steps.get(policy_id, 0),
+            "wall_time": time.time(),
+            **{k: v for k, v in stats.items() if isinstance(v, int | float)},
         }
         self._append(record)
 
@@ -235,6 +257,9 @@ def train(args: argparse.Namespace) -> int:
     recorder = MetricsRecorder(args.out, cfg.train_for_env_steps)
     runner.register_observer(recorder)
     runner.register_episodic_stats_handler(recorder.on_episode)
+    # Not runner.register_policy_msg_handler: in Sample Factory 2.1.1 it replaces the handler list
+    # with a bare function, which breaks the runner's own step accounting.
+    runner.policy_msg_handlers[TRAIN_STATS].append(recorder.on_train_stats)
 
     watchdog = WorkerWatchdog()
     runner.register_observer(watchdog)

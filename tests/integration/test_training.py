@@ -59,6 +59,10 @@ def test_short_run_of_every_task(tmp_path: Path, task: str) -> None:
     assert episodes, "no episode finished"
     assert {"score", "dungeon_level", "gold", "scout", "kills", "success"} <= set(episodes[0])
     assert latest_checkpoint(tmp_path)["oni_reward"]["table"], "hash table stayed empty"
+    train_stats = records(tmp_path, "train")
+    assert train_stats, "no learner stats in metrics.jsonl"
+    assert 0.0 <= train_stats[-1]["oni_label_coverage"] <= 1.0
+    assert {"oni_intrinsic_reward_mean", "oni_reward_time_s", "policy_loss"} <= set(train_stats[-1])
 
 
 def test_resume_continues_steps_and_hash_table(tmp_path: Path) -> None:
