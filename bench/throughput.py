@@ -20,6 +20,7 @@ def run(out: Path, steps: int, preset: str, method: str, workers: int, timeout: 
     cmd = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out), "--steps", str(steps),
         "--preset", preset, "--method", method, "--workers", str(workers), "--beta", "0.5",
+        "--label-source", "scripted",
         "--save-every-sec", "3600",
     ]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}

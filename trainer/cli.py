@@ -4,6 +4,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from trainer.annotator.options import add_cli_options
 from trainer.envs.tasks import TASKS
 from trainer.methods import LABEL_SOURCES, METHODS
 from trainer.policy.presets import PRESETS
@@ -27,8 +28,14 @@ def add_train_parser(commands: Any) -> None:
     parser.add_argument("--preset", default="small", choices=sorted(PRESETS))
     parser.add_argument("--workers", type=int, default=None, help="rollout worker processes")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--label-source", default="scripted", choices=["none", *LABEL_SOURCES])
+    parser.add_argument(
+        "--label-source",
+        default="llm",
+        choices=["none", *LABEL_SOURCES],
+        help="llm: the annotator and an LLM server; scripted: a fixed rule, for tests",
+    )
     parser.add_argument("--max-episode-steps", type=int, default=None)
     parser.add_argument("--save-every-sec", type=int, default=120)
     parser.add_argument("--out", type=Path, required=True, help="run directory (resumes)")
+    add_cli_options(parser)
     parser.set_defaults(func=_train)

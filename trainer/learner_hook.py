@@ -63,8 +63,17 @@ class OniLearner(Learner):
         batch["rewards"].copy_(torch.from_numpy(total))
 
         unlabelled = np.array([self.method.wants_annotation(c) for c in captions])
-        if self.label_source is not None and unlabelled.any():
-            self.label_source.offer([c for c, u in zip(captions, unlabelled, strict=True) if u])
+        if self.label_source is not None:
+            if unlabelled.any():
+                occurrences = np.bincount(inverse.ravel(), minlength=len(captions))
+                self.label_source.offer(
+                    {
+                        c: int(n)
+                        for c, n, u in zip(captions, occurrences, unlabelled, strict=True)
+                        if u
+                    }
+                )
+            self.oni_stats.update(self.label_source.stats())
         self.oni_stats.update(
             oni_intrinsic_reward_mean=float(r_int.mean()),
             oni_unique_captions=float(len(captions)),

@@ -3,6 +3,7 @@
 from collections.abc import Callable
 from typing import Any
 
+from trainer.annotator.options import annotator_config, sink_path
 from trainer.labels import LabelSource, ScriptedLabelSource
 from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
@@ -12,8 +13,18 @@ METHODS: dict[str, Callable[[], IntrinsicReward]] = {
     "none": NoIntrinsicReward,
     "retrieval": RetrievalReward,
 }
-LABEL_SOURCES: dict[str, Callable[[], LabelSource]] = {
-    "scripted": ScriptedLabelSource,
+
+
+def _llm_source(cfg: Any) -> LabelSource:
+    # Imported here: the annotator process machinery is only needed by runs that use it.
+    from trainer.annotator.process import AnnotatorLabelSource
+
+    return AnnotatorLabelSource(annotator_config(cfg), sink_path(cfg))
+
+
+LABEL_SOURCES: dict[str, Callable[[Any], LabelSource]] = {
+    "llm": _llm_source,
+    "scripted": lambda cfg: ScriptedLabelSource(),
 }
 
 
@@ -24,4 +35,4 @@ def make_method(cfg: Any) -> IntrinsicReward:
 def make_label_source(cfg: Any, method: IntrinsicReward) -> LabelSource | None:
     if isinstance(method, NoIntrinsicReward) or cfg.oni_label_source == "none":
         return None
-    return LABEL_SOURCES[cfg.oni_label_source]()
+    return LABEL_SOURCES[cfg.oni_label_source](cfg)

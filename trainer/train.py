@@ -23,6 +23,7 @@ from sample_factory.envs.env_utils import register_env
 from sample_factory.train import make_runner
 
 from trainer import learner_hook
+from trainer.annotator.options import add_sf_options, sf_values
 from trainer.envs.tasks import TASKS
 from trainer.methods import LABEL_SOURCES, METHODS
 from trainer.policy.cdgpt5 import make_nethack_encoder
@@ -66,9 +67,10 @@ def add_oni_args(parser: argparse.ArgumentParser) -> None:
     oni.add_argument("--oni_beta", type=float, default=0.1)
     oni.add_argument("--oni_ext_coeff", type=float, default=None)
     oni.add_argument("--oni_count_exponent", type=float, default=3.0)
-    oni.add_argument("--oni_label_source", default="scripted", choices=["none", *LABEL_SOURCES])
+    oni.add_argument("--oni_label_source", default="llm", choices=["none", *LABEL_SOURCES])
     oni.add_argument("--oni_max_episode_steps", type=int, default=None)
     oni.add_argument("--policy_preset", default="small", choices=sorted(PRESETS))
+    add_sf_options(oni)
 
 
 def build_cfg(args: argparse.Namespace) -> Any:
@@ -95,6 +97,7 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "oni_ext_coeff": task.ext_coeff if args.ext_coeff is None else args.ext_coeff,
         "oni_label_source": args.label_source,
         "policy_preset": args.preset,
+        **sf_values(args),
     }
     if args.max_episode_steps:
         sf_args["oni_max_episode_steps"] = args.max_episode_steps

@@ -1,11 +1,10 @@
 """Goals and prompt versions: the paper's defaults as seed data, and versioned edits."""
 
-from importlib import resources
-
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.db.models import PROMPT_KINDS, Goal, PromptVersion
+from backend.prompts import shipped
 from backend.schemas import PromptVersionCreate
 from backend.services.templates import validate_template
 
@@ -22,17 +21,13 @@ class PromptError(ValueError):
         self.status = status
 
 
-def _shipped(name: str) -> str:
-    return resources.files("backend.prompts").joinpath(f"{name}.txt").read_text()
-
-
 def seed_defaults(session: Session) -> None:
     """Insert the paper's goals and v1 prompts where missing; never touches existing rows."""
-    system_prompt = _shipped("system")
+    system_prompt = shipped("system")
     for goal_name in SEED_GOALS:
         goal = session.scalar(select(Goal).where(Goal.name == goal_name))
         if goal is None:
-            goal = Goal(name=goal_name, description=_shipped(f"goal_{goal_name}").strip())
+            goal = Goal(name=goal_name, description=shipped(f"goal_{goal_name}").strip())
             session.add(goal)
             session.flush()
         for kind, parser in PROMPT_KINDS.items():
@@ -48,7 +43,7 @@ def seed_defaults(session: Session) -> None:
                         kind=kind,
                         version=1,
                         system_prompt=system_prompt,
-                        template=_shipped(f"{kind}_{goal_name}"),
+                        template=shipped(f"{kind}_{goal_name}"),
                         parser=parser,
                         author=SEED_AUTHOR,
                         note="ONI paper, appendix B",

@@ -23,6 +23,8 @@ TINY = [
     "300",
     "--save-every-sec",
     "5",
+    "--label-source",
+    "scripted",
 ]
 
 

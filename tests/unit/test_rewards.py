@@ -95,6 +95,6 @@ def test_retrieval_table_unlabelled_is_zero_and_later_label_wins() -> None:
 
 def test_scripted_label_source_labels_by_rule_once_polled() -> None:
     source = ScriptedLabelSource()
-    source.offer(["You kill the newt!", "It's a wall."])
+    source.offer({"You kill the newt!": 3, "It's a wall.": 1})
     assert source.poll() == {"You kill the newt!": 1.0, "It's a wall.": 0.0}
     assert source.poll() == {}

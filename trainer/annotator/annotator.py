@@ -1,0 +1,410 @@
+"""The annotator: captions in, labels out, never blocking the learner (paper §3.1 "LLM worker").
+
+``offer`` only touches in-memory structures. ``run`` keeps ``concurrency`` requests in flight:
+each dispatcher takes a batch from the queue, asks the LLM, parses strictly (one follow-up
+question for an answer that does not parse), writes every answer to the sink, then publishes the
+labels. A batch the server did not answer goes back to the queue; the circuit breaker in the
+client keeps the dispatchers idle while the server is down.
+"""
+
+import asyncio
+import contextlib
+import json
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from typing import Any, Literal
+
+from backend.schemas import LabelRecord, PairLabelRecord
+from trainer.annotator.client import LLMClient, RequestRejected, ServerUnavailable
+from trainer.annotator.pairs import PairSampler
+from trainer.annotator.parsing import (
+    LABEL_FOLLOW_UP,
+    PAIR_FOLLOW_UP,
+    TIE,
+    parse_label,
+    parse_preference,
+    soft_label,
+)
+from trainer.annotator.prompts import Message, PromptSpec, chat_format_for
+from trainer.annotator.queue import AnnotationQueue, Order
+from trainer.annotator.sink import LabelSink, Record
+
+Mode = Literal["generate", "score"]
+Endpoint = Literal["completions", "chat"]
+VLLM_BATCH_SIZE = 100  # prompts per /v1/completions request (paper appendix, table 4)
+FOLLOW_UP_MARK = "\n\n[follow-up]\n"
+
+
+@dataclass(frozen=True)
+class AnnotatorConfig:
+    url: str
+    model: str
+    goal: str = "default"
+    mode: Mode = "generate"  # the paper's: reasoning, then <label>; "score": P(FOO) in one pass
+    endpoint: Endpoint = "completions"  # generate mode only; score always uses completions
+    annotate: Literal["labels", "pairs"] = "labels"
+    batch_size: int | None = None  # None: 100 for vLLM, 1 for servers that take one prompt
+    concurrency: int = 2  # requests in flight
+    order: Order = "lifo"
+    queue_size: int = 10_000
+    temperature: float = 0.1
+    max_tokens: int = 4096
+    top_logprobs: int = 20
+    timeout_s: float = 120.0
+    retries: int = 2
+    chat_format: str = "auto"
+    run_id: int | None = None
+    prompt: PromptSpec | None = None  # the run's pinned version; None: the shipped one for goal
+
+
+@dataclass
+class AnnotatorStats:
+    sent: int = 0  # captions (or pairs) sent to the LLM
+    duplicate_sends: int = 0  # captions sent again after their answer was recorded: must stay 0
+    labelled: int = 0
+    parse_failures: int = 0
+    rejected: int = 0
+    follow_ups: int = 0
+    failed_batches: int = 0  # requeued because the server gave no answer
+    free_ties: int = 0  # identical pairs, recorded as ties without an LLM call
+
+
+@dataclass
+class _Answer:
+    value: Any  # parsed value, None when the answer did not parse
+    raw: str
+    llm_calls: int
+    latency_s: float
+
+
+@dataclass
+class Annotator:
+    config: AnnotatorConfig
+    sink: LabelSink
+    publish: Callable[[list[Record]], None]  # the records that carry a label
+    client: LLMClient | None = None
+    stats: AnnotatorStats = field(default_factory=AnnotatorStats)
+
+    def __post_init__(self) -> None:
+        kind = "pair" if self.config.annotate == "pairs" else "label"
+        self.prompt = self.config.prompt or PromptSpec.shipped(self.config.goal, kind)
+        if self.prompt.kind != kind:
+            raise ValueError(f"annotate={self.config.annotate} needs a {kind} prompt")
+        if self.config.mode == "score" and kind == "pair":
+            raise ValueError("score mode labels single captions; pairs need generate mode")
+        self.client = self.client or LLMClient(
+            self.config.url, self.config.model, self.config.timeout_s, self.config.retries
+        )
+        self.format = chat_format_for(self.config.model, self.config.chat_format)
+        self.queue = AnnotationQueue(self.config.queue_size, self.config.order)
+        self.pairs = PairSampler()
+        self.batch_size = self.config.batch_size or 1
+        self.answered: set[str] = set()  # checked independently of the queue's own bookkeeping
+        self.connected = False
+        self._work = asyncio.Event()
+        self._stopping = asyncio.Event()
+
+    # --- called by the owner (learner side) -------------------------------------------------
+
+    def resume(self) -> None:
+        """Take back the answers of earlier sessions of this run from the sink."""
+        previous = self.sink.previous_labels(self.prompt.sha256, self.config.model)
+        self.queue.mark_answered(list(previous))
+        self.answered.update(previous)
+        records = [
+            LabelRecord(caption=c, value=v, raw="", latency_s=0, llm_calls=0, **self._common("ok"))
+            for c, v in previous.items()
+            if v is not None
+        ]
+        if records:
+            self.publish(records)
+
+    def offer(self, counts: dict[str, int]) -> None:
+        if self.config.annotate == "pairs":
+            self.pairs.add(counts)
+        else:
+            self.queue.offer(counts)
+        self._work.set()
+
+    def stop(self) -> None:
+        self._stopping.set()
+
+    def snapshot(self) -> dict[str, float]:
+        """Counters for the learner's train stats."""
+        return {
+            **asdict(self.stats),
+            **{f"queue_{k}": v for k, v in asdict(self.queue.stats).items()},
+            "queue_size": len(self.queue),
+            "in_flight": len(self.queue.in_flight),
+            "server_requests": self.client.stats.requests,
+            "server_failed_attempts": self.client.stats.failed_attempts,
+            "breaker_open": float(self.client.breaker.state != "closed"),
+            "breaker_times_opened": self.client.breaker.times_opened,
+        }
+
+    async def run(self) -> None:
+        await self._connect()
+        dispatchers = [
+            asyncio.create_task(self._dispatch_loop()) for _ in range(self.config.concurrency)
+        ]
+        await self._stopping.wait()
+        for task in dispatchers:
+            task.cancel()
+        await asyncio.gather(*dispatchers, return_exceptions=True)
+        await self.client.aclose()
+
+    # --- the loop ---------------------------------------------------------------------------
+
+    async def _connect(self) -> None:
+        waiting_said = False
+        while not self._stopping.is_set():
+            try:
+                models = await self.client.models()
+                break
+            except ServerUnavailable as error:
+                if not waiting_said:
+                    _say(f"waiting for the LLM server at {self.config.url} ({error})")
+                    waiting_said = True
+                await self._pause(max(self.client.breaker.wait_s(), 1.0))
+        else:
+            return
+        served = [m.get("id") for m in models]
+        if self.config.model not in served:
+            _say(f"warning: {self.config.url} serves {served}, not {self.config.model!r}")
+        if self.config.batch_size is None:
+            vllm = any(m.get("owned_by") == "vllm" for m in models)
+            self.batch_size = VLLM_BATCH_SIZE if vllm else 1
+        self.connected = True
+        _say(
+            f"connected to {self.config.url}: model {self.config.model}, mode {self.config.mode},"
+            f" {self.batch_size} per request, {self.config.concurrency} in flight"
+        )
+
+    async def _dispatch_loop(self) -> None:
+        step = self._pair_step if self.config.annotate == "pairs" else self._label_step
+        while True:
+            wait = self.client.breaker.wait_s()
+            if wait > 0:
+                await asyncio.sleep(wait)
+                continue
+            if not await step():
+                self._work.clear()
+                await self._pause(0.5, self._work)
+
+    async def _label_step(self) -> bool:
+        batch = self.queue.take(self.batch_size)
+        if not batch:
+            return False
+        self.stats.sent += len(batch)
+        self.stats.duplicate_sends += sum(c in self.answered for c in batch)
+        try:
+            if self.config.mode == "score":
+                records = await self._score(batch)
+            else:
+                conversations = [self.prompt.messages(caption=c) for c in batch]
+                answers = await self._ask_parsed(conversations, parse_label, LABEL_FOLLOW_UP)
+                records = [
+                    self._label_record(c, a) for c, a in zip(batch, answers, strict=True) if a
+                ]
+        except ServerUnavailable:
+            self.queue.requeue(batch)
+            self.stats.failed_batches += 1
+            return True
+        except RequestRejected as error:
+            records = [
+                LabelRecord(
+                    caption=c,
+                    raw=str(error),
+                    latency_s=0,
+                    llm_calls=1,
+                    **self._common("rejected", "the server refused the request"),
+                )  # fmt: skip
+                for c in batch
+            ]
+        answered = {r.caption for r in records}
+        self.queue.requeue([c for c in batch if c not in answered])
+        self.queue.finish(list(answered))
+        self.answered.update(answered)
+        self._emit(records)
+        return True
+
+    async def _pair_step(self) -> bool:
+        pairs = self.pairs.sample(self.batch_size)
+        if not pairs:
+            return False
+        records = [
+            PairLabelRecord(
+                caption_a=a,
+                caption_b=b,
+                preference=TIE,
+                raw="",
+                latency_s=0,
+                llm_calls=0,
+                **self._common("ok"),
+            )  # fmt: skip
+            for a, b in pairs
+            if a == b
+        ]
+        self.stats.free_ties += len(records)
+        asked = [(a, b) for a, b in pairs if a != b]
+        if asked:
+            self.stats.sent += len(asked)
+            conversations = [self.prompt.messages(caption_1=a, caption_2=b) for a, b in asked]
+            try:
+                answers = await self._ask_parsed(conversations, parse_preference, PAIR_FOLLOW_UP)
+            except ServerUnavailable:
+                answers = [None] * len(asked)
+                self.stats.failed_batches += 1
+            for (a, b), answer in zip(asked, answers, strict=True):
+                if answer is None:  # no answer: let the sampler draw this pair again
+                    self.pairs.sampled.discard((a, b) if a <= b else (b, a))
+                    continue
+                status = "ok" if answer.value is not None else "parse_failure"
+                records.append(
+                    PairLabelRecord(
+                        caption_a=a,
+                        caption_b=b,
+                        preference=answer.value,
+                        raw=answer.raw,
+                        latency_s=answer.latency_s,
+                        llm_calls=answer.llm_calls,
+                        **self._common(
+                            status, None if answer.value is not None else "no best_description"
+                        ),
+                    )  # fmt: skip
+                )
+        self._emit(records)
+        return True
+
+    # --- talking to the LLM -----------------------------------------------------------------
+
+    async def _ask(self, conversations: list[list[Message]]) -> list[str]:
+        params = {"temperature": self.config.temperature, "max_tokens": self.config.max_tokens}
+        if self.config.endpoint == "chat":
+            replies = [self.client.chat(c, **params) for c in conversations]
+            return list(await asyncio.gather(*replies))
+        prompts = [self.format.prompt(c) for c in conversations]
+        return [choice["text"] for choice in await self.client.complete(prompts, **params)]
+
+    async def _ask_parsed(
+        self, conversations: list[list[Message]], parse: Callable[[str], Any], follow_up: str
+    ) -> list[_Answer | None]:
+        """Parsed answers; an unparsed one gets one follow-up question in the same conversation.
+
+        An entry is None when the follow-up itself got no answer from the server.
+        """
+        start = time.monotonic()
+        texts = await self._ask(conversations)
+        latency = time.monotonic() - start
+        answers: list[_Answer | None] = [_Answer(parse(t), t, 1, latency) for t in texts]
+        retry = [i for i, a in enumerate(answers) if a is not None and a.value is None]
+        if not retry:
+            return answers
+        self.stats.follow_ups += len(retry)
+        again = [
+            [
+                *conversations[i],
+                {"role": "assistant", "content": texts[i]},
+                {"role": "user", "content": follow_up},
+            ]
+            for i in retry
+        ]
+        start = time.monotonic()
+        try:
+            second = await self._ask(again)
+        except ServerUnavailable:
+            for i in retry:
+                answers[i] = None
+            return answers
+        extra = time.monotonic() - start
+        for i, text in zip(retry, second, strict=True):
+            answers[i] = _Answer(parse(text), texts[i] + FOLLOW_UP_MARK + text, 2, latency + extra)
+        return answers
+
+    async def _score(self, batch: list[str]) -> list[LabelRecord]:
+        prompts = [
+            self.format.prompt(self.prompt.messages(caption=c), answer_prefix="<label>")
+            for c in batch
+        ]
+        start = time.monotonic()
+        choices = await self.client.complete(
+            prompts, max_tokens=1, temperature=0.0, logprobs=self.config.top_logprobs
+        )
+        latency = time.monotonic() - start
+        records = []
+        for caption, choice in zip(batch, choices, strict=True):
+            top = _first_top_logprobs(choice)
+            value = soft_label(top) if top is not None else None
+            records.append(
+                self._label_record(
+                    caption,
+                    _Answer(value, json.dumps(top if top is not None else choice), 1, latency),
+                    failure="neither FOO nor BAR among the first token's top log-probabilities",
+                )
+            )
+        return records
+
+    # --- records ----------------------------------------------------------------------------
+
+    def _common(self, status: str, failure: str | None = None) -> dict[str, Any]:
+        return {
+            "run_id": self.config.run_id,
+            "prompt_version_id": self.prompt.id,
+            "goal": self.prompt.goal,
+            "prompt_sha256": self.prompt.sha256,
+            "model": self.config.model,
+            "mode": self.config.mode,
+            "status": status,
+            "failure": failure if status != "ok" else None,
+            "created_at": datetime.now(UTC),
+        }
+
+    def _label_record(
+        self, caption: str, answer: _Answer, failure: str = "no <label> tag naming FOO or BAR"
+    ) -> LabelRecord:
+        status = "ok" if answer.value is not None else "parse_failure"
+        return LabelRecord(
+            caption=caption,
+            value=answer.value,
+            raw=answer.raw,
+            latency_s=answer.latency_s,
+            llm_calls=answer.llm_calls,
+            **self._common(status, failure),
+        )
+
+    def _emit(self, records: list[Record]) -> None:
+        # The sink first: a label the learner has used is always on record.
+        self.sink.write(records)
+        for record in records:
+            if record.status == "ok":
+                self.stats.labelled += 1
+            elif record.status == "parse_failure":
+                self.stats.parse_failures += 1
+            else:
+                self.stats.rejected += 1
+        labelled = [r for r in records if r.status == "ok"]
+        if labelled:
+            self.publish(labelled)
+
+    async def _pause(self, seconds: float, event: asyncio.Event | None = None) -> None:
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for((event or self._stopping).wait(), seconds)
+
+
+def _first_top_logprobs(choice: dict[str, Any]) -> dict[str, float] | None:
+    logprobs = choice.get("logprobs")
+    if not isinstance(logprobs, dict):
+        return None
+    top = logprobs.get("top_logprobs")
+    if not isinstance(top, list) or not top or not isinstance(top[0], dict):
+        return None
+    if not all(isinstance(v, int | float) for v in top[0].values()):
+        return None
+    return top[0]
+
+
+def _say(message: str) -> None:
+    print(f"[oni] annotator: {message}", file=sys.stderr, flush=True)

@@ -1,0 +1,110 @@
+"""The annotator as its own process beside the learner, and the learner's side of it.
+
+The learner calls ``offer`` and ``poll`` on every batch; both only touch multiprocessing queues
+and return at once. The child process runs the asyncio ``Annotator``; it exits when told to, or
+when its parent (the learner process) is gone, so a killed trainer leaves nothing behind.
+"""
+
+import asyncio
+import contextlib
+import multiprocessing as mp
+import os
+import queue
+from pathlib import Path
+from typing import Any
+
+from trainer.annotator.annotator import Annotator, AnnotatorConfig
+from trainer.annotator.sink import JsonlLabelSink, Record
+
+STATS_EVERY_S = 1.0
+
+
+class AnnotatorLabelSource:
+    """A ``LabelSource`` backed by an annotator process and an LLM server."""
+
+    def __init__(self, config: AnnotatorConfig, sink_path: Path) -> None:
+        ctx = mp.get_context("spawn")
+        self.inbox: Any = ctx.Queue(maxsize=10_000)
+        self.outbox: Any = ctx.Queue()
+        self.offers_dropped = 0
+        self.latest: dict[str, float] = {}
+        self.process = ctx.Process(
+            target=run_annotator_process,
+            args=(config, str(sink_path), self.inbox, self.outbox, os.getpid()),
+            name="oni-annotator",
+            daemon=True,
+        )
+        self.process.start()
+
+    def offer(self, counts: dict[str, int]) -> None:
+        try:
+            self.inbox.put_nowait(("offer", counts))
+        except queue.Full:  # the annotator is far behind; the queue there is bounded anyway
+            self.offers_dropped += 1
+
+    def poll(self) -> dict[str, float]:
+        labels: dict[str, float] = {}
+        while True:
+            try:
+                kind, payload = self.outbox.get_nowait()
+            except queue.Empty:
+                return labels
+            if kind == "labels":
+                labels.update(payload)
+            else:
+                self.latest = payload
+
+    def stats(self) -> dict[str, float]:
+        alive = float(self.process.is_alive())
+        counters = {**self.latest, "offers_dropped": self.offers_dropped, "alive": alive}
+        return {f"oni_annotator_{k}": float(v) for k, v in counters.items()}
+
+    def close(self) -> None:
+        with contextlib.suppress(queue.Full):
+            self.inbox.put_nowait(("stop", None))
+        self.process.join(timeout=10)
+        if self.process.is_alive():
+            self.process.kill()
+
+
+def run_annotator_process(
+    config: AnnotatorConfig, sink_path: str, inbox: Any, outbox: Any, parent_pid: int
+) -> None:
+    asyncio.run(_serve(config, Path(sink_path), inbox, outbox, parent_pid))
+
+
+async def _serve(
+    config: AnnotatorConfig, sink_path: Path, inbox: Any, outbox: Any, parent_pid: int
+) -> None:
+    annotator = Annotator(config, JsonlLabelSink(sink_path), lambda r: outbox.put(_labels(r)))
+    annotator.resume()
+    task = asyncio.create_task(annotator.run())
+    loop = asyncio.get_running_loop()
+    next_stats = loop.time()
+    while not task.done():
+        if _drain(inbox, annotator) or os.getppid() != parent_pid:
+            annotator.stop()
+            break
+        if loop.time() >= next_stats:
+            outbox.put(("stats", annotator.snapshot()))
+            next_stats = loop.time() + STATS_EVERY_S
+        await asyncio.sleep(0.02)
+    await task
+    outbox.put(("stats", annotator.snapshot()))
+
+
+def _drain(inbox: Any, annotator: Annotator) -> bool:
+    """Hand every waiting offer to the annotator; True when told to stop."""
+    while True:
+        try:
+            kind, payload = inbox.get_nowait()
+        except queue.Empty:
+            return False
+        if kind == "stop":
+            return True
+        annotator.offer(payload)
+
+
+def _labels(records: list[Record]) -> tuple[str, dict[str, float]]:
+    # Pair records have no hash-table label; they are in the sink for the ranking reward model.
+    return "labels", {r.caption: r.value for r in records if r.kind == "label"}
