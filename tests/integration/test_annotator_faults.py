@@ -6,6 +6,9 @@ and inside a real training run.
 
 import asyncio
 import json
+import os
+import subprocess
+import sys
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -215,3 +218,51 @@ def test_annotator_process_labels_without_blocking_the_caller(
     finally:
         source.close()
     assert not source.process.is_alive()
+
+
+def test_training_goes_on_while_the_server_fails_and_uses_labels_once_it_recovers(
+    server: MisbehavingLLMServer, tmp_path: Path
+) -> None:
+    server.mode = "http500"
+    command = [
+        sys.executable, "-m", "backend.cli", "train", "--out", str(tmp_path), "--steps", "6000",
+        "--method", "retrieval", "--beta", "0.5", "--preset", "small", "--workers", "1",
+        "--max-episode-steps", "300", "--label-source", "llm", "--llm-url", server.url,
+        "--llm-model", server.model, "--llm-mode", "score", "--llm-timeout-s", "2",
+    ]  # fmt: skip
+    proc = subprocess.Popen(
+        command,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 200
+        while server.mode == "http500" and time.monotonic() < deadline:
+            failing = [r for r in train_records(tmp_path) if r["oni_annotator_failed_batches"]]
+            if failing:
+                server.mode = "ok"
+            assert proc.poll() is None, proc.stdout.read()
+            time.sleep(0.5)
+        output, _ = proc.communicate(timeout=max(deadline - time.monotonic(), 1))
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, output[-3000:]
+    assert server.mode == "ok", "the trainer never reported failed annotation batches"
+    stats = train_records(tmp_path)
+    assert stats[-1]["oni_annotator_labelled"] > 0
+    assert max(r["oni_intrinsic_reward_mean"] for r in stats) > 0
+    records = [json.loads(line) for line in (tmp_path / "labels.jsonl").read_text().splitlines()]
+    assert records and {r["status"] for r in records} == {"ok"}
+    captions = [r["caption"] for r in records]
+    assert len(captions) == len(set(captions)), "a caption was annotated twice"
+
+
+def train_records(out: Path) -> list[dict]:
+    path = out / "metrics.jsonl"
+    if not path.exists():
+        return []
+    lines = path.read_text().splitlines()
+    return [r for r in map(json.loads, lines) if r["kind"] == "train"]
