@@ -1,9 +1,18 @@
 """The ``oni`` command line: serve the backend, migrate the database, manage tokens."""
 
-import argparse
-import sys
+from __future__ import annotations
 
-from backend.settings import get_settings
+import argparse
+import os
+import signal
+import sys
+import threading
+from typing import TYPE_CHECKING
+
+from backend.settings import Settings, get_settings
+
+if TYPE_CHECKING:
+    from trainer.llm_server import ServerProcess
 
 
 def _serve(args: argparse.Namespace) -> int:
@@ -14,9 +23,77 @@ def _serve(args: argparse.Namespace) -> int:
     settings = get_settings()
     host = args.host or settings.host
     port = args.port or settings.port
+    llm = None
+    if settings.llm_url is None and not args.no_llm:
+        llm = _start_embedded_llm(settings)
+        if llm is not None:
+            # Through the environment, so whatever the backend spawns sees the same URL.
+            os.environ["ONI_LLM_URL"] = llm.url
+            get_settings.cache_clear()
+            settings = get_settings()
     print(f"ONI Lab dashboard: http://{host}:{port}/", flush=True)
-    uvicorn.run(create_app(settings), host=host, port=port, log_level=settings.log_level)
+    if llm is None:
+        uvicorn.run(create_app(settings), host=host, port=port, log_level=settings.log_level)
+        return 0
+    # uvicorn re-raises a SIGTERM after its graceful shutdown, which would kill us before the
+    # `finally` below could stop the LLM server; turned into SystemExit, it unwinds normally.
+    previous = signal.signal(signal.SIGTERM, _exit_on_signal)
+    try:
+        uvicorn.run(create_app(settings), host=host, port=port, log_level=settings.log_level)
+    finally:
+        llm.stopping.set()
+        llm.server.stop()
+        signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+def _exit_on_signal(signum: int, _frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
+class _ManagedLLM:
+    def __init__(self, server: ServerProcess) -> None:
+        self.server = server
+        self.url = server.url
+        self.stopping = threading.Event()
+
+    def announce_when_ready(self, timeout_s: float = 120) -> None:
+        try:
+            self.server.wait_until_ready(timeout_s)
+        except (RuntimeError, TimeoutError) as err:
+            if not self.stopping.is_set():
+                print(
+                    f"ONI Lab LLM server failed: {err}; last lines of {self.server.log_path}:\n"
+                    f"{self.server.log_tail()}",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            return
+        print(f"ONI Lab LLM server: {self.url} ({self.server.model}, llama.cpp)", flush=True)
+
+
+def _start_embedded_llm(settings: Settings) -> _ManagedLLM | None:
+    from trainer.llm_server import LLMServerError, start_embedded_server
+
+    log_path = settings.data_dir / "llm-server.log"
+    try:
+        server = start_embedded_server(
+            log_path, port=settings.llm_port, model_name=settings.llm_model
+        )
+    except LLMServerError as err:
+        # The dashboard is still useful without it; say how to get one instead of failing.
+        print(
+            f"ONI Lab LLM server: not started ({err}); set ONI_LLM_URL to use another server, "
+            "or pass --no-llm",
+            file=sys.stderr,
+            flush=True,
+        )
+        return None
+    print(f"ONI Lab LLM server: starting on port {settings.llm_port} (log {log_path})", flush=True)
+    managed = _ManagedLLM(server)
+    # Off the main thread: the backend does not wait for the model to load.
+    threading.Thread(target=managed.announce_when_ready, name="llm-ready", daemon=True).start()
+    return managed
 
 
 def _db_upgrade(args: argparse.Namespace) -> int:
@@ -64,6 +141,11 @@ def build_parser() -> argparse.ArgumentParser:
     serve = commands.add_parser("serve", help="run the backend and dashboard")
     serve.add_argument("--host", help="bind address (default $ONI_HOST or 127.0.0.1)")
     serve.add_argument("--port", type=int, help="port (default $ONI_PORT or 8000)")
+    serve.add_argument(
+        "--no-llm",
+        action="store_true",
+        help="do not start the embedded LLM server (it starts unless $ONI_LLM_URL is set)",
+    )
     serve.set_defaults(func=_serve)
 
     db = commands.add_parser("db", help="database migrations").add_subparsers(
@@ -85,8 +167,10 @@ def build_parser() -> argparse.ArgumentParser:
     create.set_defaults(func=_token_create)
 
     from trainer.cli import add_train_parser
+    from trainer.llm_server import add_llm_parser
 
     add_train_parser(commands)
+    add_llm_parser(commands)
     return parser
 
 

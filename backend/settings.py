@@ -6,6 +6,8 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_PORT
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -22,6 +24,15 @@ class Settings(BaseSettings):
     port: int = 8000
     frontend_dist: Path = REPO_ROOT / "frontend" / "dist"
     log_level: str = "info"
+    llm_url: str | None = Field(
+        default=None,
+        description="OpenAI-compatible base URL ending in /v1 (e.g. a vLLM server). Unset: "
+        "`oni serve` starts the embedded llama.cpp server on llm_port and uses it.",
+    )
+    llm_port: int = Field(default=EMBEDDED_LLM_PORT, description="Port of the embedded LLM server.")
+    llm_model: str = Field(
+        default=EMBEDDED_LLM_MODEL, description="Model name sent to the LLM server."
+    )
 
     @property
     def resolved_database_url(self) -> str:

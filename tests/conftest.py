@@ -1,6 +1,7 @@
 """Shared fixtures: databases (SQLite and the real PostgreSQL server) and API clients."""
 
 import os
+import socket
 import subprocess
 import time
 import uuid
@@ -15,6 +16,9 @@ from backend.app import create_app
 from backend.db.session import make_session_factory
 from backend.services.tokens import create_token
 from backend.settings import Settings
+from trainer.llm_server import LLMServerError, ServerProcess, start_embedded_server
+
+LLM_READY_TIMEOUT_S = 120
 
 POSTGRES_URL = os.environ.get(
     "ONI_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"
@@ -118,3 +122,28 @@ def admin_headers(sqlite_client: TestClient) -> dict[str, str]:
 @pytest.fixture
 def automation_headers(sqlite_client: TestClient) -> dict[str, str]:
     return _issue_token(sqlite_client, "automation")
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.fixture(scope="session")
+def llm_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProcess]:
+    """The real embedded llama.cpp server (SmolLM2), once per session: `.url` ends in /v1."""
+    log_path = tmp_path_factory.mktemp("llm-server") / "llm-server.log"
+    try:
+        server = start_embedded_server(log_path, port=free_port())
+    except LLMServerError as err:
+        # Fail, not skip: `make install` provides the server, so its absence is a bug.
+        pytest.fail(f"embedded LLM server cannot start: {err}")
+    try:
+        try:
+            server.wait_until_ready(LLM_READY_TIMEOUT_S)
+        except (RuntimeError, TimeoutError) as err:
+            pytest.fail(f"{err}\n--- {log_path} ---\n{server.log_tail(60)}")
+        yield server
+    finally:
+        server.stop()
