@@ -5,8 +5,10 @@
 1. Plain load test: the same kind of requests the annotator makes (one caption per prompt, the
    shipped default prompt), sent straight to the server by N concurrent loops, for N in
    ``--load-concurrency``; the best captions/s is the server's maximum.
-2. The annotator (queue, dispatchers, parsing, sink) labels the same number of other captions
-   from the corpus against the same server: captions/s from the first offer to the last label.
+2. The annotator (queue, dispatchers, parsing, sink) labels the same captions against the same
+   server: captions/s from the first offer to the last label. (llama.cpp reuses only the prompt
+   prefix shared with the previous request, the template, so a caption is never served from a
+   cache the second time.)
 3. Duplicate sends: every prompt the annotator's HTTP client sent, counted by caption.
 
 By default it starts the embedded llama.cpp server (SmolLM2) on a free port; ``--url`` and
@@ -129,14 +131,16 @@ def main() -> None:
         url=url, model=model, mode=args.mode, max_tokens=args.max_tokens,
         concurrency=args.concurrency, batch_size=1,
     )  # fmt: skip
-    captions = corpus_captions(2 * args.captions)
+    captions = corpus_captions(args.captions + 1)
     try:
+        # The first request pays for loading the shared prompt prefix into llama.cpp's cache.
+        asyncio.run(load_test(cfg, captions[-1:], 1))
         loads = {}
         for n in args.load_concurrency:
             print(f"load test, {n} in flight ...", file=sys.stderr)
             loads[n] = asyncio.run(load_test(cfg, captions[: args.captions], n))
         print("annotator ...", file=sys.stderr)
-        rate, labelled, duplicates = asyncio.run(annotator_run(cfg, captions[args.captions :]))
+        rate, labelled, duplicates = asyncio.run(annotator_run(cfg, captions[: args.captions]))
     finally:
         if server:
             server.stop()

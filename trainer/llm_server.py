@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ctypes
 import importlib.util
 import os
 import shutil
@@ -27,6 +26,7 @@ from pathlib import Path
 import httpx
 
 from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_PORT
+from trainer.lifetime import die_with_parent
 
 ENGINES = ("llama-cpp", "vllm")
 DEFAULT_HOST = "127.0.0.1"
@@ -177,17 +177,9 @@ def wait_until_ready(
         time.sleep(0.25)
 
 
-_PR_SET_PDEATHSIG = 1
-
-
 def _die_with_parent() -> None:
-    """Runs in the child before exec: the kernel sends it SIGTERM if its parent dies.
-
-    The parent stops the server itself on every exit it sees; this covers the one it cannot
-    (SIGKILL, a crash), so no orphaned server keeps holding the port.
-    """
-    with contextlib.suppress(Exception):
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    """Runs in the server child before exec: SIGTERM when its parent (backend, tests) dies."""
+    die_with_parent(signal.SIGTERM)
 
 
 @dataclass

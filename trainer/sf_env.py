@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from trainer.envs.factory import make_env
+from trainer.lifetime import die_with_parent_if_worker
 
 POLICY_KEYS = ("chars", "colors", "blstats", "message")
 
@@ -39,6 +40,7 @@ class SampleFactoryNetHack(gym.Wrapper):
 
 
 def make_sf_env(full_env_name: str, cfg: Any, env_config: Any, render_mode: str | None = None):
+    die_with_parent_if_worker()  # the first ONI code in a rollout worker
     seed = None
     if cfg.seed is not None and env_config is not None:
         # Distinct, reproducible seeds per env instance.

@@ -1,5 +1,6 @@
 """Real Sample Factory training on NLE with the small preset, each run under a timeout."""
 
+import contextlib
 import json
 import os
 import signal
@@ -82,33 +83,55 @@ def test_resume_continues_steps_and_hash_table(tmp_path: Path) -> None:
     assert second_summary["steps_this_session"] < second_summary["env_step"]
 
 
-def test_dead_worker_fails_fast(tmp_path: Path) -> None:
+def start_training(out: Path) -> tuple[subprocess.Popen, list[psutil.Process]]:
+    """A long run, once its Sample Factory workers are up: (trainer, its worker processes)."""
     proc = subprocess.Popen(
-        [*ONI, "train", "--out", str(tmp_path), "--steps", "1e7", *TINY],
+        [*ONI, "train", "--out", str(out), "--steps", "1e7", *TINY],
         env=ENV,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
     )
+    deadline = time.monotonic() + 120
+    while not (out / "metrics.jsonl").exists() and not list(out.rglob("*.pth")):
+        assert proc.poll() is None, proc.stdout.read()
+        assert time.monotonic() < deadline, "training did not start"
+        time.sleep(1)
+    # Sample Factory's components are multiprocessing "spawn" children of the trainer.
+    workers = [
+        child
+        for child in psutil.Process(proc.pid).children()
+        if "spawn_main" in " ".join(child.cmdline())
+    ]
+    assert len(workers) >= 3, "expected learner, inference and rollout worker processes"
+    return proc, workers
+
+
+def kill_all(proc: subprocess.Popen, workers: list[psutil.Process]) -> None:
+    for process in workers:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            process.kill()
+    if proc.poll() is None:
+        proc.kill()
+
+
+def test_dead_worker_fails_fast(tmp_path: Path) -> None:
+    proc, workers = start_training(tmp_path)
     try:
-        deadline = time.monotonic() + 120
-        while not (tmp_path / "metrics.jsonl").exists() and not list(tmp_path.rglob("*.pth")):
-            assert proc.poll() is None, proc.stdout.read()
-            assert time.monotonic() < deadline, "training did not start"
-            time.sleep(1)
-        # Sample Factory's components are multiprocessing "spawn" children of the trainer.
-        workers = [
-            child
-            for child in psutil.Process(proc.pid).children()
-            if "spawn_main" in " ".join(child.cmdline())
-        ]
-        assert len(workers) >= 3, "expected learner, inference and rollout worker processes"
         os.kill(workers[-1].pid, signal.SIGKILL)
         output, _ = proc.communicate(timeout=60)
     finally:
-        if proc.poll() is None:
-            for child in psutil.Process(proc.pid).children(recursive=True):
-                child.kill()
-            proc.kill()
+        kill_all(proc, workers)
     assert proc.returncode != 0
     assert "died" in output
+
+
+def test_killed_trainer_leaves_no_worker_behind(tmp_path: Path) -> None:
+    proc, workers = start_training(tmp_path)
+    try:
+        proc.kill()  # SIGKILL: nothing in the trainer gets to clean up
+        proc.wait(timeout=10)
+        _, alive = psutil.wait_procs(workers, timeout=10)
+        assert not alive, f"orphaned workers still running: {[p.pid for p in alive]}"
+    finally:
+        kill_all(proc, workers)

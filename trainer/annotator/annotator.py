@@ -8,7 +8,6 @@ client keeps the dispatchers idle while the server is down.
 """
 
 import asyncio
-import contextlib
 import json
 import sys
 import time
@@ -70,6 +69,7 @@ class AnnotatorStats:
     follow_ups: int = 0
     failed_batches: int = 0  # requeued because the server gave no answer
     free_ties: int = 0  # identical pairs, recorded as ties without an LLM call
+    internal_errors: int = 0  # exceptions in the annotator's own code (reported, then skipped)
 
 
 @dataclass
@@ -185,12 +185,18 @@ class Annotator:
 
     async def _dispatch_loop(self) -> None:
         step = self._pair_step if self.config.annotate == "pairs" else self._label_step
-        while True:
+        while not self._stopping.is_set():
             wait = self.client.breaker.wait_s()
             if wait > 0:
-                await asyncio.sleep(wait)
+                await self._pause(wait)
                 continue
-            if not await step():
+            try:
+                busy = await step()
+            except Exception as error:  # a bug must not silently stop annotation for good
+                self.stats.internal_errors += 1
+                _say(f"error: {type(error).__name__}: {error}")
+                busy = False
+            if not busy:
                 self._work.clear()
                 await self._pause(0.5, self._work)
 
@@ -390,8 +396,17 @@ class Annotator:
             self.publish(labelled)
 
     async def _pause(self, seconds: float, event: asyncio.Event | None = None) -> None:
-        with contextlib.suppress(TimeoutError):
-            await asyncio.wait_for((event or self._stopping).wait(), seconds)
+        """Sleep until ``seconds`` pass, ``event`` is set, or the annotator stops.
+
+        Not ``asyncio.wait_for``: in Python 3.11 it can swallow a cancellation that arrives as
+        the event fires, which left dispatchers running after ``stop``.
+        """
+        waiters = [asyncio.ensure_future(e.wait()) for e in (self._stopping, event) if e]
+        try:
+            await asyncio.wait(waiters, timeout=seconds, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for waiter in waiters:
+                waiter.cancel()
 
 
 def _first_top_logprobs(choice: dict[str, Any]) -> dict[str, float] | None:

@@ -18,6 +18,7 @@ from sample_factory.model.encoder import Encoder
 from sample_factory.utils.typing import Config, ObsSpace
 from torch import Tensor, nn
 
+from trainer.lifetime import die_with_parent_if_worker
 from trainer.policy.presets import PRESETS
 
 # blstats layout (nle.nethack.NLE_BL_X / NLE_BL_Y): the agent's map column and row.
@@ -87,4 +88,5 @@ class NetHackEncoder(Encoder):
 
 
 def make_nethack_encoder(cfg: Config, obs_space: ObsSpace) -> Encoder:
+    die_with_parent_if_worker()  # the first ONI code in the learner and inference workers
     return NetHackEncoder(cfg, obs_space)
