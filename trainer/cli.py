@@ -20,7 +20,9 @@ def add_train_parser(commands: Any) -> None:
     parser = commands.add_parser("train", help="train one APPO agent with an ONI reward")
     parser.add_argument("--task", default="score", choices=sorted(TASKS))
     parser.add_argument("--method", default="none", choices=sorted(METHODS))
-    parser.add_argument("--beta", type=float, default=0.1, help="intrinsic reward coefficient")
+    parser.add_argument(
+        "--beta", type=float, default=None, help="intrinsic reward coefficient (paper's default)"
+    )
     parser.add_argument(
         "--ext-coeff", type=float, default=None, help="extrinsic coefficient (task default)"
     )
@@ -37,5 +39,23 @@ def add_train_parser(commands: Any) -> None:
     parser.add_argument("--max-episode-steps", type=int, default=None)
     parser.add_argument("--save-every-sec", type=int, default=120)
     parser.add_argument("--out", type=Path, required=True, help="run directory (resumes)")
+    methods = parser.add_argument_group("reward methods")
+    methods.add_argument("--eta", type=float, default=0.5, help="classification threshold")
+    methods.add_argument(
+        "--no-threshold", dest="threshold", action="store_false",
+        help="classification: reward P(y=1|c) itself instead of 1[P > eta]",
+    )  # fmt: skip
+    methods.add_argument(
+        "--nu-quantile", type=float, default=0.5,
+        help="ranking: reward z above this standard-normal quantile (0.5: nu = 0)",
+    )  # fmt: skip
+    methods.add_argument(
+        "--continuous-after", type=int, default=25_000,
+        help="labels after which the reward model trains in the learner thread (paper §3.1)",
+    )  # fmt: skip
+    methods.add_argument(
+        "--label-subsample", type=float, default=1.0,
+        help="fraction of LLM labels kept (the paper's 0.1 / 0.01 ablation)",
+    )  # fmt: skip
     add_cli_options(parser)
     parser.set_defaults(func=_train)

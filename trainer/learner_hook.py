@@ -5,6 +5,7 @@ process, then hands the worker to the learner process. Rebinding that name (``in
 runner is built is the one place where ONI substitutes its subclass; nothing else is patched.
 """
 
+import hashlib
 import time
 from typing import Any
 
@@ -30,7 +31,8 @@ class OniLearner(Learner):
             count_exponent=self.cfg.oni_count_exponent,
         )
         self.method = make_method(self.cfg)
-        self.label_source: LabelSource | None = make_label_source(self.cfg, self.method)
+        self.label_source: LabelSource | None = make_label_source(self.cfg)
+        self.subsampler = LabelSubsampler(self.cfg.oni_label_subsample)
         self.oni_stats: dict[str, float] = {}
         # The base init loads the checkpoint, which calls _load_state: the method must exist first.
         return super().init()
@@ -44,9 +46,12 @@ class OniLearner(Learner):
 
     def _add_intrinsic_reward(self, batch: TensorDict) -> None:
         if self.label_source is not None:
-            labels = self.label_source.poll()
+            labels = self.subsampler.keep(self.label_source.poll())
             if labels:
                 self.method.add_labels(labels)
+            pairs = self.label_source.poll_pairs()
+            if pairs:
+                self.method.add_pairs(pairs)
 
         # The reward of step t belongs to the caption its action produced: the next observation's.
         # After a terminal step the next observation starts a new episode, so that step gets none.
@@ -82,8 +87,10 @@ class OniLearner(Learner):
 
     def train(self, batch: TensorDict) -> dict | None:
         stats = super().train(batch)
+        self.method.after_training_step()
         if stats is not None and TRAIN_STATS in stats:
             stats[TRAIN_STATS].update(self.oni_stats)
+            stats[TRAIN_STATS].update(self.method.stats())
         return stats
 
     def _get_checkpoint_dict(self) -> dict[str, Any]:
@@ -95,6 +102,26 @@ class OniLearner(Learner):
         super()._load_state(checkpoint_dict, load_progress)
         if CHECKPOINT_KEY in checkpoint_dict:
             self.method.load_state_dict(checkpoint_dict[CHECKPOINT_KEY])
+
+
+class LabelSubsampler:
+    """Keeps a fixed fraction of the LLM's labels (the paper's 0.1 / 0.01 ablation, §5).
+
+    Which captions are kept depends only on the caption, so a discarded label stays discarded
+    (and the annotator, which has answered it, never asks again).
+    """
+
+    def __init__(self, rate: float) -> None:
+        self.threshold = int(rate * 2**32)
+
+    def keep(self, labels: dict[str, float]) -> dict[str, float]:
+        if self.threshold >= 2**32:
+            return labels
+        return {c: v for c, v in labels.items() if self._bucket(c) < self.threshold}
+
+    @staticmethod
+    def _bucket(caption: str) -> int:
+        return int.from_bytes(hashlib.blake2b(caption.encode(), digest_size=4).digest())
 
 
 def install() -> None:

@@ -1,38 +1,89 @@
-"""Reward methods and label sources by name: the one place a ``--method`` is turned into code."""
+"""Reward methods and label sources by name: the one place a ``--method`` is turned into code,
+with the paper's per-method defaults (§4, appendix A)."""
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
 from trainer.annotator.options import annotator_config, sink_path
-from trainer.labels import LabelSource, ScriptedLabelSource
+from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
 from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
 from trainer.rewards.retrieval import RetrievalReward
 
-METHODS: dict[str, Callable[[], IntrinsicReward]] = {
-    "none": NoIntrinsicReward,
-    "retrieval": RetrievalReward,
+
+def _classification(cfg: Any) -> IntrinsicReward:
+    from trainer.rewards.classification import ClassificationReward
+
+    return ClassificationReward(
+        eta=cfg.oni_eta, threshold=cfg.oni_threshold, continuous_after=cfg.oni_continuous_after
+    )
+
+
+def _ranking(cfg: Any) -> IntrinsicReward:
+    from trainer.rewards.ranking import RankingReward
+
+    return RankingReward(nu_quantile=cfg.oni_nu_quantile, continuous_after=cfg.oni_continuous_after)
+
+
+def _ellm_bow(cfg: Any) -> IntrinsicReward:
+    from trainer.rewards.ellm_bow import EllmBowReward
+
+    return EllmBowReward(goal=cfg.oni_llm_goal)
+
+
+# Reward-model methods import torch models and embedding tables only when chosen.
+METHODS: dict[str, Callable[[Any], IntrinsicReward]] = {
+    "none": lambda cfg: NoIntrinsicReward(),
+    "retrieval": lambda cfg: RetrievalReward(),
+    "classification": _classification,
+    "ranking": _ranking,
+    "ellm_bow": _ellm_bow,
+}
+# What each method needs from the LLM: single-caption labels, preference pairs, or nothing.
+FEEDBACK: dict[str, Feedback | None] = {
+    "none": None,
+    "retrieval": "labels",
+    "classification": "labels",
+    "ranking": "pairs",
+    "ellm_bow": None,
+}
+# beta for (Score, the sparse tasks), paper appendix A. ELLM-BoW's is not given; ours.
+PAPER_BETA = {
+    "none": (0.0, 0.0),
+    "retrieval": (0.1, 0.5),
+    "classification": (0.1, 0.4),
+    "ranking": (0.05, 0.05),
+    "ellm_bow": (0.1, 0.1),
 }
 
 
-def _llm_source(cfg: Any) -> LabelSource:
+def paper_beta(method: str, task: str) -> float:
+    score, sparse = PAPER_BETA[method]
+    return score if task == "score" else sparse
+
+
+def _llm_source(cfg: Any, feedback: Feedback) -> LabelSource:
     # Imported here: the annotator process machinery is only needed by runs that use it.
     from trainer.annotator.process import AnnotatorLabelSource
 
-    return AnnotatorLabelSource(annotator_config(cfg), sink_path(cfg))
+    annotate = "pairs" if feedback == "pairs" else "labels"
+    config = dataclasses.replace(annotator_config(cfg), annotate=annotate)
+    return AnnotatorLabelSource(config, sink_path(cfg))
 
 
-LABEL_SOURCES: dict[str, Callable[[Any], LabelSource]] = {
+LABEL_SOURCES: dict[str, Callable[[Any, Feedback], LabelSource]] = {
     "llm": _llm_source,
-    "scripted": lambda cfg: ScriptedLabelSource(),
+    "scripted": lambda cfg, feedback: ScriptedLabelSource(feedback),
 }
 
 
 def make_method(cfg: Any) -> IntrinsicReward:
-    return METHODS[cfg.oni_method]()
+    return METHODS[cfg.oni_method](cfg)
 
 
-def make_label_source(cfg: Any, method: IntrinsicReward) -> LabelSource | None:
-    if isinstance(method, NoIntrinsicReward) or cfg.oni_label_source == "none":
+def make_label_source(cfg: Any) -> LabelSource | None:
+    feedback = FEEDBACK[cfg.oni_method]
+    if feedback is None or cfg.oni_label_source == "none":
         return None
-    return LABEL_SOURCES[cfg.oni_label_source](cfg)
+    return LABEL_SOURCES[cfg.oni_label_source](cfg, feedback)

@@ -21,11 +21,12 @@ from sample_factory.algo.utils.misc import EPISODIC, TRAIN_STATS, ExperimentStat
 from sample_factory.cfg.arguments import parse_full_cfg, parse_sf_args
 from sample_factory.envs.env_utils import register_env
 from sample_factory.train import make_runner
+from sample_factory.utils.utils import str2bool
 
 from trainer import learner_hook
 from trainer.annotator.options import add_sf_options, sf_values
 from trainer.envs.tasks import TASKS
-from trainer.methods import LABEL_SOURCES, METHODS
+from trainer.methods import LABEL_SOURCES, METHODS, paper_beta
 from trainer.policy.cdgpt5 import make_nethack_encoder
 from trainer.policy.presets import PRESETS, RNN_SIZES
 from trainer.sf_env import make_sf_env
@@ -69,6 +70,11 @@ def add_oni_args(parser: argparse.ArgumentParser) -> None:
     oni.add_argument("--oni_count_exponent", type=float, default=3.0)
     oni.add_argument("--oni_label_source", default="llm", choices=["none", *LABEL_SOURCES])
     oni.add_argument("--oni_max_episode_steps", type=int, default=None)
+    oni.add_argument("--oni_eta", type=float, default=0.5)
+    oni.add_argument("--oni_threshold", type=str2bool, default=True)
+    oni.add_argument("--oni_nu_quantile", type=float, default=0.5)
+    oni.add_argument("--oni_continuous_after", type=int, default=25_000)
+    oni.add_argument("--oni_label_subsample", type=float, default=1.0)
     oni.add_argument("--policy_preset", default="small", choices=sorted(PRESETS))
     add_sf_options(oni)
 
@@ -93,9 +99,14 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "experiment_summaries_interval": 10,
         "oni_task": args.task,
         "oni_method": args.method,
-        "oni_beta": args.beta,
+        "oni_beta": paper_beta(args.method, args.task) if args.beta is None else args.beta,
         "oni_ext_coeff": task.ext_coeff if args.ext_coeff is None else args.ext_coeff,
         "oni_label_source": args.label_source,
+        "oni_eta": args.eta,
+        "oni_threshold": args.threshold,
+        "oni_nu_quantile": args.nu_quantile,
+        "oni_continuous_after": args.continuous_after,
+        "oni_label_subsample": args.label_subsample,
         "policy_preset": args.preset,
         **sf_values(args),
     }

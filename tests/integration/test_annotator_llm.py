@@ -24,6 +24,8 @@ def test_retrieval_training_with_the_embedded_server(llm_server, tmp_path: Path)
         "--method", "retrieval", "--beta", "0.5", "--preset", "small", "--workers", "1",
         "--max-episode-steps", "300", "--save-every-sec", "5", "--label-source", "llm",
         "--llm-url", llm_server.url, "--llm-model", llm_server.model, "--llm-mode", "score",
+        # The most frequent captions first: they come back in later batches and earn reward.
+        "--annotation-order", "frequency",
     ]  # fmt: skip
     result = subprocess.run(
         command,

@@ -28,6 +28,7 @@ class AnnotatorLabelSource:
         self.outbox: Any = ctx.Queue()
         self.offers_dropped = 0
         self.latest: dict[str, float] = {}
+        self.pairs: list[tuple[str, str, int]] = []
         self.process = ctx.Process(
             target=run_annotator_process,
             args=(config, str(sink_path), self.inbox, self.outbox, os.getpid()),
@@ -51,8 +52,15 @@ class AnnotatorLabelSource:
                 return labels
             if kind == "labels":
                 labels.update(payload)
+            elif kind == "pairs":
+                self.pairs.extend(payload)
             else:
                 self.latest = payload
+
+    def poll_pairs(self) -> list[tuple[str, str, int]]:
+        """The pairs collected by ``poll``, which reads the one pipe both arrive on."""
+        pairs, self.pairs = self.pairs, []
+        return pairs
 
     def stats(self) -> dict[str, float]:
         alive = float(self.process.is_alive())
@@ -76,7 +84,7 @@ def run_annotator_process(
 async def _serve(
     config: AnnotatorConfig, sink_path: Path, inbox: Any, outbox: Any, parent_pid: int
 ) -> None:
-    annotator = Annotator(config, JsonlLabelSink(sink_path), lambda r: outbox.put(_labels(r)))
+    annotator = Annotator(config, JsonlLabelSink(sink_path), lambda r: outbox.put(_message(r)))
     annotator.resume()
     task = asyncio.create_task(annotator.run())
     loop = asyncio.get_running_loop()
@@ -105,6 +113,8 @@ def _drain(inbox: Any, annotator: Annotator) -> bool:
         annotator.offer(payload)
 
 
-def _labels(records: list[Record]) -> tuple[str, dict[str, float]]:
-    # Pair records have no hash-table label; they are in the sink for the ranking reward model.
-    return "labels", {r.caption: r.value for r in records if r.kind == "label"}
+def _message(records: list[Record]) -> tuple[str, Any]:
+    # One annotator labels either single captions or pairs, never both (AnnotatorConfig.annotate).
+    if records[0].kind == "pair":
+        return "pairs", [(r.caption_a, r.caption_b, r.preference) for r in records]
+    return "labels", {r.caption: r.value for r in records}

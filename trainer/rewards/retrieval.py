@@ -7,28 +7,13 @@ No model is trained; the reward covers exactly the captions the annotator has la
 A later label for the same caption (a human correction) replaces the earlier one.
 """
 
-from typing import Any
-
 import numpy as np
 
+from trainer.rewards.table import LabelTable
 
-class RetrievalReward:
+
+class RetrievalReward(LabelTable):
     name = "retrieval"
-
-    def __init__(self) -> None:
-        self.table: dict[str, float] = {}
 
     def rewards(self, captions: list[str]) -> np.ndarray:
         return np.array([self.table.get(c, 0.0) for c in captions], dtype=np.float32)
-
-    def add_labels(self, labels: dict[str, float]) -> None:
-        self.table.update(labels)
-
-    def wants_annotation(self, caption: str) -> bool:
-        return caption not in self.table
-
-    def state_dict(self) -> dict[str, Any]:
-        return {"table": dict(self.table)}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.table = dict(state["table"])
