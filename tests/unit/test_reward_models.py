@@ -1,0 +1,318 @@
+"""ONI-classification and ONI-ranking: the char-CNN, the reward equations against hand values,
+Bradley-Terry fitting, generalisation to unseen captions, the 25k rule, the lock-free weight swap
+and checkpoint round trips."""
+
+import math
+import re
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from trainer.rewards.char_cnn import CharCNN, encode_captions
+from trainer.rewards.classification import ClassificationReward, classification_reward
+from trainer.rewards.ranking import RankingReward, RunningMeanStd, ranking_reward
+from trainer.rewards.retrieval import RetrievalReward
+from trainer.rewards.reward_model import is_held_out
+
+CAPTIONS_TSV = Path(__file__).resolve().parents[2] / "data" / "nethack_captions.tsv"
+
+
+def _wait_for(condition, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.01)
+
+
+# -- the encoder ----------------------------------------------------------------------------------
+
+
+def test_encode_captions_pads_truncates_and_uses_latin1() -> None:
+    x = encode_captions(["ab", "Élbereth", "x" * 300])
+    assert x.shape == (3, 256) and x.dtype == torch.uint8
+    assert x[0, :3].tolist() == [97, 98, 0] and int(x[0].sum()) == 97 + 98
+    assert x[1, 0].item() == 0xC9  # É is one latin-1 byte
+    assert x[2].tolist() == [ord("x")] * 256
+    assert encode_captions([]).shape == (0, 256)
+
+
+def test_char_cnn_shapes_follow_the_pooling_arithmetic() -> None:
+    model = CharCNN()
+    x = encode_captions(["You kill the newt!", "", "5 gold pieces.", "It's a wall."])
+    lengths = []
+    h = model.embedding(x.long()).transpose(1, 2)
+    for layer in model.conv:
+        h = layer(h)
+        if isinstance(layer, torch.nn.MaxPool1d):
+            lengths.append(h.shape[-1])
+    # 256 -k7-> 250 -pool-> 83 -k7-> 77 -pool-> 25 -k3-> 23 -k3-> 21 -k3-> 19 -pool-> 6
+    assert lengths == [83, 25, 6]
+    assert sum(isinstance(m, torch.nn.Conv1d) for m in model.conv) == 5
+    assert model.features(x).shape == (4, 64, 6)
+    assert [m.out_features for m in model.head if isinstance(m, torch.nn.Linear)] == [
+        128,
+        256,
+        512,
+        1,
+    ]
+    assert model(x).shape == (4,)
+
+
+# -- reward equations on hand values --------------------------------------------------------------
+
+
+def test_classification_reward_threshold_and_probability() -> None:
+    logits = torch.tensor([-2.0, 0.0, 0.1, 3.0])
+    # sigmoid: 0.1192, 0.5, 0.5250, 0.9526; 0.5 itself is not > eta
+    assert classification_reward(logits, eta=0.5, threshold=True).tolist() == [0, 0, 1, 1]
+    assert classification_reward(logits, eta=0.6, threshold=True).tolist() == [0, 0, 0, 1]
+    np.testing.assert_allclose(
+        classification_reward(logits, eta=0.5, threshold=False),
+        [0.119203, 0.5, 0.524979, 0.952574],
+        rtol=1e-5,
+    )
+
+
+def test_bradley_terry_loss_with_a_tie() -> None:
+    # Hand scores r(a) = 1, r(b) = 0 enter through a stub model: r(a) - r(b) = 1 for every pair.
+    def stub(x: torch.Tensor) -> torch.Tensor:
+        return (x[:, 0] == 1).float()
+
+    a = torch.tensor([[1], [1], [1]])
+    b = torch.tensor([[2], [2], [2]])
+    d = RankingReward()._logits(stub, (a, b))
+    targets = torch.tensor([1.0, 0.0, 0.5])  # a preferred, b preferred, tie
+    losses = torch.nn.functional.binary_cross_entropy_with_logits(d, targets, reduction="none")
+    log_p = math.log(1 / (1 + math.exp(-1)))  # log P(a > b) = log sigmoid(1)
+    log_q = math.log(1 / (1 + math.exp(1)))  # log P(b > a)
+    np.testing.assert_allclose(losses.tolist(), [-log_p, -log_q, -(log_p + log_q) / 2], rtol=1e-6)
+
+
+def test_running_mean_std_and_ranking_reward() -> None:
+    running = RunningMeanStd()
+    running.update(np.array([1.0, 2.0, 3.0]))
+    running.update(np.array([4.0, 5.0]))
+    assert running.count == 5 and running.mean == pytest.approx(3.0)
+    assert running.std == pytest.approx(math.sqrt(2.0))  # population std of 1..5
+    z = (np.array([1.0, 3.0, 4.0, 5.0]) - 3.0) / math.sqrt(2.0)
+    np.testing.assert_allclose(
+        ranking_reward(np.array([1.0, 3.0, 4.0, 5.0]), running, nu=0.0), [0, 0, z[2], z[3]]
+    )
+    np.testing.assert_allclose(
+        ranking_reward(np.array([1.0, 4.0, 5.0]), running, nu=1.0), [0, 0, z[3]]
+    )
+
+
+def test_ranking_nu_is_a_standard_normal_quantile() -> None:
+    assert RankingReward().nu == 0.0
+    assert RankingReward(nu_quantile=0.8413447).nu == pytest.approx(1.0, abs=1e-6)
+
+
+# -- fitting --------------------------------------------------------------------------------------
+
+
+def test_bradley_terry_recovers_a_hidden_order() -> None:
+    hidden = {
+        "You kill the newt!": 5,
+        "$ - 12 gold pieces.": 4,
+        "$ - 7 gold pieces.": 3,
+        "You hear some noises in the distance.": 2,
+        "It's a wall.": 1,
+        "You hear the footsteps of a guard on patrol.": 0,
+    }
+    captions = list(hidden)
+    pairs = [
+        (a, b, 1 if hidden[a] > hidden[b] else 2)
+        for i, a in enumerate(captions)
+        for b in captions[i + 1 :]
+    ]
+    assert not any(is_held_out(a, b) for a, b, _ in pairs)  # every comparison is trained on
+    model = RankingReward(lr=1e-3, continuous_after=0)
+    model.add_pairs(pairs)
+    model.update(100)
+    model.close()
+    with torch.inference_mode():
+        scores = model.inference_model(encode_captions(captions)).numpy()
+    assert list(np.argsort(-scores)) == list(range(6))  # Kendall tau = 1
+
+
+def _tsv_captions() -> list[str]:
+    lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:]
+    return [line.split("\t", 1)[1] for line in lines]
+
+
+def test_classifier_generalises_to_unseen_captions_where_retrieval_cannot() -> None:
+    rule = re.compile(r"gold|kill")
+    captions = _tsv_captions()
+    positives = [c for c in captions if rule.search(c)]
+    negatives = [c for c in captions if not rule.search(c)]
+    rng = np.random.default_rng(0)
+    subset = positives + list(rng.choice(negatives, 2 * len(positives), replace=False))
+    labels = {c: float(bool(rule.search(c))) for c in subset}
+
+    unseen_positive = [f"You kill the {name}!" for name in ("foobar", "blorp", "zork", "wumpus")]
+    unseen_positive += [f"You see here {n} gold pieces." for n in (4711, 987, 31337, 55)]
+    unseen_positive += ["$ - 4711 gold pieces.", "The foobar is killed!"]
+    unseen_negative = [
+        "You see here a foobar corpse.",
+        "The foobar bites!",
+        "You hit the blorp.",
+        "The wumpus misses!",
+        "You see here 4711 arrows.",
+        "You see here a zork wand.",
+        "You miss the foobar.",
+        "You see here 31337 rocks.",
+        "The blorp turns to flee.",
+        "You displace your foobar.",
+    ]
+    unseen = unseen_positive + unseen_negative
+    assert not set(unseen) & set(captions)
+    truth = np.array([1.0] * len(unseen_positive) + [0.0] * len(unseen_negative))
+
+    # A higher learning rate and batch 128 than the paper's, so that this fits in ~10 s of CPU.
+    classifier = ClassificationReward(lr=2e-3, batch_size=128, continuous_after=0)
+    classifier.add_labels(labels)
+    classifier.update(120)
+    classifier.close()
+    retrieval = RetrievalReward()
+    retrieval.add_labels(labels)
+
+    accuracy = float((classifier.rewards(unseen) == truth).mean())
+    assert accuracy >= 0.8
+    assert accuracy > float((retrieval.rewards(unseen) == truth).mean())  # 0.5: all zeros
+    assert classifier.stats()["oni_rm_val_accuracy"] >= 0.8
+
+
+# -- gating and the 25k rule ----------------------------------------------------------------------
+
+
+def test_no_reward_before_the_first_update() -> None:
+    ranking = RankingReward()
+    for method in (ClassificationReward(threshold=False), ranking):
+        assert method.rewards(["You kill the newt!", ""]).tolist() == [0.0, 0.0]
+        assert method.stats()["oni_rm_updates"] == 0
+    assert ranking.running.count == 0  # scores of an untrained model never count
+
+
+def test_a_later_label_replaces_the_earlier_one() -> None:
+    method = ClassificationReward()
+    method.add_labels({"You kill the newt!": 1.0})
+    method.add_labels({"You kill the newt!": 0.0})
+    method.close()
+    assert method.dataset_size() == 1 and method.table == {"You kill the newt!": 0.0}
+    _, targets = method._sample(held_out=is_held_out("You kill the newt!"), n=4)
+    assert targets.tolist() == [0.0]
+
+
+def test_feedback_thread_trains_on_arrival_then_the_learner_takes_over() -> None:
+    method = ClassificationReward(continuous_after=20, updates_per_arrival=3)
+    try:
+        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
+        _wait_for(lambda: method.inference_model is not None)  # published after the 3 steps
+        assert method.updates == 3
+        method.after_training_step()  # below continuous_after: the learner does not train
+        assert method.updates == 3
+        method.add_labels({f"It's a wall {i}.": 0.0 for i in range(10)})  # 20 labels now
+        method.after_training_step()
+        method.after_training_step()
+        time.sleep(0.2)  # the feedback thread, woken by the arrival, must not train any more
+        assert method.updates == 5
+    finally:
+        method.close()
+    assert method._thread is None
+    assert method.wants_annotation("new caption") and not method.wants_annotation("It's a wall 3.")
+
+
+def test_ranking_counts_pairs_and_offers_every_caption() -> None:
+    method = RankingReward(continuous_after=2)
+    method.add_pairs([("a", "b", 1), ("b", "c", 0), ("a", "c", 2)])
+    method.after_training_step()
+    method.close()
+    assert method.dataset_size() == 3 and method.updates == 1
+    assert method.wants_annotation("a")
+    assert method.rewards(["a", "b", "c"]).shape == (3,) and method.running.count == 3
+
+
+# -- the weight swap under concurrency ------------------------------------------------------------
+
+
+def test_rewards_never_see_a_mix_of_weights() -> None:
+    method = ClassificationReward(threshold=False, lr=1e-3, continuous_after=0)
+    method.add_labels({f"You kill the newt {i}!": float(i % 2) for i in range(16)})
+    method.update(1)
+    probes = ["You kill the newt 3!", "It's a wall.", "$ - 7 gold pieces.", ""]
+    published = [method.inference_model]
+    outputs: list[np.ndarray] = []
+    errors: list[BaseException] = []
+    stop = threading.Event()
+
+    def train() -> None:
+        try:
+            while not stop.is_set():
+                method.update(1)
+                published.append(method.inference_model)  # only this thread publishes
+        except BaseException as error:
+            errors.append(error)
+
+    trainer = threading.Thread(target=train)
+    trainer.start()
+    try:
+        for _ in range(2000):
+            outputs.append(method.rewards(probes))
+    finally:
+        stop.set()
+        trainer.join()
+    method.close()
+    assert not errors
+
+    x = encode_captions(probes)
+    with torch.inference_mode():
+        candidates = np.stack([torch.sigmoid(model(x)).numpy() for model in published])
+    assert len(np.unique(candidates.round(6), axis=0)) > 10  # the weights did change under it
+    distance = np.abs(np.stack(outputs)[:, None, :] - candidates[None]).max(axis=2).min(axis=1)
+    assert distance.max() < 1e-6
+
+
+# -- checkpoints ----------------------------------------------------------------------------------
+
+
+def _assert_same_models(a: torch.nn.Module, b: torch.nn.Module) -> None:
+    for pa, pb in zip(a.state_dict().values(), b.state_dict().values(), strict=True):
+        assert torch.equal(pa, pb)
+
+
+def test_classification_state_dict_round_trip() -> None:
+    method = ClassificationReward(continuous_after=0, batch_size=32)
+    method.add_labels({f"You kill the newt {i}!": float(i % 3 == 0) for i in range(40)})
+    method.update(3)
+    resumed = ClassificationReward(continuous_after=0, batch_size=32, seed=1)
+    resumed.load_state_dict(method.state_dict())
+    captions = ["You kill the newt 5!", "unseen"]
+    assert resumed.updates == 3 and resumed.table == method.table
+    np.testing.assert_array_equal(resumed.rewards(captions), method.rewards(captions))
+    # Weights, Adam moments and the batch sampler all resume: the next step is the same.
+    method.update(1)
+    resumed.update(1)
+    _assert_same_models(method.train_model, resumed.train_model)
+    method.close()
+    resumed.close()
+
+
+def test_ranking_state_dict_round_trip() -> None:
+    method = RankingReward(continuous_after=0, batch_size=8)
+    method.add_pairs([(f"c{i}", f"c{i + 1}", i % 3) for i in range(30)])
+    method.update(2)
+    method.rewards(["c1", "c2", "c3"])
+    resumed = RankingReward(continuous_after=0, batch_size=8, seed=1)
+    resumed.load_state_dict(method.state_dict())
+    assert resumed.dataset_size() == 30 and resumed.running == method.running
+    np.testing.assert_array_equal(resumed.rewards(["c4", "c9"]), method.rewards(["c4", "c9"]))
+    method.update(1)
+    resumed.update(1)
+    _assert_same_models(method.train_model, resumed.train_model)
+    method.close()
+    resumed.close()

@@ -1,0 +1,72 @@
+"""The reward model of ONI-classification and ONI-ranking (paper, appendix "Our reward model").
+
+    x = latin-1 bytes of the caption, zero-padded / truncated to 256
+    h = Embedding(256, 32)(x)                                    length 256
+    h = MaxPool(3, 3)(ReLU(Conv1d(64, k=7)(h)))                  250 -> 83
+    h = MaxPool(3, 3)(ReLU(Conv1d(64, k=7)(h)))                  77  -> 25
+    h = ReLU(Conv1d(64, k=3)(h)), twice                          23, 21
+    h = MaxPool(3, 3)(ReLU(Conv1d(64, k=3)(h)))                  19  -> 6
+    f(c) = Linear(1)(MLP 384 -> 128 -> 256 -> 512, ReLU)(flatten(h))
+
+The paper fixes five conv layers of 64 maps with pooling after layers 1, 2 and 5, and the MLP; the
+kernel sizes and the 32-d byte embedding are those of NLE's message encoder (the reference code's
+``lt_cnn``), which the paper cites. The scalar f(c) is a logit for classification and a
+Bradley-Terry score for ranking.
+"""
+
+import torch
+from torch import nn
+
+from trainer.rewards.composite import MESSAGE_BYTES
+
+EMBEDDING_DIM = 32
+FEATURE_MAPS = 64
+
+
+def encode_captions(captions: list[str]) -> torch.Tensor:
+    """(N, 256) uint8 bytes of the captions: latin-1, zero-padded, truncated to 256."""
+    if not captions:
+        return torch.zeros((0, MESSAGE_BYTES), dtype=torch.uint8)
+    # Captions are latin-1 decodes of NLE bytes, so "replace" only matters for hand-typed text.
+    raw = bytearray().join(
+        c.encode("latin-1", errors="replace")[:MESSAGE_BYTES].ljust(MESSAGE_BYTES, b"\0")
+        for c in captions
+    )
+    return torch.frombuffer(raw, dtype=torch.uint8).reshape(len(captions), MESSAGE_BYTES)
+
+
+def _conv(in_maps: int, kernel: int, pool: bool) -> list[nn.Module]:
+    layers: list[nn.Module] = [nn.Conv1d(in_maps, FEATURE_MAPS, kernel), nn.ReLU()]
+    return [*layers, nn.MaxPool1d(3, 3)] if pool else layers
+
+
+class CharCNN(nn.Module):
+    def __init__(self) -> None:
+        super().__init__()
+        # Byte 0 is the padding, so it embeds to zeros.
+        self.embedding = nn.Embedding(256, EMBEDDING_DIM, padding_idx=0)
+        self.conv = nn.Sequential(
+            *_conv(EMBEDDING_DIM, 7, pool=True),
+            *_conv(FEATURE_MAPS, 7, pool=True),
+            *_conv(FEATURE_MAPS, 3, pool=False),
+            *_conv(FEATURE_MAPS, 3, pool=False),
+            *_conv(FEATURE_MAPS, 3, pool=True),
+        )
+        self.head = nn.Sequential(
+            nn.Flatten(),
+            nn.Linear(FEATURE_MAPS * 6, 128),
+            nn.ReLU(),
+            nn.Linear(128, 256),
+            nn.ReLU(),
+            nn.Linear(256, 512),
+            nn.ReLU(),
+            nn.Linear(512, 1),
+        )
+
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, 256) bytes -> (N, 64, 6) conv features."""
+        return self.conv(self.embedding(x.long()).transpose(1, 2))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, 256) bytes -> (N,) scores f(c)."""
+        return self.head(self.features(x)).squeeze(1)

@@ -1,0 +1,155 @@
+"""ONI-ranking (paper §3.2): a Bradley-Terry reward model fitted to the LLM's pair preferences.
+
+    P(a > b) = sigmoid(r(a) - r(b))            r: the char-CNN of char_cnn.py
+    L = BCE(r(a) - r(b), t)                    t = 1 (a preferred), 0 (b preferred), 1/2 (tie)
+    z(c) = (r(c) - mu) / sigma                 mu, sigma: running mean and std of r over experience
+    r_int(c) = 1[z(c) > nu] * z(c)             nu = Phi^-1(quantile); quantile 0.5 gives nu = 0
+
+Adam, lr 1e-5, batch 256 pairs. With a tie the loss is the average of both log-likelihoods, the
+paper's uniform target. mu and sigma are updated by every rewards() call with the scores it
+computed, each caption counting once. They are the paper's replacement for Motif's statistics of
+a fixed dataset; the reference code computes them but then rewards the raw r(c) (the paper, and
+this module, apply them). r_int = 0 until the first update has finished (reward_model.py says why).
+
+wants_annotation is True for every caption: the learner then offers every caption with its
+occurrence count, so the annotator's pair sampler keeps the captions' natural frequency, which the
+paper's ablation shows ranking needs (the deduplicated caption list fails to learn).
+"""
+
+from dataclasses import asdict, dataclass
+from statistics import NormalDist
+from typing import Any
+
+import numpy as np
+import torch
+
+from trainer.rewards.char_cnn import CharCNN, encode_captions
+from trainer.rewards.composite import MESSAGE_BYTES
+from trainer.rewards.reward_model import GrowingTensor, OnlineRewardModel, is_held_out
+
+# P(a > b) for the add_pairs preference codes: 0 tie, 1 a preferred, 2 b preferred.
+PREFERENCE_TARGET = {0: 0.5, 1: 1.0, 2: 0.0}
+
+
+@dataclass
+class RunningMeanStd:
+    """Mean and (population) std of all values seen, by the parallel form of Welford's update."""
+
+    count: float = 0.0
+    mean: float = 0.0
+    m2: float = 0.0
+
+    def update(self, values: np.ndarray) -> None:
+        n = values.size
+        if n == 0:
+            return
+        batch_mean = float(values.mean())
+        total = self.count + n
+        delta = batch_mean - self.mean
+        self.m2 += float(((values - batch_mean) ** 2).sum()) + delta**2 * self.count * n / total
+        self.mean += delta * n / total
+        self.count = total
+
+    @property
+    def std(self) -> float:
+        # The epsilon keeps z finite while every score seen is the same.
+        return float(np.sqrt(self.m2 / max(self.count, 1.0) + 1e-8))
+
+
+def ranking_reward(scores: np.ndarray, running: RunningMeanStd, nu: float) -> np.ndarray:
+    z = (scores - running.mean) / running.std
+    return np.where(z > nu, z, 0.0).astype(np.float32)
+
+
+class _Pairs:
+    """One split of the pairs: row indices of (a, b) into the caption store, and t = P(a > b)."""
+
+    def __init__(self) -> None:
+        self.pairs = GrowingTensor((2,), torch.int64)
+        self.targets = GrowingTensor((), torch.float32)
+
+    def append(self, pairs: torch.Tensor, targets: torch.Tensor) -> None:
+        self.pairs.append(pairs)
+        self.targets.append(targets)
+
+
+class RankingReward(OnlineRewardModel):
+    name = "ranking"
+
+    def __init__(self, nu_quantile: float = 0.5, lr: float = 1e-5, **kwargs: Any) -> None:
+        """kwargs go to OnlineRewardModel; its continuous_after counts pairs here."""
+        super().__init__(lr=lr, **kwargs)
+        self.nu = NormalDist().inv_cdf(nu_quantile)
+        self.running = RunningMeanStd()
+        self._rows: dict[str, int] = {}  # caption -> row of _x; insertion order is row order
+        self._x = GrowingTensor((MESSAGE_BYTES,), torch.uint8)
+        self._splits = (_Pairs(), _Pairs())  # (train, held out)
+
+    def wants_annotation(self, caption: str) -> bool:
+        return True
+
+    def add_pairs(self, pairs: list[tuple[str, str, int]]) -> None:
+        with self._data_lock:
+            self._add_captions([c for a, b, _ in pairs for c in (a, b)])
+            for held_out, split in enumerate(self._splits):
+                chosen = [(a, b, p) for a, b, p in pairs if is_held_out(a, b) == held_out]
+                rows = [(self._rows[a], self._rows[b]) for a, b, _ in chosen]
+                split.append(
+                    torch.tensor(rows, dtype=torch.int64).reshape(-1, 2),
+                    torch.tensor([PREFERENCE_TARGET[p] for *_, p in chosen], dtype=torch.float32),
+                )
+        self._examples_arrived()
+
+    def _add_captions(self, captions: list[str]) -> None:
+        new = list(dict.fromkeys(c for c in captions if c not in self._rows))
+        self._rows.update((c, self._x.size + i) for i, c in enumerate(new))
+        self._x.append(encode_captions(new))
+
+    def dataset_size(self) -> int:
+        return sum(split.pairs.size for split in self._splits)
+
+    def stats(self) -> dict[str, float]:
+        return {
+            **super().stats(),
+            "oni_pairs": float(self.dataset_size()),
+            "oni_rm_running_mean": self.running.mean,
+            "oni_rm_running_std": self.running.std,
+        }
+
+    def state_dict(self) -> dict[str, Any]:
+        state = super().state_dict()
+        with self._data_lock:
+            state["captions"] = list(self._rows)
+            state["pairs"] = [split.pairs.data.clone() for split in self._splits]
+            state["targets"] = [split.targets.data.clone() for split in self._splits]
+        return {**state, "running": asdict(self.running)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        with self._data_lock:
+            self._rows, self._x = {}, GrowingTensor((MESSAGE_BYTES,), torch.uint8)
+            self._add_captions(state["captions"])
+            self._splits = (_Pairs(), _Pairs())
+            for split, pairs, targets in zip(
+                self._splits, state["pairs"], state["targets"], strict=True
+            ):
+                split.append(pairs, targets)
+        self.running = RunningMeanStd(**state["running"])
+
+    def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
+        split = self._splits[held_out]
+        if split.pairs.size == 0:
+            return None
+        drawn = self._draw(split.pairs.size, n)
+        pairs = split.pairs.data[drawn]
+        return self._x.data[pairs[:, 0]], self._x.data[pairs[:, 1]], split.targets.data[drawn]
+
+    def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        a, b = inputs
+        r = model(torch.cat([a, b]))  # one forward pass for both sides
+        return r[: len(a)] - r[len(a) :]
+
+    def _reward(self, scores: torch.Tensor) -> np.ndarray:
+        values = scores.double().numpy()
+        self.running.update(values)
+        return ranking_reward(values, self.running, self.nu)

@@ -1,0 +1,272 @@
+"""What ONI-classification and ONI-ranking share: a char-CNN reward model trained online.
+
+Both methods fit a logit s to a soft binary target t with binary cross-entropy,
+
+    L = -E[ t log sigmoid(s) + (1 - t) log(1 - sigmoid(s)) ],
+
+with s = f(c), t = y(c) for classification and s = r(a) - r(b), t = P(a > b) for ranking.
+Adam, batch 256 (paper, appendix A.2); a batch is drawn uniformly with replacement.
+
+The 25k rule (paper §3.1): while the dataset holds fewer than ``continuous_after`` examples, the
+method's feedback thread runs ``updates_per_arrival`` gradient steps each time new examples arrive
+(arrivals during a session are coalesced into the next one); from then on the learner's training
+thread runs one step per APPO update (``after_training_step``) and the feedback thread idles.
+add_labels / add_pairs append to the dataset themselves (a few array writes), so a checkpoint
+taken right after them already holds every example received.
+
+Weights reach ``rewards()`` by reference swap: after training, a copy of the training model is made
+under the model lock and bound to ``inference_model`` in one assignment. A published model is never
+written to again, so ``rewards()`` reads the reference once, takes no lock, and every reward batch
+is computed by one set of weights. Until the first update has finished nothing is published and
+``rewards()`` returns zeros: a randomly initialised model would otherwise hand out arbitrary
+intrinsic rewards from step 0 (the reference code's defect #8).
+
+Every 10th example, by a stable hash of its caption(s), is held out for validation, so an
+example stays in the same split across restarts. Validation runs every ``val_every`` updates on at
+most ``val_size`` held-out examples, so ``stats()`` itself costs nothing.
+"""
+
+import copy
+import threading
+import zlib
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from trainer.rewards.char_cnn import CharCNN, encode_captions
+from trainer.rewards.table import LabelTable
+
+HELD_OUT_EVERY = 10
+# Bounds the activation memory of one rewards() forward pass (about 64 MB per chunk).
+INFERENCE_CHUNK = 1024
+
+
+def is_held_out(*captions: str) -> bool:
+    """Whether the example made of these captions (order ignored) is in the validation split."""
+    return zlib.crc32("\n".join(sorted(captions)).encode()) % HELD_OUT_EVERY == 0
+
+
+class GrowingTensor:
+    """Rows appended in amortised O(1) (the capacity doubles); ``data`` views the filled rows."""
+
+    def __init__(self, row_shape: tuple[int, ...], dtype: torch.dtype) -> None:
+        self._buffer = torch.zeros((16, *row_shape), dtype=dtype)
+        self.size = 0
+
+    def append(self, rows: torch.Tensor) -> None:
+        needed = self.size + len(rows)
+        if needed > len(self._buffer):
+            capacity = max(needed, 2 * len(self._buffer))
+            grown = torch.zeros((capacity, *self._buffer.shape[1:]), dtype=self._buffer.dtype)
+            grown[: self.size] = self._buffer[: self.size]
+            self._buffer = grown
+        self._buffer[self.size : needed] = rows
+        self.size = needed
+
+    @property
+    def data(self) -> torch.Tensor:
+        return self._buffer[: self.size]
+
+
+class OnlineRewardModel(LabelTable):
+    """Subclasses store their examples and define ``_sample``, ``_logits``, ``_reward``."""
+
+    # Accuracy counts sigmoid(s) > decision_prob as predicting t > 1/2 (ties t = 1/2 are skipped).
+    decision_prob = 0.5
+
+    def __init__(
+        self,
+        lr: float,
+        continuous_after: int = 25_000,
+        updates_per_arrival: int = 32,
+        batch_size: int = 256,
+        val_every: int = 32,
+        val_size: int = 512,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        self.continuous_after = continuous_after
+        self.updates_per_arrival = updates_per_arrival
+        self.batch_size = batch_size
+        self.val_every = val_every
+        self.val_size = val_size
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            self.train_model = CharCNN()
+        self.optimizer = torch.optim.Adam(self.train_model.parameters(), lr=lr)
+        self.inference_model: CharCNN | None = None
+        self.updates = 0
+        self._rng = torch.Generator().manual_seed(seed)
+        # _data_lock: the dataset and _rng (held for appends and batch copies only);
+        # _model_lock: train_model, optimizer and the update counter (held for one step).
+        self._data_lock = threading.Lock()
+        self._model_lock = threading.Lock()
+        self._arrived = threading.Event()
+        self._stopping = False
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
+        self._train_losses: list[float] = []
+        self._metrics: dict[str, float] = {}
+        self._last_sparsity = 0.0
+
+    # -- subclass interface ---------------------------------------------------------------------
+
+    def dataset_size(self) -> int:
+        """Examples received so far (train + held out): what the 25k rule counts."""
+        raise NotImplementedError
+
+    def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
+        """Up to n examples of a split as (inputs..., targets); None while the split is empty.
+        Called with _data_lock held."""
+        raise NotImplementedError
+
+    def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _reward(self, scores: torch.Tensor) -> np.ndarray:
+        """r_int from the model's scores f(c) of the captions of one rewards() call."""
+        raise NotImplementedError
+
+    # -- the IntrinsicReward protocol -----------------------------------------------------------
+
+    def rewards(self, captions: list[str]) -> np.ndarray:
+        model = self.inference_model  # read once: a concurrent publish cannot mix weights
+        if model is None or not captions:
+            r = np.zeros(len(captions), dtype=np.float32)
+        else:
+            x = encode_captions(captions)
+            with torch.inference_mode():
+                scores = torch.cat([model(chunk) for chunk in x.split(INFERENCE_CHUNK)])
+            r = self._reward(scores)
+        self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
+        return r
+
+    def after_training_step(self) -> None:
+        self._raise_feedback_error()
+        if self.dataset_size() >= self.continuous_after:
+            self.update(1)
+
+    def stats(self) -> dict[str, float]:
+        self._raise_feedback_error()
+        return {
+            **super().stats(),
+            **self._metrics,
+            "oni_rm_updates": float(self.updates),
+            "oni_reward_sparsity": self._last_sparsity,
+        }
+
+    def close(self) -> None:
+        self._stopping = True
+        self._arrived.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+
+    def state_dict(self) -> dict[str, Any]:
+        # Copied under the locks: Adam updates its moments in place from the feedback thread.
+        with self._model_lock:
+            model = copy.deepcopy(self.train_model.state_dict())
+            optimizer = copy.deepcopy(self.optimizer.state_dict())
+            updates = self.updates
+        with self._data_lock:
+            rng = self._rng.get_state()
+            table = super().state_dict()
+        return {**table, "model": model, "optimizer": optimizer, "updates": updates, "rng": rng}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        with self._model_lock, self._data_lock:
+            super().load_state_dict(state)
+            self.train_model.load_state_dict(state["model"])
+            self.optimizer.load_state_dict(state["optimizer"])
+            self.updates = state["updates"]
+            self._rng.set_state(state["rng"])
+            if self.updates > 0:
+                self._publish()
+
+    # -- training -------------------------------------------------------------------------------
+
+    def update(self, steps: int) -> None:
+        """Run up to ``steps`` gradient steps (fewer while there is no training data), then publish
+        the weights. Called by the feedback thread, after_training_step, and tests."""
+        trained = False
+        for _ in range(steps):
+            if self._stopping:
+                break
+            with self._data_lock:
+                batch = self._sample(held_out=False, n=self.batch_size)
+            if batch is None:
+                break
+            with self._model_lock:
+                *inputs, targets = batch
+                loss = F.binary_cross_entropy_with_logits(
+                    self._logits(self.train_model, tuple(inputs)), targets
+                )
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                self.optimizer.step()
+                self.updates += 1
+                self._train_losses.append(loss.item())
+                if self.updates % self.val_every == 0:
+                    self._validate()
+            trained = True
+        if trained:
+            with self._model_lock:
+                self._publish()
+
+    def _publish(self) -> None:
+        """Make the current training weights the ones rewards() uses (model lock held)."""
+        model = copy.deepcopy(self.train_model).eval()
+        self.inference_model = model
+
+    def _validate(self) -> None:
+        """Training loss since the last validation, and the held-out loss and accuracy."""
+        metrics = {**self._metrics, "oni_rm_loss": float(np.mean(self._train_losses))}
+        self._train_losses.clear()
+        with self._data_lock:
+            batch = self._sample(held_out=True, n=self.val_size)
+        if batch is not None:
+            *inputs, targets = batch
+            with torch.inference_mode():
+                logits = self._logits(self.train_model, tuple(inputs))
+            metrics["oni_rm_val_loss"] = F.binary_cross_entropy_with_logits(logits, targets).item()
+            decided = targets != 0.5
+            if decided.any():
+                predicted = torch.sigmoid(logits[decided]) > self.decision_prob
+                correct = predicted == (targets[decided] > 0.5)
+                metrics["oni_rm_val_accuracy"] = correct.float().mean().item()
+        self._metrics = metrics  # one assignment: stats() never sees a half-written dict
+
+    def _draw(self, size: int, n: int) -> torch.Tensor:
+        """min(n, size) row indices drawn uniformly with replacement (data lock held)."""
+        return torch.randint(size, (min(n, size),), generator=self._rng)
+
+    # -- the feedback thread --------------------------------------------------------------------
+
+    def _examples_arrived(self) -> None:
+        """Called by add_labels / add_pairs after appending: wake the feedback thread."""
+        self._raise_feedback_error()
+        if self._thread is None:
+            # Started lazily so that nothing runs before the learner process owns the method.
+            self._thread = threading.Thread(
+                target=self._feedback_loop, name=f"oni-{self.name}-feedback", daemon=True
+            )
+            self._thread.start()
+        self._arrived.set()
+
+    def _feedback_loop(self) -> None:
+        try:
+            while True:
+                self._arrived.wait()
+                self._arrived.clear()
+                if self._stopping:
+                    return
+                if self.dataset_size() < self.continuous_after:
+                    self.update(self.updates_per_arrival)
+        except BaseException as error:  # surfaced in the learner thread by the next call
+            self._error = error
+
+    def _raise_feedback_error(self) -> None:
+        if self._error is not None:
+            raise RuntimeError(f"{self.name} reward-model feedback thread failed") from self._error
