@@ -147,6 +147,7 @@ class MetricsRecorder(AlgoObserver):
         self.every_s = every_s
         self.train_every_s = train_every_s
         self.last_train_record = -float("inf")
+        self.pending_train: dict[str, Any] | None = None  # the newest, until written
         self.started = time.monotonic()
         self.last_print = 0.0
         self.start_steps: int | None = None
@@ -162,18 +163,22 @@ class MetricsRecorder(AlgoObserver):
         self._append(record)
 
     def on_train_stats(self, runner: Runner, msg: dict, policy_id: int) -> None:
-        now = time.monotonic()
-        if now - self.last_train_record < self.train_every_s:
-            return
-        self.last_train_record = now
         stats = {k: _scalar(v) for k, v in msg[TRAIN_STATS].items()}
-        record = {
+        self.pending_train = {
             "kind": "train",
             "env_step": runner.env_steps.get(policy_id, 0),
             "wall_time": time.time(),
             **{k: v for k, v in stats.items() if isinstance(v, int | float)},
         }
-        self._append(record)
+        now = time.monotonic()
+        if now - self.last_train_record >= self.train_every_s:
+            self.last_train_record = now
+            self._flush_train()
+
+    def _flush_train(self) -> None:
+        if self.pending_train is not None:
+            self._append(self.pending_train)
+            self.pending_train = None
 
     def _append(self, record: dict[str, Any]) -> None:
         with self.path.open("a") as f:
@@ -196,6 +201,7 @@ class MetricsRecorder(AlgoObserver):
         )
 
     def on_stop(self, runner: Runner) -> None:
+        self._flush_train()
         steps = sum(runner.env_steps.values())
         elapsed = time.monotonic() - self.started
         record = {

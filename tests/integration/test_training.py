@@ -68,6 +68,19 @@ def test_short_run_of_every_task(tmp_path: Path, task: str) -> None:
     assert {"oni_intrinsic_reward_mean", "oni_reward_time_s", "policy_loss"} <= set(train_stats[-1])
 
 
+@pytest.mark.parametrize("method", ["classification", "ranking", "ellm_bow"])
+def test_short_run_of_every_reward_model_method(tmp_path: Path, method: str) -> None:
+    result = train(tmp_path, "--method", method, steps=2000)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    state = latest_checkpoint(tmp_path)["oni_reward"]
+    train_stats = records(tmp_path, "train")
+    if method == "ellm_bow":  # no labels, no model: the reward is there from the first batch
+        assert max(abs(r["oni_intrinsic_reward_mean"]) for r in train_stats) > 0
+    else:  # scripted labels reached the reward model, which trained and was checkpointed
+        assert state["updates"] > 0 and state["model"]
+        assert "oni_reward_sparsity" in train_stats[-1]
+
+
 def test_resume_continues_steps_and_hash_table(tmp_path: Path) -> None:
     first = train(tmp_path, "--method", "retrieval")
     assert first.returncode == 0, first.stderr[-3000:]
