@@ -1,4 +1,4 @@
-"""Training throughput: method `none` vs `retrieval` (scripted labels), measured in one run.
+"""Training throughput of every reward method against `none` (scripted labels), in one run.
 
     OMP_NUM_THREADS=1 .venv/bin/python bench/throughput.py --steps 20000 --preset small
 
@@ -14,6 +14,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from trainer.methods import METHODS
 
 
 def run(out: Path, steps: int, preset: str, method: str, workers: int, timeout: float) -> float:
@@ -35,6 +37,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--preset", default="small")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
     args = parser.parse_args()
@@ -42,7 +45,7 @@ def main() -> None:
     configs = (
         [("small", "none"), ("cdgpt5", "none")]
         if args.compare_presets
-        else [(args.preset, "none"), (args.preset, "retrieval")]
+        else [(args.preset, m) for m in ["none", *(m for m in args.methods if m != "none")]]
     )
     results = []
     with tempfile.TemporaryDirectory() as tmp:
