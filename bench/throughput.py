@@ -37,7 +37,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--preset", default="small")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    # Offline Motif needs a reward model trained beforehand (`oni motif train`): not benched here.
+    online = [m for m in METHODS if m != "motif"]
+    parser.add_argument("--methods", nargs="+", default=online, choices=online)
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
     args = parser.parse_args()

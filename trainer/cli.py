@@ -47,7 +47,11 @@ def add_train_parser(commands: Any) -> None:
     )  # fmt: skip
     methods.add_argument(
         "--nu-quantile", type=float, default=0.5,
-        help="ranking: reward z above this standard-normal quantile (0.5: nu = 0)",
+        help="ranking, motif: reward z above this standard-normal quantile (0.5: nu = 0)",
+    )  # fmt: skip
+    methods.add_argument(
+        "--motif-model", type=Path, default=None, metavar="MODEL.pt",
+        help="motif: the reward model written by `oni motif train` (required for --method motif)",
     )  # fmt: skip
     methods.add_argument(
         "--continuous-after", type=int, default=25_000,

@@ -26,6 +26,12 @@ def _ranking(cfg: Any) -> IntrinsicReward:
     return RankingReward(nu_quantile=cfg.oni_nu_quantile, continuous_after=cfg.oni_continuous_after)
 
 
+def _motif(cfg: Any) -> IntrinsicReward:
+    from trainer.rewards.motif import MotifReward
+
+    return MotifReward(cfg.oni_motif_model, nu_quantile=cfg.oni_nu_quantile)
+
+
 def _ellm_bow(cfg: Any) -> IntrinsicReward:
     from trainer.rewards.ellm_bow import EllmBowReward
 
@@ -38,6 +44,7 @@ METHODS: dict[str, Callable[[Any], IntrinsicReward]] = {
     "retrieval": lambda cfg: RetrievalReward(),
     "classification": _classification,
     "ranking": _ranking,
+    "motif": _motif,
     "ellm_bow": _ellm_bow,
 }
 # What each method needs from the LLM: single-caption labels, preference pairs, or nothing.
@@ -46,14 +53,17 @@ FEEDBACK: dict[str, Feedback | None] = {
     "retrieval": "labels",
     "classification": "labels",
     "ranking": "pairs",
+    "motif": None,  # its pairs were labelled before RL (`oni motif train`)
     "ellm_bow": None,
 }
-# beta for (Score, the sparse tasks), paper appendix A. ELLM-BoW's is not given; ours.
+# beta for (Score, the sparse tasks), paper appendix A. ELLM-BoW's and Motif's are not given:
+# ELLM-BoW's is ours; Motif's is ranking's, whose reward equation and scale it shares.
 PAPER_BETA = {
     "none": (0.0, 0.0),
     "retrieval": (0.1, 0.5),
     "classification": (0.1, 0.4),
     "ranking": (0.05, 0.05),
+    "motif": (0.05, 0.05),
     "ellm_bow": (0.1, 0.1),
 }
 

@@ -73,6 +73,7 @@ def add_oni_args(parser: argparse.ArgumentParser) -> None:
     oni.add_argument("--oni_eta", type=float, default=0.5)
     oni.add_argument("--oni_threshold", type=str2bool, default=True)
     oni.add_argument("--oni_nu_quantile", type=float, default=0.5)
+    oni.add_argument("--oni_motif_model", type=str, default="")
     oni.add_argument("--oni_continuous_after", type=int, default=25_000)
     oni.add_argument("--oni_label_subsample", type=float, default=1.0)
     oni.add_argument("--policy_preset", default="small", choices=sorted(PRESETS))
@@ -105,6 +106,8 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "oni_eta": args.eta,
         "oni_threshold": args.threshold,
         "oni_nu_quantile": args.nu_quantile,
+        # Absolute, so that config.json records which file the run was rewarded by.
+        "oni_motif_model": str(args.motif_model.resolve()) if args.motif_model else "",
         "oni_continuous_after": args.continuous_after,
         "oni_label_subsample": args.label_subsample,
         "policy_preset": args.preset,
@@ -270,7 +273,21 @@ class WorkerWatchdog(threading.Thread, AlgoObserver):
                     os._exit(1)
 
 
+def _check_args(args: argparse.Namespace) -> str | None:
+    """What is wrong with the arguments that their parser cannot see, before anything starts."""
+    if args.method == "motif":
+        if args.motif_model is None:
+            return "--method motif needs --motif-model MODEL.pt (write one with `oni motif train`)"
+        if not args.motif_model.is_file():
+            return f"--motif-model: no such file: {args.motif_model}"
+    return None
+
+
 def train(args: argparse.Namespace) -> int:
+    problem = _check_args(args)
+    if problem is not None:
+        print(f"oni train: error: {problem}", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     register_components()
     cfg, runner = make_runner(build_cfg(args))

@@ -18,9 +18,31 @@ from trainer.annotator.annotator import Annotator, AnnotatorConfig
 from trainer.annotator.sink import JsonlLabelSink
 
 
+def warm_up(llm_server, scratch: Path) -> None:
+    """One label request first: llama.cpp's first prompt pays for the shared template prefix
+    (~7 s here), which would otherwise eat much of a short run's annotation time."""
+    cfg = AnnotatorConfig(url=llm_server.url, model=llm_server.model, mode="score")
+    published: list = []
+    annotator = Annotator(cfg, JsonlLabelSink(scratch / "warm-up.jsonl"), published.extend)
+
+    async def run() -> None:
+        task = asyncio.create_task(annotator.run())
+        annotator.offer({"Welcome to NetHack!": 1})
+        for _ in range(1200):
+            if annotator.stats.labelled + annotator.stats.parse_failures:
+                break
+            await asyncio.sleep(0.05)
+        annotator.stop()
+        await task
+
+    asyncio.run(run())
+
+
 def test_retrieval_training_with_the_embedded_server(llm_server, tmp_path: Path) -> None:
+    warm_up(llm_server, tmp_path / "scratch")
+    out = tmp_path / "run"
     command = [
-        sys.executable, "-m", "backend.cli", "train", "--out", str(tmp_path), "--steps", "8000",
+        sys.executable, "-m", "backend.cli", "train", "--out", str(out), "--steps", "12000",
         "--method", "retrieval", "--beta", "0.5", "--preset", "small", "--workers", "1",
         "--max-episode-steps", "300", "--save-every-sec", "5", "--label-source", "llm",
         "--llm-url", llm_server.url, "--llm-model", llm_server.model, "--llm-mode", "score",
@@ -37,19 +59,20 @@ def test_retrieval_training_with_the_embedded_server(llm_server, tmp_path: Path)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert "annotator: connected" in result.stderr
 
-    records = [json.loads(line) for line in (tmp_path / "labels.jsonl").read_text().splitlines()]
-    assert records, "no annotation records in the sink"
+    sink = out / "labels.jsonl"
+    assert sink.exists(), "no annotation record in the sink\n" + result.stderr[-3000:]
+    records = [json.loads(line) for line in sink.read_text().splitlines()]
     assert {r["model"] for r in records} == {llm_server.model}
     labelled = {r["caption"]: r["value"] for r in records if r["status"] == "ok"}
     assert labelled, "no answer parsed"
     assert all(0.0 <= v <= 1.0 for v in labelled.values())  # P(FOO) from log-probabilities
 
-    checkpoints = sorted((tmp_path / "run" / "checkpoint_p0").glob("checkpoint_*.pth"))
+    checkpoints = sorted((out / "run" / "checkpoint_p0").glob("checkpoint_*.pth"))
     table = torch.load(checkpoints[-1], map_location="cpu", weights_only=False)["oni_reward"]
     assert table["table"], "hash table stayed empty"
     assert table["table"].items() <= labelled.items()  # every label used is on record
 
-    lines = (tmp_path / "metrics.jsonl").read_text().splitlines()
+    lines = (out / "metrics.jsonl").read_text().splitlines()
     train = [r for r in map(json.loads, lines) if r["kind"] == "train"]
     # Labels reached the learner's table and covered captions of later batches. (That a covered
     # caption with a positive label pays is the retrieval equation's unit test and the fault

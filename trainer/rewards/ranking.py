@@ -61,6 +61,12 @@ def ranking_reward(scores: np.ndarray, running: RunningMeanStd, nu: float) -> np
     return np.where(z > nu, z, 0.0).astype(np.float32)
 
 
+def bradley_terry_logits(model: CharCNN, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """r(a) - r(b) for encoded caption pairs: the logit of P(a > b)."""
+    r = model(torch.cat([a, b]))  # one forward pass for both sides
+    return r[: len(a)] - r[len(a) :]
+
+
 class _Pairs:
     """One split of the pairs: row indices of (a, b) into the caption store, and t = P(a > b)."""
 
@@ -145,9 +151,7 @@ class RankingReward(OnlineRewardModel):
         return self._x.data[pairs[:, 0]], self._x.data[pairs[:, 1]], split.targets.data[drawn]
 
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
-        a, b = inputs
-        r = model(torch.cat([a, b]))  # one forward pass for both sides
-        return r[: len(a)] - r[len(a) :]
+        return bradley_terry_logits(model, *inputs)
 
     def _reward(self, scores: torch.Tensor) -> np.ndarray:
         values = scores.double().numpy()

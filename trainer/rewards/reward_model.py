@@ -48,6 +48,25 @@ def is_held_out(*captions: str) -> bool:
     return zlib.crc32("\n".join(sorted(captions)).encode()) % HELD_OUT_EVERY == 0
 
 
+def score_captions(model: CharCNN, x: torch.Tensor) -> torch.Tensor:
+    """(N,) scores f(c) of (N, 256) encoded captions, without autograd, in bounded chunks."""
+    with torch.inference_mode():
+        return torch.cat([model(chunk) for chunk in x.split(INFERENCE_CHUNK)])
+
+
+def held_out_metrics(
+    logits: torch.Tensor, targets: torch.Tensor, decision_prob: float = 0.5
+) -> tuple[float, float | None]:
+    """(loss, accuracy) of logits s against soft targets t. Accuracy counts sigmoid(s) >
+    decision_prob as predicting t > 1/2 and skips ties (t = 1/2); None when every t is a tie."""
+    loss = F.binary_cross_entropy_with_logits(logits, targets).item()
+    decided = targets != 0.5
+    if not decided.any():
+        return loss, None
+    predicted = torch.sigmoid(logits[decided]) > decision_prob
+    return loss, (predicted == (targets[decided] > 0.5)).float().mean().item()
+
+
 class GrowingTensor:
     """Rows appended in amortised O(1) (the capacity doubles); ``data`` views the filled rows."""
 
@@ -73,7 +92,7 @@ class GrowingTensor:
 class OnlineRewardModel(LabelTable):
     """Subclasses store their examples and define ``_sample``, ``_logits``, ``_reward``."""
 
-    # Accuracy counts sigmoid(s) > decision_prob as predicting t > 1/2 (ties t = 1/2 are skipped).
+    # held_out_metrics' accuracy threshold on sigmoid(s).
     decision_prob = 0.5
 
     def __init__(
@@ -136,10 +155,7 @@ class OnlineRewardModel(LabelTable):
         if model is None or not captions:
             r = np.zeros(len(captions), dtype=np.float32)
         else:
-            x = encode_captions(captions)
-            with torch.inference_mode():
-                scores = torch.cat([model(chunk) for chunk in x.split(INFERENCE_CHUNK)])
-            r = self._reward(scores)
+            r = self._reward(score_captions(model, encode_captions(captions)))
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r
 
@@ -230,12 +246,10 @@ class OnlineRewardModel(LabelTable):
             *inputs, targets = batch
             with torch.inference_mode():
                 logits = self._logits(self.train_model, tuple(inputs))
-            metrics["oni_rm_val_loss"] = F.binary_cross_entropy_with_logits(logits, targets).item()
-            decided = targets != 0.5
-            if decided.any():
-                predicted = torch.sigmoid(logits[decided]) > self.decision_prob
-                correct = predicted == (targets[decided] > 0.5)
-                metrics["oni_rm_val_accuracy"] = correct.float().mean().item()
+            loss, accuracy = held_out_metrics(logits, targets, self.decision_prob)
+            metrics["oni_rm_val_loss"] = loss
+            if accuracy is not None:
+                metrics["oni_rm_val_accuracy"] = accuracy
         self._metrics = metrics  # one assignment: stats() never sees a half-written dict
 
     def _draw(self, size: int, n: int) -> torch.Tensor:
