@@ -18,11 +18,13 @@ from pathlib import Path
 from trainer.methods import METHODS
 
 
-def run(out: Path, steps: int, preset: str, method: str, workers: int, timeout: float) -> float:
+def run(
+    out: Path, steps: int, preset: str, method: str, workers: int, timeout: float, share: float
+) -> float:
     cmd = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out), "--steps", str(steps),
         "--preset", preset, "--method", method, "--workers", str(workers), "--beta", "0.5",
-        "--label-source", "scripted",
+        "--label-source", "scripted", "--rm-cpu-share", str(share),
         "--save-every-sec", "3600",
     ]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -42,6 +44,7 @@ def main() -> None:
     parser.add_argument("--methods", nargs="+", default=online, choices=online)
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
+    parser.add_argument("--rm-cpu-share", type=float, default=1.0)
     args = parser.parse_args()
 
     configs = (
@@ -60,6 +63,7 @@ def main() -> None:
                 method,
                 args.workers,
                 args.timeout,
+                args.rm_cpu_share,
             )
             results.append((preset, method, fps))
 

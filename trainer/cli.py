@@ -58,6 +58,10 @@ def add_train_parser(commands: Any) -> None:
         help="labels after which the reward model trains in the learner thread (paper §3.1)",
     )  # fmt: skip
     methods.add_argument(
+        "--rm-cpu-share", type=float, default=1.0,
+        help="most of one core the reward-model feedback thread may use (1: the paper's cadence)",
+    )  # fmt: skip
+    methods.add_argument(
         "--label-subsample", type=float, default=1.0,
         help="fraction of LLM labels kept (the paper's 0.1 / 0.01 ablation)",
     )  # fmt: skip

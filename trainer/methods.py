@@ -16,14 +16,21 @@ def _classification(cfg: Any) -> IntrinsicReward:
     from trainer.rewards.classification import ClassificationReward
 
     return ClassificationReward(
-        eta=cfg.oni_eta, threshold=cfg.oni_threshold, continuous_after=cfg.oni_continuous_after
+        eta=cfg.oni_eta,
+        threshold=cfg.oni_threshold,
+        continuous_after=cfg.oni_continuous_after,
+        cpu_share=cfg.oni_rm_cpu_share,
     )
 
 
 def _ranking(cfg: Any) -> IntrinsicReward:
     from trainer.rewards.ranking import RankingReward
 
-    return RankingReward(nu_quantile=cfg.oni_nu_quantile, continuous_after=cfg.oni_continuous_after)
+    return RankingReward(
+        nu_quantile=cfg.oni_nu_quantile,
+        continuous_after=cfg.oni_continuous_after,
+        cpu_share=cfg.oni_rm_cpu_share,
+    )
 
 
 def _motif(cfg: Any) -> IntrinsicReward:

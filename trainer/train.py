@@ -76,6 +76,7 @@ def add_oni_args(parser: argparse.ArgumentParser) -> None:
     oni.add_argument("--oni_motif_model", type=str, default="")
     oni.add_argument("--oni_continuous_after", type=int, default=25_000)
     oni.add_argument("--oni_label_subsample", type=float, default=1.0)
+    oni.add_argument("--oni_rm_cpu_share", type=float, default=1.0)
     oni.add_argument("--policy_preset", default="small", choices=sorted(PRESETS))
     add_sf_options(oni)
 
@@ -110,6 +111,7 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "oni_motif_model": str(args.motif_model.resolve()) if args.motif_model else "",
         "oni_continuous_after": args.continuous_after,
         "oni_label_subsample": args.label_subsample,
+        "oni_rm_cpu_share": args.rm_cpu_share,
         "policy_preset": args.preset,
         **sf_values(args),
     }

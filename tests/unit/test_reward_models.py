@@ -227,6 +227,23 @@ def test_feedback_thread_trains_on_arrival_then_the_learner_takes_over() -> None
     assert method.wants_annotation("new caption") and not method.wants_annotation("It's a wall 3.")
 
 
+def test_a_resting_feedback_thread_skips_arrivals_and_stops_at_once() -> None:
+    with pytest.raises(ValueError, match="cpu_share"):
+        ClassificationReward(cpu_share=0.0)
+    method = ClassificationReward(updates_per_arrival=3, cpu_share=0.001)
+    try:
+        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
+        _wait_for(lambda: method.inference_model is not None)
+        # Resting for ~1000x its busy time: a new arrival is merged into a later session.
+        method.add_labels({f"It's a wall {i}.": 0.0 for i in range(10)})
+        time.sleep(0.2)
+        assert method.updates == 3
+    finally:
+        start = time.monotonic()
+        method.close()
+    assert time.monotonic() - start < 1.0, "close() waited for the rest to end"
+
+
 def test_ranking_counts_pairs_and_offers_every_caption() -> None:
     method = RankingReward(continuous_after=2)
     method.add_pairs([("a", "b", 1), ("b", "c", 0), ("a", "c", 2)])

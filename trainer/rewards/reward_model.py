@@ -28,6 +28,7 @@ most ``val_size`` held-out examples, so ``stats()`` itself costs nothing.
 
 import copy
 import threading
+import time
 import zlib
 from typing import Any
 
@@ -104,8 +105,15 @@ class OnlineRewardModel(LabelTable):
         val_every: int = 32,
         val_size: int = 512,
         seed: int = 0,
+        cpu_share: float = 1.0,
     ) -> None:
         super().__init__()
+        if not 0 < cpu_share <= 1:
+            raise ValueError(f"cpu_share must be in (0, 1], not {cpu_share}")
+        # The feedback thread rests so that its updates use at most this share of one core. The
+        # paper's cadence (32 steps per arrival) is for a GPU; on a CPU box those steps take the
+        # rollout workers' core (docs/benchmarks.md).
+        self.cpu_share = cpu_share
         self.continuous_after = continuous_after
         self.updates_per_arrival = updates_per_arrival
         self.batch_size = batch_size
@@ -123,7 +131,7 @@ class OnlineRewardModel(LabelTable):
         self._data_lock = threading.Lock()
         self._model_lock = threading.Lock()
         self._arrived = threading.Event()
-        self._stopping = False
+        self._stopping = threading.Event()
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
         self._train_losses: list[float] = []
@@ -174,7 +182,7 @@ class OnlineRewardModel(LabelTable):
         }
 
     def close(self) -> None:
-        self._stopping = True
+        self._stopping.set()
         self._arrived.set()
         if self._thread is not None:
             self._thread.join()
@@ -208,7 +216,7 @@ class OnlineRewardModel(LabelTable):
         the weights. Called by the feedback thread, after_training_step, and tests."""
         trained = False
         for _ in range(steps):
-            if self._stopping:
+            if self._stopping.is_set():
                 break
             with self._data_lock:
                 batch = self._sample(held_out=False, n=self.batch_size)
@@ -274,10 +282,13 @@ class OnlineRewardModel(LabelTable):
             while True:
                 self._arrived.wait()
                 self._arrived.clear()
-                if self._stopping:
+                if self._stopping.is_set():
                     return
                 if self.dataset_size() < self.continuous_after:
+                    start = time.perf_counter()
                     self.update(self.updates_per_arrival)
+                    busy = time.perf_counter() - start
+                    self._stopping.wait(busy * (1 / self.cpu_share - 1))
         except BaseException as error:  # surfaced in the learner thread by the next call
             self._error = error
 
