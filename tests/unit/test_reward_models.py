@@ -16,7 +16,7 @@ from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.classification import ClassificationReward, classification_reward
 from trainer.rewards.ranking import RankingReward, RunningMeanStd, ranking_reward
 from trainer.rewards.retrieval import RetrievalReward
-from trainer.rewards.reward_model import is_held_out
+from trainer.rewards.reward_model import ScoreCache, is_held_out, score_captions
 
 CAPTIONS_TSV = Path(__file__).resolve().parents[2] / "data" / "nethack_captions.tsv"
 
@@ -257,6 +257,18 @@ def test_ranking_counts_pairs_and_offers_every_caption() -> None:
 # -- the weight swap under concurrency ------------------------------------------------------------
 
 
+def test_score_cache_scores_each_caption_once_per_model() -> None:
+    cache = ScoreCache()
+    first, second = CharCNN().eval(), CharCNN().eval()
+    captions = ["It's a wall.", "You kill the newt!", "It's a wall."]
+    scores = cache.get(first, captions)
+    assert torch.allclose(scores, score_captions(first, encode_captions(captions)), atol=1e-6)
+    assert sorted(cache.scores) == ["It's a wall.", "You kill the newt!"]
+    cache.scores["It's a wall."] = 42.0  # a cached score is served, not recomputed
+    assert cache.get(first, ["It's a wall."]).item() == 42.0
+    assert cache.get(second, ["It's a wall."]).item() != 42.0  # a new model starts afresh
+
+
 def test_rewards_never_see_a_mix_of_weights() -> None:
     method = ClassificationReward(threshold=False, lr=1e-3, continuous_after=0)
     method.add_labels({f"You kill the newt {i}!": float(i % 2) for i in range(16)})
@@ -278,7 +290,9 @@ def test_rewards_never_see_a_mix_of_weights() -> None:
     trainer = threading.Thread(target=train)
     trainer.start()
     try:
-        for _ in range(2000):
+        # Until the weights have changed under it many times (scores are cached per model, so
+        # a call is cheap unless a new model was published since the last one).
+        while len(published) < 15 and len(outputs) < 100_000:
             outputs.append(method.rewards(probes))
     finally:
         stop.set()

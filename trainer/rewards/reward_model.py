@@ -55,6 +55,26 @@ def score_captions(model: CharCNN, x: torch.Tensor) -> torch.Tensor:
         return torch.cat([model(chunk) for chunk in x.split(INFERENCE_CHUNK)])
 
 
+class ScoreCache:
+    """f(c) per caption for the current inference model, so a caption the agent keeps seeing is
+    scored once per published model rather than once per batch (a learner-time budget: DESIGN
+    §8 allows the intrinsic reward 2% of it). Used from the learner thread only."""
+
+    def __init__(self, max_size: int = 100_000) -> None:
+        self.max_size = max_size
+        self.model: CharCNN | None = None
+        self.scores: dict[str, float] = {}
+
+    def get(self, model: CharCNN, captions: list[str]) -> torch.Tensor:
+        if model is not self.model or len(self.scores) > self.max_size:
+            self.model, self.scores = model, {}
+        missing = [c for c in captions if c not in self.scores]
+        if missing:
+            new = score_captions(model, encode_captions(missing))
+            self.scores.update(zip(missing, new.tolist(), strict=True))
+        return torch.tensor([self.scores[c] for c in captions], dtype=torch.float32)
+
+
 def held_out_metrics(
     logits: torch.Tensor, targets: torch.Tensor, decision_prob: float = 0.5
 ) -> tuple[float, float | None]:
@@ -137,6 +157,7 @@ class OnlineRewardModel(LabelTable):
         self._train_losses: list[float] = []
         self._metrics: dict[str, float] = {}
         self._last_sparsity = 0.0
+        self._scores = ScoreCache()
 
     # -- subclass interface ---------------------------------------------------------------------
 
@@ -163,7 +184,7 @@ class OnlineRewardModel(LabelTable):
         if model is None or not captions:
             r = np.zeros(len(captions), dtype=np.float32)
         else:
-            r = self._reward(score_captions(model, encode_captions(captions)))
+            r = self._reward(self._scores.get(model, captions))
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r
 
