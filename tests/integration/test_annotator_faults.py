@@ -225,7 +225,7 @@ def test_training_goes_on_while_the_server_fails_and_uses_labels_once_it_recover
 ) -> None:
     server.mode = "http500"
     command = [
-        sys.executable, "-m", "backend.cli", "train", "--out", str(tmp_path), "--steps", "6000",
+        sys.executable, "-m", "backend.cli", "train", "--out", str(tmp_path), "--steps", "10000",
         "--method", "retrieval", "--beta", "0.5", "--preset", "small", "--workers", "1",
         "--max-episode-steps", "300", "--label-source", "llm", "--llm-url", server.url,
         "--llm-model", server.model, "--llm-mode", "score", "--llm-timeout-s", "2",
@@ -239,19 +239,21 @@ def test_training_goes_on_while_the_server_fails_and_uses_labels_once_it_recover
     )
     try:
         deadline = time.monotonic() + 200
+        # Fixed as soon as one batch has failed all its attempts (3 requests): later, the
+        # breaker's doubling cool-down could outlast the run.
         while server.mode == "http500" and time.monotonic() < deadline:
-            failing = [r for r in train_records(tmp_path) if r["oni_annotator_failed_batches"]]
-            if failing:
+            if server.requests >= 3:
                 server.mode = "ok"
             assert proc.poll() is None, proc.stdout.read()
-            time.sleep(0.5)
+            time.sleep(0.1)
         output, _ = proc.communicate(timeout=max(deadline - time.monotonic(), 1))
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, output[-3000:]
-    assert server.mode == "ok", "the trainer never reported failed annotation batches"
+    assert server.mode == "ok", "the annotator never asked the failing server"
     stats = train_records(tmp_path)
+    assert stats[-1]["oni_annotator_failed_batches"] >= 1
     assert stats[-1]["oni_annotator_labelled"] > 0
     assert max(r["oni_intrinsic_reward_mean"] for r in stats) > 0
     records = [json.loads(line) for line in (tmp_path / "labels.jsonl").read_text().splitlines()]
