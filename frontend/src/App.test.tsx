@@ -22,6 +22,7 @@ describe("App", () => {
     render(<App />);
 
     expect(await screen.findByText(/backend ok · sqlite/)).toBeTruthy();
+    expect(screen.getByTestId("health").textContent).toContain("LLM http://127.0.0.1:8081/v1");
     expect(await screen.findByText("Prefer agents that survive")).toBeTruthy();
 
     const template = await screen.findByTestId("template");

@@ -1,6 +1,11 @@
 import type { Goal, Health, PromptVersion } from "./types";
 
-export const health: Health = { status: "ok", version: "0.1.0", database: "sqlite" };
+export const health: Health = {
+  status: "ok",
+  version: "0.1.0",
+  database: "sqlite",
+  llm_url: "http://127.0.0.1:8081/v1",
+};
 
 export const goals: Goal[] = [
   { id: 1, name: "default", description: "Prefer agents that survive", created_at: "2026-12-14T18:00:00Z" },

@@ -4,6 +4,8 @@ export interface Health {
   status: string;
   version: string;
   database: string;
+  /** The LLM server the annotators of launched runs talk to; null when none is configured. */
+  llm_url: string | null;
 }
 
 export interface Goal {

@@ -11,7 +11,8 @@ export default function Header() {
     status = "checking backend…";
     tone = "pending";
   } else if (health.data) {
-    status = `backend ${health.data.status} · ${health.data.database} · v${health.data.version}`;
+    const llm = health.data.llm_url ? `LLM ${health.data.llm_url}` : "no LLM server";
+    status = `backend ${health.data.status} · ${health.data.database} · v${health.data.version} · ${llm}`;
     tone = health.data.status === "ok" ? "ok" : "bad";
   } else {
     status = "backend unreachable";
