@@ -19,12 +19,19 @@ from trainer.methods import METHODS
 
 
 def run(
-    out: Path, steps: int, preset: str, method: str, workers: int, timeout: float, share: float
+    out: Path,
+    steps: int,
+    preset: str,
+    method: str,
+    workers: int,
+    timeout: float,
+    share: float,
+    device: str,
 ) -> float:
     cmd = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out), "--steps", str(steps),
         "--preset", preset, "--method", method, "--workers", str(workers), "--beta", "0.5",
-        "--label-source", "scripted", "--rm-cpu-share", str(share),
+        "--label-source", "scripted", "--rm-cpu-share", str(share), "--device", device,
         "--save-every-sec", "3600",
     ]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -45,6 +52,7 @@ def main() -> None:
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
     parser.add_argument("--rm-cpu-share", type=float, default=1.0)
+    parser.add_argument("--device", default="cpu", choices=["cpu", "gpu"])
     args = parser.parse_args()
 
     configs = (
@@ -64,6 +72,7 @@ def main() -> None:
                 args.workers,
                 args.timeout,
                 args.rm_cpu_share,
+                args.device,
             )
             results.append((preset, method, fps))
 

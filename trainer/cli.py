@@ -31,6 +31,9 @@ def add_train_parser(commands: Any) -> None:
     parser.add_argument("--workers", type=int, default=None, help="rollout worker processes")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
+        "--device", default="cpu", choices=["cpu", "gpu"], help="where the policy trains"
+    )
+    parser.add_argument(
         "--label-source",
         default="llm",
         choices=["none", *LABEL_SOURCES],

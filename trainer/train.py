@@ -52,7 +52,6 @@ APPO_ARGS = {
     "reward_scale": 1.0,
     "reward_clip": 1e6,
     "normalize_input": False,
-    "device": "cpu",
 }
 # Throughput-shaped settings per preset: the paper's scale on a GPU box, a tiny one on CPU.
 SCALE_ARGS = {
@@ -89,6 +88,7 @@ def build_cfg(args: argparse.Namespace) -> Any:
         **APPO_ARGS,
         **scale,
         "rnn_size": RNN_SIZES[args.preset],
+        "device": args.device,
         "algo": "APPO",
         "env": ENV_NAME,
         "experiment": EXPERIMENT,
