@@ -6,6 +6,7 @@ runner is built is the one place where ONI substitutes its subclass; nothing els
 """
 
 import hashlib
+import multiprocessing.util
 import time
 from typing import Any
 
@@ -33,9 +34,20 @@ class OniLearner(Learner):
         self.method = make_method(self.cfg)
         self.label_source: LabelSource | None = make_label_source(self.cfg)
         self.subsampler = LabelSubsampler(self.cfg.oni_label_subsample)
+        # Sample Factory has no learner stop hook. Finalizers with an exit priority run when the
+        # learner process exits, before multiprocessing terminates its daemonic children: the
+        # annotator gets to stop cleanly (its last records whole) and the feedback thread ends.
+        # Above 10: mp.Queue's own exit finalizers (priority 10) would stop its feeder thread
+        # first, and the stop message would never leave.
+        multiprocessing.util.Finalize(self, self._close_oni, exitpriority=100)
         self.oni_stats: dict[str, float] = {}
         # The base init loads the checkpoint, which calls _load_state: the method must exist first.
         return super().init()
+
+    def _close_oni(self) -> None:
+        if self.label_source is not None:
+            self.label_source.close()
+        self.method.close()
 
     def _prepare_batch(self, batch: TensorDict) -> Any:
         start = time.perf_counter()

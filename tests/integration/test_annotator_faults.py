@@ -252,6 +252,7 @@ def test_training_goes_on_while_the_server_fails_and_uses_labels_once_it_recover
             proc.kill()
     assert proc.returncode == 0, output[-3000:]
     assert server.mode == "ok", "the annotator never asked the failing server"
+    assert "annotator: stopped:" in output, "the annotator was killed, not stopped"
     stats = train_records(tmp_path)
     assert stats[-1]["oni_annotator_failed_batches"] >= 1
     assert stats[-1]["oni_annotator_labelled"] > 0

@@ -166,19 +166,19 @@ class Annotator:
                 break
             except ServerUnavailable as error:
                 if not waiting_said:
-                    _say(f"waiting for the LLM server at {self.config.url} ({error})")
+                    say(f"waiting for the LLM server at {self.config.url} ({error})")
                     waiting_said = True
                 await self._pause(max(self.client.breaker.wait_s(), 1.0))
         else:
             return
         served = [m.get("id") for m in models]
         if self.config.model not in served:
-            _say(f"warning: {self.config.url} serves {served}, not {self.config.model!r}")
+            say(f"warning: {self.config.url} serves {served}, not {self.config.model!r}")
         if self.config.batch_size is None:
             vllm = any(m.get("owned_by") == "vllm" for m in models)
             self.batch_size = VLLM_BATCH_SIZE if vllm else 1
         self.connected = True
-        _say(
+        say(
             f"connected to {self.config.url}: model {self.config.model}, mode {self.config.mode},"
             f" {self.batch_size} per request, {self.config.concurrency} in flight"
         )
@@ -194,7 +194,7 @@ class Annotator:
                 busy = await step()
             except Exception as error:  # a bug must not silently stop annotation for good
                 self.stats.internal_errors += 1
-                _say(f"error: {type(error).__name__}: {error}")
+                say(f"error: {type(error).__name__}: {error}")
                 busy = False
             if not busy:
                 self._work.clear()
@@ -421,5 +421,5 @@ def _first_top_logprobs(choice: dict[str, Any]) -> dict[str, float] | None:
     return top[0]
 
 
-def _say(message: str) -> None:
+def say(message: str) -> None:
     print(f"[oni] annotator: {message}", file=sys.stderr, flush=True)

@@ -13,7 +13,7 @@ import queue
 from pathlib import Path
 from typing import Any
 
-from trainer.annotator.annotator import Annotator, AnnotatorConfig
+from trainer.annotator.annotator import Annotator, AnnotatorConfig, say
 from trainer.annotator.sink import JsonlLabelSink, Record
 
 STATS_EVERY_S = 1.0
@@ -98,7 +98,12 @@ async def _serve(
             next_stats = loop.time() + STATS_EVERY_S
         await asyncio.sleep(0.02)
     await task
-    outbox.put(("stats", annotator.snapshot()))
+    stats = annotator.snapshot()
+    outbox.put(("stats", stats))
+    say(
+        f"stopped: {stats['labelled']} labelled, {stats['parse_failures']} parse failures, "
+        f"{stats['failed_batches']} failed batches, {stats['queue_size']} captions left queued"
+    )
 
 
 def _drain(inbox: Any, annotator: Annotator) -> bool:
