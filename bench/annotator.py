@@ -28,7 +28,7 @@ from pathlib import Path
 
 import httpx
 
-from trainer.annotator.annotator import Annotator, AnnotatorConfig
+from trainer.annotator.annotator import Annotator, AnnotatorConfig, completion_request
 from trainer.annotator.client import LLMClient
 from trainer.annotator.prompts import PromptSpec, chat_format_for
 from trainer.annotator.sink import JsonlLabelSink
@@ -46,24 +46,17 @@ def corpus_captions(n: int) -> list[str]:
     return captions[:n]
 
 
-def request_params(cfg: AnnotatorConfig) -> dict:
-    if cfg.mode == "score":
-        return {"max_tokens": 1, "temperature": 0.0, "logprobs": cfg.top_logprobs}
-    return {"max_tokens": cfg.max_tokens, "temperature": cfg.temperature}
-
-
 async def load_test(cfg: AnnotatorConfig, captions: list[str], concurrency: int) -> float:
     """Captions/s of ``concurrency`` loops sending one prompt each, back to back."""
     spec = PromptSpec.shipped(cfg.goal, "label")
-    fmt = chat_format_for(cfg.model)
-    prefix = "<label>" if cfg.mode == "score" else ""
-    prompts = [fmt.prompt(spec.messages(caption=c), answer_prefix=prefix) for c in captions]
+    fmt = chat_format_for(cfg.model, cfg.chat_format)
+    prompts, params = completion_request(cfg, spec, fmt, captions)
     pending = list(prompts)
     client = LLMClient(cfg.url, cfg.model, timeout_s=cfg.timeout_s)
 
     async def loop() -> None:
         while pending:
-            await client.complete([pending.pop()], **request_params(cfg))
+            await client.complete([pending.pop()], **params)
 
     start = time.perf_counter()
     await asyncio.gather(*(loop() for _ in range(concurrency)))

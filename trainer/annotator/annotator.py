@@ -27,7 +27,7 @@ from trainer.annotator.parsing import (
     parse_preference,
     soft_label,
 )
-from trainer.annotator.prompts import Message, PromptSpec, chat_format_for
+from trainer.annotator.prompts import ChatFormat, Message, PromptSpec, chat_format_for
 from trainer.annotator.queue import AnnotationQueue, Order
 from trainer.annotator.sink import LabelSink, Record
 
@@ -288,7 +288,7 @@ class Annotator:
     # --- talking to the LLM -----------------------------------------------------------------
 
     async def _ask(self, conversations: list[list[Message]]) -> list[str]:
-        params = {"temperature": self.config.temperature, "max_tokens": self.config.max_tokens}
+        params = generate_params(self.config)
         if self.config.endpoint == "chat":
             replies = [self.client.chat(c, **params) for c in conversations]
             return list(await asyncio.gather(*replies))
@@ -331,14 +331,9 @@ class Annotator:
         return answers
 
     async def _score(self, batch: list[str]) -> list[LabelRecord]:
-        prompts = [
-            self.format.prompt(self.prompt.messages(caption=c), answer_prefix="<label>")
-            for c in batch
-        ]
+        prompts, params = completion_request(self.config, self.prompt, self.format, batch)
         start = time.monotonic()
-        choices = await self.client.complete(
-            prompts, max_tokens=1, temperature=0.0, logprobs=self.config.top_logprobs
-        )
+        choices = await self.client.complete(prompts, **params)
         latency = time.monotonic() - start
         records = []
         for caption, choice in zip(batch, choices, strict=True):
@@ -407,6 +402,23 @@ class Annotator:
         finally:
             for waiter in waiters:
                 waiter.cancel()
+
+
+def generate_params(config: AnnotatorConfig) -> dict[str, Any]:
+    return {"temperature": config.temperature, "max_tokens": config.max_tokens}
+
+
+def completion_request(
+    config: AnnotatorConfig, prompt: PromptSpec, fmt: ChatFormat, captions: list[str]
+) -> tuple[list[str], dict[str, Any]]:
+    """The ``/v1/completions`` prompts and parameters of a first ask about ``captions``: what
+    the annotator sends, and what bench/annotator.py's plain load test must send too."""
+    if config.mode == "score":
+        prefix = "<label>"
+        params = {"max_tokens": 1, "temperature": 0.0, "logprobs": config.top_logprobs}
+    else:
+        prefix, params = "", generate_params(config)
+    return [fmt.prompt(prompt.messages(caption=c), answer_prefix=prefix) for c in captions], params
 
 
 def _first_top_logprobs(choice: dict[str, Any]) -> dict[str, float] | None:
