@@ -9,7 +9,19 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from backend import __version__
-from backend.api import goals, health, prompt_versions, tokens
+from backend.api import (
+    captions,
+    goals,
+    groups,
+    health,
+    ingest,
+    metrics,
+    overrides,
+    prompt_versions,
+    runs,
+    stream,
+    tokens,
+)
 from backend.db import migrate
 from backend.db.session import make_engine, make_session_factory, session_scope
 from backend.services.prompts import PromptError, seed_defaults
@@ -37,7 +49,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         yield
         app.state.engine.dispose()
 
-    app = FastAPI(title="ONI Lab", version=__version__, lifespan=lifespan)
+    app = FastAPI(
+        title="ONI Lab",
+        version=__version__,
+        lifespan=lifespan,
+        docs_url="/api/docs",
+        redoc_url=None,
+        openapi_url="/api/openapi.json",
+    )
     app.state.settings = settings
 
     @app.exception_handler(PromptError)
@@ -45,7 +64,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         detail = [{"loc": ["body", err.field], "msg": str(err), "type": "prompt_error"}]
         return JSONResponse(status_code=err.status, content={"detail": detail})
 
-    for module in (health, goals, prompt_versions, tokens):
+    for module in (
+        health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
+        overrides,
+    ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 
     if (settings.frontend_dist / "index.html").is_file():

@@ -124,6 +124,33 @@ def automation_headers(sqlite_client: TestClient) -> dict[str, str]:
     return _issue_token(sqlite_client, "automation")
 
 
+def create_run_row(test_client: TestClient, **fields: object) -> tuple[int, dict[str, str]]:
+    """A run row (no process behind it) and the headers of its own run token, for tests of the
+    trainer-facing endpoints. The run pins goal default's newest label prompt unless told."""
+    from sqlalchemy import select
+
+    from backend.db.models import Goal, PromptVersion, Run
+
+    with make_session_factory(test_client.app.state.engine)() as session:
+        if "prompt_version_id" not in fields:
+            fields["prompt_version_id"] = session.scalar(
+                select(PromptVersion.id)
+                .join(Goal)
+                .where(Goal.name == "default", PromptVersion.kind == "label")
+                .order_by(PromptVersion.version.desc())
+            )
+        defaults: dict[str, object] = {
+            "name": "test-run", "task": "score", "method": "retrieval", "status": "starting",
+            "llm_model": "test-model",
+        }  # fmt: skip
+        run = Run(**{**defaults, **fields})
+        session.add(run)
+        session.flush()
+        _token, secret = create_token(session, f"run-{run.id}", "run", run_id=run.id)
+        session.commit()
+        return run.id, {"Authorization": f"Bearer {secret}"}
+
+
 def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))

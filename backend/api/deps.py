@@ -1,9 +1,13 @@
-"""Request dependencies: a database session per request, and token auth by role."""
+"""Request dependencies: a database session per request, and token auth by role.
+
+Roles: ``admin`` may do everything; ``automation`` launches, cancels and reads (scripts, CI);
+``run`` is the token a trainer gets for its own run and may only report into that run.
+"""
 
 from collections.abc import Callable, Iterator
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
@@ -23,20 +27,25 @@ _bearer = HTTPBearer(auto_error=False)
 ALLOWED_ROLES = {"admin": {"admin"}, "automation": {"admin", "automation"}}
 
 
+def _token(session: Session, credentials: HTTPAuthorizationCredentials | None) -> Token:
+    token = find_token(session, credentials.credentials) if credentials else None
+    if token is None:
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            "a valid API token is required (Authorization: Bearer <token>)",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+    return token
+
+
+Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+
+
 def require_role(role: str) -> Callable[..., Token]:
     allowed = ALLOWED_ROLES[role]
 
-    def check(
-        session: SessionDep,
-        credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-    ) -> Token:
-        token = find_token(session, credentials.credentials) if credentials else None
-        if token is None:
-            raise HTTPException(
-                status.HTTP_401_UNAUTHORIZED,
-                "a valid API token is required (Authorization: Bearer <token>)",
-                headers={"WWW-Authenticate": "Bearer"},
-            )
+    def check(session: SessionDep, credentials: Credentials) -> Token:
+        token = _token(session, credentials)
         if token.role not in allowed:
             raise HTTPException(
                 status.HTTP_403_FORBIDDEN, f"this action needs the {role} role, not {token.role}"
@@ -46,4 +55,21 @@ def require_role(role: str) -> Callable[..., Token]:
     return check
 
 
+def require_run_reporter(
+    session: SessionDep, credentials: Credentials, run_id: Annotated[int, Path()]
+) -> Token:
+    """The run's own token (or an admin's) for the trainer endpoints under /runs/{run_id}."""
+    token = _token(session, credentials)
+    if token.role == "admin" or (token.role == "run" and token.run_id == run_id):
+        return token
+    raise HTTPException(
+        status.HTTP_403_FORBIDDEN,
+        f"this token may not report into run {run_id}"
+        if token.role == "run"
+        else f"reporting needs run {run_id}'s own token, not the {token.role} role",
+    )
+
+
 AdminToken = Annotated[Token, Depends(require_role("admin"))]
+AutomationToken = Annotated[Token, Depends(require_role("automation"))]
+RunReporterToken = Annotated[Token, Depends(require_run_reporter)]

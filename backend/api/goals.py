@@ -3,7 +3,7 @@ from sqlalchemy import select
 
 from backend.api.deps import AdminToken, SessionDep
 from backend.db.models import Goal
-from backend.schemas import GoalCreate, GoalOut
+from backend.schemas.prompts import GoalCreate, GoalOut
 
 router = APIRouter(prefix="/goals", tags=["goals"])
 

@@ -3,7 +3,7 @@ from sqlalchemy import text
 
 from backend import __version__
 from backend.api.deps import SessionDep
-from backend.schemas import Health
+from backend.schemas.health import Health
 
 router = APIRouter(tags=["health"])
 

@@ -7,7 +7,8 @@ from sqlalchemy import select
 
 from backend.api.deps import AdminToken, SessionDep
 from backend.db.models import Goal, PromptVersion
-from backend.schemas import PromptKind, PromptVersionCreate, PromptVersionOut
+from backend.schemas.common import PromptKind
+from backend.schemas.prompts import PromptVersionCreate, PromptVersionOut
 from backend.services.prompts import create_version
 
 router = APIRouter(prefix="/prompt-versions", tags=["prompts"])

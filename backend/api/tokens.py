@@ -1,7 +1,7 @@
 from fastapi import APIRouter, status
 
 from backend.api.deps import AdminToken, SessionDep
-from backend.schemas import TokenCreate, TokenCreated
+from backend.schemas.tokens import TokenCreate, TokenCreated
 from backend.services.tokens import create_token
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])

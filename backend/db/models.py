@@ -32,8 +32,11 @@ class Base(DeclarativeBase):
 
 # The kinds of prompt and which strict parser reads their answers.
 PROMPT_KINDS = {"label": "label_tag", "pair": "best_description"}
-ROLES = ("admin", "automation")
-RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
+# "run": the token a trainer gets for its own run; it may only ingest into (and read) that run.
+ROLES = ("admin", "automation", "run")
+RUN_STATUSES = ("queued", "starting", "running", "succeeded", "failed", "cancelled")
+FINAL_STATUSES = ("succeeded", "failed", "cancelled")
+SCHEDULERS = ("local", "slurm")
 Timestamp = DateTime(timezone=True)
 
 
@@ -90,11 +93,29 @@ def _forbid_prompt_version_update(_mapper: Any, _conn: Any, target: PromptVersio
     raise ImmutableRowError(f"prompt version {target.id} is immutable; create a new version")
 
 
-class Run(Base):
-    __tablename__ = "runs"
-    __table_args__ = (CheckConstraint(one_of("status", RUN_STATUSES), name="ck_runs_status"),)
+class RunGroup(Base):
+    """Runs launched together from one config (a seed sweep); curves are compared per group."""
+
+    __tablename__ = "run_groups"
 
     id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(128))
+    config: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+
+    runs: Mapped[list[Run]] = relationship(back_populates="group", order_by="Run.seed")
+
+
+class Run(Base):
+    __tablename__ = "runs"
+    __table_args__ = (
+        CheckConstraint(one_of("status", RUN_STATUSES), name="ck_runs_status"),
+        CheckConstraint(one_of("scheduler", SCHEDULERS), name="ck_runs_scheduler"),
+        Index("ix_runs_status", "status"),
+    )
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    group_id: Mapped[int | None] = mapped_column(ForeignKey("run_groups.id", ondelete="SET NULL"))
     name: Mapped[str] = mapped_column(String(128))
     task: Mapped[str] = mapped_column(String(64))
     method: Mapped[str] = mapped_column(String(64))
@@ -109,6 +130,20 @@ class Run(Base):
     finished_at: Mapped[datetime | None] = mapped_column(Timestamp)
     exit_code: Mapped[int | None] = mapped_column(Integer)
     exit_reason: Mapped[str | None] = mapped_column(Text)
+    # Where the trainer writes its checkpoints, metrics.jsonl and labels.jsonl, and its log.
+    run_dir: Mapped[str | None] = mapped_column(Text)
+    llm_url: Mapped[str | None] = mapped_column(Text)
+    llm_model: Mapped[str | None] = mapped_column(String(256))
+    # Load every SQL label of this prompt version and model before training (off: the paper).
+    warm_start: Mapped[bool] = mapped_column(default=False)
+    # The batch script a Slurm run was submitted with, kept for the dashboard and for audits.
+    script: Mapped[str | None] = mapped_column(Text)
+    # Newest env step ingested: the runs list shows progress without scanning metrics.
+    env_steps: Mapped[int] = mapped_column(BigInteger, default=0)
+    updated_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow, onupdate=utcnow)
+
+    group: Mapped[RunGroup | None] = relationship(back_populates="runs")
+    prompt_version: Mapped[PromptVersion | None] = relationship(lazy="joined")
 
 
 class Metric(Base):
@@ -125,16 +160,24 @@ class Metric(Base):
 
 class Caption(Base):
     __tablename__ = "captions"
+    __table_args__ = (Index("ix_captions_seen", "seen"),)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     text: Mapped[str] = mapped_column(Text)
     # sha256 of the text: a fixed-size unique key, since captions are up to 256 bytes of any text.
     hash: Mapped[str] = mapped_column(String(64), unique=True)
+    # How often agents saw it, over all runs (the sum of caption_stats): sorting the browser by
+    # frequency over a million captions must not aggregate caption_stats per request.
+    seen: Mapped[int] = mapped_column(BigInteger, default=0)
 
 
 class Label(Base):
     __tablename__ = "labels"
-    __table_args__ = (UniqueConstraint("caption_id", "prompt_version_id", "model"),)
+    __table_args__ = (
+        UniqueConstraint("caption_id", "prompt_version_id", "model"),
+        Index("ix_labels_prompt_version_model", "prompt_version_id", "model"),
+        Index("ix_labels_run", "run_id"),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
     caption_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))
@@ -151,7 +194,10 @@ class Label(Base):
 
 class PairLabel(Base):
     __tablename__ = "pair_labels"
-    __table_args__ = (CheckConstraint("preference IN (0, 1, 2)", name="ck_pair_labels_preference"),)
+    __table_args__ = (
+        CheckConstraint("preference IN (0, 1, 2)", name="ck_pair_labels_preference"),
+        Index("ix_pair_labels_run", "run_id"),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
     caption_a_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))
@@ -168,7 +214,10 @@ class PairLabel(Base):
 
 
 class LabelOverride(Base):
+    """A human correction; the newest one per (caption, prompt version) wins over every LLM."""
+
     __tablename__ = "label_overrides"
+    __table_args__ = (Index("ix_label_overrides_caption_version", "caption_id", "prompt_version_id"),)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     caption_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))
@@ -189,15 +238,34 @@ class CaptionStat(Base):
 
 class Token(Base):
     __tablename__ = "tokens"
-    __table_args__ = (CheckConstraint(one_of("role", ROLES), name="ck_tokens_role"),)
+    __table_args__ = (
+        CheckConstraint(one_of("role", ROLES), name="ck_tokens_role"),
+        CheckConstraint("(role = 'run') = (run_id IS NOT NULL)", name="ck_tokens_run_scope"),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
     name: Mapped[str] = mapped_column(String(128))
     # sha256 of the secret; the secret itself is shown once at creation and never stored.
     token_hash: Mapped[str] = mapped_column(String(64), unique=True)
     role: Mapped[str] = mapped_column(String(16))
+    # Set for (and only for) role "run": the one run this token may report into.
+    run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"))
     created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
     revoked_at: Mapped[datetime | None] = mapped_column(Timestamp)
+
+
+class IngestBatch(Base):
+    """A trainer batch already applied: replaying it (after a timeout, or from the spool) is a
+    no-op. The row is written in the same transaction as the batch's rows."""
+
+    __tablename__ = "ingest_batches"
+    __table_args__ = (UniqueConstraint("run_id", "batch_id"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"))
+    batch_id: Mapped[str] = mapped_column(String(128))
+    rows: Mapped[int] = mapped_column(Integer)
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
 
 
 class Event(Base):

@@ -5,7 +5,7 @@ from sqlalchemy.orm import Session
 
 from backend.db.models import PROMPT_KINDS, Goal, PromptVersion
 from backend.prompts import shipped
-from backend.schemas import PromptVersionCreate
+from backend.schemas.prompts import PromptVersionCreate
 from backend.services.templates import validate_template
 
 SEED_GOALS = ("default", "combat", "gold")

@@ -19,12 +19,19 @@ def hash_token(secret: str) -> str:
     return hashlib.sha256(secret.encode()).hexdigest()
 
 
-def create_token(session: Session, name: str, role: str) -> tuple[Token, str]:
-    """Add a token to the session and return it with its secret (the only time it exists)."""
+def create_token(
+    session: Session, name: str, role: str, run_id: int | None = None
+) -> tuple[Token, str]:
+    """Add a token to the session and return it with its secret (the only time it exists).
+
+    Role ``run`` needs ``run_id`` (the one run it may report into); other roles must not have one.
+    """
     if role not in ROLES:
         raise ValueError(f"role must be one of {list(ROLES)}, not {role!r}")
+    if (role == "run") != (run_id is not None):
+        raise ValueError("a run token needs run_id, and only a run token has one")
     secret = TOKEN_PREFIX + secrets.token_urlsafe(32)
-    token = Token(name=name, role=role, token_hash=hash_token(secret))
+    token = Token(name=name, role=role, token_hash=hash_token(secret), run_id=run_id)
     session.add(token)
     return token, secret
 

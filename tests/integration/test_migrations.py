@@ -20,6 +20,8 @@ TABLES = {
     "caption_stats",
     "tokens",
     "events",
+    "run_groups",
+    "ingest_batches",
 }
 
 

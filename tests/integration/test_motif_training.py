@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from backend.schemas import PairLabelRecord
+from backend.schemas.annotations import PairLabelRecord
 
 ONI = [sys.executable, "-m", "backend.cli"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from backend.schemas import LabelRecord, PairLabelRecord
+from backend.schemas.annotations import LabelRecord, PairLabelRecord
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.motif import (
     MotifReward,

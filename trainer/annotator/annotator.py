@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from backend.schemas import LabelRecord, PairLabelRecord
+from backend.schemas.annotations import LabelRecord, PairLabelRecord
 from trainer.annotator.client import LLMClient, RequestRejected, ServerUnavailable
 from trainer.annotator.pairs import PairSampler
 from trainer.annotator.parsing import (

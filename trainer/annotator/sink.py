@@ -5,7 +5,7 @@ import json
 from pathlib import Path
 from typing import Protocol
 
-from backend.schemas import LabelRecord, PairLabelRecord
+from backend.schemas.annotations import LabelRecord, PairLabelRecord
 
 Record = LabelRecord | PairLabelRecord
 

@@ -1,0 +1,9 @@
+"""Shared field types of the wire contracts."""
+
+from typing import Literal
+
+from pydantic import Field
+
+PromptKind = Literal["label", "pair"]
+Role = Literal["admin", "automation"]  # roles a person can hand out; runs get their own
+Name = Field(min_length=1, max_length=64, pattern=r"^[a-z0-9][a-z0-9_-]*$")
