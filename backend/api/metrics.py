@@ -1,3 +1,102 @@
-from fastapi import APIRouter
+"""Metric curves of runs (downsampled in SQL) and comparisons of runs and seed groups."""
 
-router = APIRouter(prefix="/metrics", tags=["metrics"])
+from typing import Annotated
+
+import numpy as np
+from fastapi import APIRouter, HTTPException, Query, status
+from pydantic import Field
+from sqlalchemy.orm import Session
+
+from backend.api.deps import SessionDep
+from backend.db.models import Run
+from backend.schemas.metrics import Compare, CompareSeries, MetricKey, MetricSeries, RunMetrics
+from backend.services import metrics
+from backend.services.metrics import Axis
+
+router = APIRouter(tags=["metrics"])
+
+Key = Annotated[str, Field(min_length=1, max_length=128)]
+Id = Annotated[int, Field(ge=1)]
+
+
+def _json(values: np.ndarray) -> list[float | None]:
+    if np.isfinite(values).all():
+        return values.tolist()
+    return [v if np.isfinite(v) else None for v in values.tolist()]
+
+
+def _run(session: Session, run_id: int) -> Run:
+    run = session.get(Run, run_id)
+    if run is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
+    return run
+
+
+@router.get("/runs/{run_id}/metrics", response_model=RunMetrics)
+def run_metrics(
+    run_id: int,
+    session: SessionDep,
+    key: Annotated[list[Key], Query(min_length=1, max_length=metrics.MAX_KEYS)],
+    max_points: Annotated[int, Query(ge=2, le=metrics.MAX_MAX_POINTS)] = metrics.DEFAULT_MAX_POINTS,
+) -> RunMetrics:
+    _run(session, run_id)
+    series = []
+    for name in dict.fromkeys(key):  # a key asked twice is sent once, in the order asked
+        s = metrics.downsample(session, run_id, name, max_points)
+        series.append(
+            MetricSeries(
+                key=name,
+                stored=s.stored,
+                shown=s.shown,
+                env_step=s.env_step.tolist(),
+                value=_json(s.value),
+                min=_json(s.min),
+                max=_json(s.max),
+            )  # fmt: skip
+        )
+    return RunMetrics(run_id=run_id, series=series)
+
+
+@router.get("/runs/{run_id}/metric-keys", response_model=list[MetricKey])
+def run_metric_keys(run_id: int, session: SessionDep) -> list[MetricKey]:
+    _run(session, run_id)
+    return [MetricKey(key=k, count=n) for k, n in metrics.metric_keys(session, run_id)]
+
+
+@router.get("/compare", response_model=Compare)
+def compare(
+    session: SessionDep,
+    key: Annotated[str, Query(min_length=1, max_length=128)],
+    run: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
+    group: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
+    grid: Annotated[int, Query(ge=2, le=metrics.MAX_GRID)] = metrics.DEFAULT_GRID,
+    axis: Axis = "env_step",
+    smooth: Annotated[float, Query(ge=0, lt=1)] = 0.0,
+) -> Compare:
+    if not run and not group:
+        detail = [{"loc": ["query", "run"], "msg": "give at least one run or group",
+                   "type": "missing"}]  # fmt: skip
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
+    try:
+        selections = metrics.resolve(session, run, group)
+    except metrics.NotFoundError as err:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(err)) from err
+    bands = metrics.compare(session, key, selections, grid, axis, smooth)
+    return Compare(
+        key=key,
+        axis=axis,
+        series=[
+            CompareSeries(
+                label=b.label,
+                run_ids=b.run_ids,
+                n=b.n,
+                x=b.x.tolist(),
+                mean=_json(b.mean),
+                lo=_json(b.lo),
+                hi=_json(b.hi),
+            )  # fmt: skip
+            for b in bands
+        ],
+        points_stored=sum(b.stored for b in bands),
+        points_shown=sum(len(b.x) for b in bands),
+    )

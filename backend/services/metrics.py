@@ -1,0 +1,288 @@
+"""Metric curves: min/max-preserving downsampling in SQL, and seed groups compared on a common grid.
+
+Downsampling is one SQL query per series: the env-step range of the series is cut into at most
+``max_points`` equal buckets, ``bucket = (env_step - lo) * n / (hi - lo + 1)`` in integer
+arithmetic (the same in SQLite and PostgreSQL), and each bucket returns its min, max and mean value
+and its mean env step. Keeping min and max means a one-step spike survives any zoom level; the
+mean at the mean step is exact for a curve that is linear within the bucket.
+
+Comparison resamples each run's downsampled curve on a grid that every run covers, by linear
+interpolation, then gives the mean over the runs of a selection and a 95% Student-t confidence
+interval (DESIGN §1: "compare methods with confidence bands").
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.db.models import Metric, Run, RunGroup
+
+DEFAULT_MAX_POINTS = 2000
+MAX_MAX_POINTS = 10_000
+MAX_KEYS = 20
+DEFAULT_GRID = 200
+MAX_GRID = 2000
+MAX_SELECTIONS = 50
+
+Axis = Literal["env_step", "wall_time"]
+
+# Two-sided 95% quantiles of Student's t, t(0.975, df) for df = 1..30. Beyond 30 the Cornish-Fisher
+# expansion below is accurate to better than 1e-6 (scipy is not a dependency of the backend).
+_T975 = (
+    12.706204736, 4.302652730, 3.182446305, 2.776445105, 2.570581836, 2.446911849, 2.364624251,
+    2.306004135, 2.262157163, 2.228138852, 2.200985160, 2.178812830, 2.160368656, 2.144786688,
+    2.131449546, 2.119905299, 2.109815578, 2.100922040, 2.093024054, 2.085963447, 2.079613845,
+    2.073873068, 2.068657610, 2.063898562, 2.059538553, 2.055529439, 2.051830516, 2.048407142,
+    2.045229642, 2.042272456,
+)  # fmt: skip
+_Z975 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class Series:
+    """One downsampled series; ``wall_time`` (mean per bucket) and ``first_wall_time`` are set
+    only when asked for."""
+
+    key: str
+    stored: int
+    env_step: np.ndarray
+    value: np.ndarray
+    min: np.ndarray
+    max: np.ndarray
+    wall_time: np.ndarray | None = None
+    first_wall_time: float | None = None
+
+    @property
+    def shown(self) -> int:
+        return len(self.env_step)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """What one compared curve is made of: a single run, or the runs of a group."""
+
+    label: str
+    run_ids: list[int]
+
+
+@dataclass(frozen=True)
+class Band:
+    label: str
+    run_ids: list[int]
+    n: int
+    x: np.ndarray
+    mean: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    stored: int
+
+
+class NotFoundError(LookupError):
+    def __init__(self, kind: str, ident: int) -> None:
+        super().__init__(f"{kind} {ident} not found")
+        self.kind = kind
+
+
+def _floats(values: list[object]) -> np.ndarray:
+    # PostgreSQL's AVG of a bigint is a Decimal; float64 is what the curves are drawn with.
+    return np.asarray(values, dtype=np.float64)
+
+
+def downsample(
+    session: Session,
+    run_id: int,
+    key: str,
+    max_points: int = DEFAULT_MAX_POINTS,
+    with_wall_time: bool = False,
+) -> Series:
+    """The series (run_id, key) in at most ``max_points`` buckets, in one SQL query. A series
+    that has no more points than that comes back whole and exact."""
+    in_series = (Metric.run_id == run_id, Metric.key == key)
+    # Uncorrelated scalar subqueries: both databases evaluate them once, from the index
+    # (run_id, key, env_step), instead of scanning the series for its range.
+    lo = select(func.min(Metric.env_step)).where(*in_series).scalar_subquery()
+    hi = select(func.max(Metric.env_step)).where(*in_series).scalar_subquery()
+    bucket = ((Metric.env_step - lo) * max_points // (hi - lo + 1)).label("bucket")
+    columns = [bucket, Metric.env_step, Metric.value]
+    if with_wall_time:
+        columns.append(Metric.wall_time)
+    rows = select(*columns).where(*in_series).subquery()
+    aggregates = [
+        func.count(),
+        func.avg(rows.c.env_step),
+        func.avg(rows.c.value),
+        func.min(rows.c.value),
+        func.max(rows.c.value),
+    ]
+    if with_wall_time:
+        aggregates += [func.avg(rows.c.wall_time), func.min(rows.c.wall_time)]
+    # Grouping on the subquery's column, not on the expression: PostgreSQL would not see two
+    # renderings of the expression (with separate bound parameters) as the same group key.
+    query = select(*aggregates).group_by(rows.c.bucket).order_by(rows.c.bucket)
+    buckets = session.execute(query).all()
+    stored = sum(row[0] for row in buckets)
+    if len(buckets) < stored <= max_points:
+        return _raw(session, run_id, key, stored, with_wall_time)
+    columns_out = list(zip(*buckets, strict=True)) if buckets else [()] * len(aggregates)
+    wall = _floats(columns_out[5]) if with_wall_time else None
+    return Series(
+        key=key,
+        stored=stored,
+        env_step=np.rint(_floats(columns_out[1])).astype(np.int64),
+        value=_floats(columns_out[2]),
+        min=_floats(columns_out[3]),
+        max=_floats(columns_out[4]),
+        wall_time=wall,
+        first_wall_time=float(min(columns_out[6])) if with_wall_time and buckets else None,
+    )
+
+
+def _raw(session: Session, run_id: int, key: str, stored: int, with_wall_time: bool) -> Series:
+    """A short series whose uneven steps shared buckets: its points, as stored (bounded by
+    max_points, so this is cheap)."""
+    query = (
+        select(Metric.env_step, Metric.value, Metric.wall_time)
+        .where(Metric.run_id == run_id, Metric.key == key)
+        .order_by(Metric.env_step, Metric.id)
+    )
+    steps, values, walls = (list(c) for c in zip(*session.execute(query).all(), strict=True))
+    value = _floats(values)
+    wall = _floats(walls)
+    return Series(
+        key=key,
+        stored=stored,
+        env_step=np.asarray(steps, dtype=np.int64),
+        value=value,
+        min=value,
+        max=value,
+        wall_time=wall if with_wall_time else None,
+        first_wall_time=float(wall.min()) if with_wall_time else None,
+    )
+
+
+def metric_keys(session: Session, run_id: int) -> list[tuple[str, int]]:
+    query = (
+        select(Metric.key, func.count())
+        .where(Metric.run_id == run_id)
+        .group_by(Metric.key)
+        .order_by(Metric.key)
+    )
+    return [(key, count) for key, count in session.execute(query)]
+
+
+def ema(values: np.ndarray, weight: float) -> np.ndarray:
+    """TensorBoard's smoothing: s_t = w s_(t-1) + (1 - w) x_t, debiased so that the first points
+    are not pulled towards zero. ``weight`` 0 returns the values unchanged."""
+    if weight <= 0 or len(values) == 0:
+        return values
+    smoothed = np.empty(len(values), dtype=np.float64)
+    last = 0.0
+    for i, value in enumerate(values):
+        last = weight * last + (1 - weight) * value
+        smoothed[i] = last / (1 - weight ** (i + 1))
+    return smoothed
+
+
+def common_grid(curves: list[tuple[np.ndarray, np.ndarray]], points: int) -> np.ndarray:
+    """``points`` evenly spaced x values inside the range every curve covers; empty when the
+    ranges do not overlap (or there is no curve)."""
+    if not curves or any(len(x) == 0 for x, _ in curves):
+        return np.empty(0)
+    start = max(float(x[0]) for x, _ in curves)
+    stop = min(float(x[-1]) for x, _ in curves)
+    if start > stop:
+        return np.empty(0)
+    if start == stop:
+        return np.array([start])
+    return np.linspace(start, stop, points)
+
+
+def resample(x: np.ndarray, y: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Linear interpolation of one curve at the grid's x values (inside the curve's range)."""
+    return np.interp(grid, x, y)
+
+
+def t_critical(df: int) -> float:
+    """t(0.975, df): the half-width factor of a two-sided 95% interval."""
+    if df < 1:
+        raise ValueError("a confidence interval needs at least two samples")
+    if df <= len(_T975):
+        return _T975[df - 1]
+    z = _Z975
+    g1 = (z**3 + z) / 4
+    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
+    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
+    g4 = (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160
+    return z + g1 / df + g2 / df**2 + g3 / df**3 + g4 / df**4
+
+
+def mean_ci(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and 95% Student-t interval over the rows (runs) of ``samples`` (runs x points).
+    One run: its curve, with lo = hi = mean."""
+    mean = samples.mean(axis=0)
+    runs = samples.shape[0]
+    if runs < 2:
+        return mean, mean.copy(), mean.copy()
+    half = t_critical(runs - 1) * samples.std(axis=0, ddof=1) / math.sqrt(runs)
+    return mean, mean - half, mean + half
+
+
+def resolve(session: Session, run_ids: list[int], group_ids: list[int]) -> list[Selection]:
+    """One selection per requested run and per requested group; NotFoundError for an unknown id."""
+    selections = []
+    for run_id in run_ids:
+        run = session.get(Run, run_id)
+        if run is None:
+            raise NotFoundError("run", run_id)
+        selections.append(Selection(f"{run.name} (run {run.id})", [run.id]))
+    for group_id in group_ids:
+        group = session.get(RunGroup, group_id)
+        if group is None:
+            raise NotFoundError("group", group_id)
+        ids = list(
+            session.scalars(
+                select(Run.id).where(Run.group_id == group_id).order_by(Run.seed, Run.id)
+            )
+        )
+        selections.append(Selection(f"{group.name} (group {group.id})", ids))
+    return selections
+
+
+def _curve(series: Series, axis: Axis, smooth: float) -> tuple[np.ndarray, np.ndarray]:
+    if axis == "wall_time":
+        x = series.wall_time - series.first_wall_time
+    else:
+        x = series.env_step.astype(np.float64)
+    return x, ema(series.value, smooth)
+
+
+def compare(
+    session: Session,
+    key: str,
+    selections: list[Selection],
+    grid: int = DEFAULT_GRID,
+    axis: Axis = "env_step",
+    smooth: float = 0.0,
+) -> list[Band]:
+    """Per selection: its runs' curves of ``key`` on a common grid, their mean and 95% CI. Runs
+    without a point of ``key`` are left out (``n`` counts the runs that made the band)."""
+    cache: dict[int, Series] = {}
+    bands = []
+    for selection in selections:
+        for run_id in selection.run_ids:
+            if run_id not in cache:
+                cache[run_id] = downsample(session, run_id, key, with_wall_time=axis == "wall_time")
+        used = [cache[run_id] for run_id in selection.run_ids if cache[run_id].stored]
+        curves = [_curve(series, axis, smooth) for series in used]
+        x = common_grid(curves, grid)
+        if len(x):
+            mean, lo, hi = mean_ci(np.vstack([resample(cx, cy, x) for cx, cy in curves]))
+        else:
+            mean = lo = hi = np.empty(0)
+        stored = sum(series.stored for series in used)
+        bands.append(Band(selection.label, selection.run_ids, len(used), x, mean, lo, hi, stored))
+    return bands
