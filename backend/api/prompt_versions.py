@@ -1,4 +1,5 @@
-"""Prompt versions: listed, read and created; never updated or deleted (runs pin them)."""
+"""Prompt versions: listed, read, created and compared; never updated or deleted (runs pin
+them)."""
 
 from typing import Annotated
 
@@ -6,10 +7,14 @@ from fastapi import APIRouter, HTTPException, Query, status
 from sqlalchemy import select
 
 from backend.api.deps import AdminToken, SessionDep
+from backend.api.errors import field_error
 from backend.db.models import Goal, PromptVersion
+from backend.schemas.captions import ChangedLabelsPage, ChangedLabelsQuery
 from backend.schemas.common import PromptKind
+from backend.schemas.prompt_diff import PromptDiff
 from backend.schemas.prompts import PromptVersionCreate, PromptVersionOut
-from backend.services.prompts import create_version
+from backend.services.captions import changed_labels
+from backend.services.prompts import create_version, diff_versions
 
 router = APIRouter(prefix="/prompt-versions", tags=["prompts"])
 
@@ -35,6 +40,40 @@ def get_version(version_id: int, session: SessionDep) -> PromptVersion:
     if version is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"prompt version {version_id} not found")
     return version
+
+
+def _against(session: SessionDep, against: int) -> PromptVersion:
+    version = session.get(PromptVersion, against)
+    if version is None:
+        raise field_error(404, "query", "against", f"prompt version {against} not found")
+    return version
+
+
+@router.get("/{version_id}/diff", response_model=PromptDiff)
+def diff(
+    version_id: int,
+    session: SessionDep,
+    against: Annotated[int | None, Query(ge=1, description="default: the parent")] = None,
+) -> PromptDiff:
+    version = get_version(version_id, session)
+    if against is None:
+        if version.parent_id is None:
+            raise field_error(
+                422, "query", "against", f"prompt version {version_id} has no parent; give one"
+            )
+        against = version.parent_id
+    return diff_versions(version, _against(session, against))
+
+
+@router.get("/{version_id}/changed-labels", response_model=ChangedLabelsPage)
+def changed(
+    version_id: int, query: Annotated[ChangedLabelsQuery, Query()], session: SessionDep
+) -> ChangedLabelsPage:
+    """Captions whose label under this version differs (helpful, not, or no label) from their
+    label under ``against`` by the same model; most seen first."""
+    get_version(version_id, session)
+    _against(session, query.against)
+    return changed_labels(session, version_id, query.against, query.model, query)
 
 
 @router.post("", response_model=PromptVersionOut, status_code=status.HTTP_201_CREATED)

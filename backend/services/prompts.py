@@ -1,11 +1,14 @@
-"""Goals and prompt versions: the paper's defaults as seed data, and versioned edits."""
+"""Goals and prompt versions: the paper's defaults as seed data, versioned edits, and diffs."""
+
+import difflib
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.db.models import PROMPT_KINDS, Goal, PromptVersion
 from backend.prompts import shipped
-from backend.schemas.prompts import PromptVersionCreate
+from backend.schemas.prompt_diff import PromptDiff
+from backend.schemas.prompts import PromptVersionCreate, PromptVersionOut
 from backend.services.templates import validate_template
 
 SEED_GOALS = ("default", "combat", "gold")
@@ -103,4 +106,28 @@ def _latest_version(session: Session, goal_id: int, kind: str) -> int | None:
         select(func.max(PromptVersion.version)).where(
             PromptVersion.goal_id == goal_id, PromptVersion.kind == kind
         )
+    )
+
+
+def diff_versions(version: PromptVersion, against: PromptVersion) -> PromptDiff:
+    """What changed from ``against`` to ``version``, line by line."""
+
+    def diff(old: str, new: str, what: str) -> list[str]:
+        return list(
+            difflib.unified_diff(
+                old.splitlines(),
+                new.splitlines(),
+                fromfile=f"{what} (version {against.id})",
+                tofile=f"{what} (version {version.id})",
+                lineterm="",
+            )
+        )
+
+    return PromptDiff(
+        version=PromptVersionOut.model_validate(version),
+        against=PromptVersionOut.model_validate(against),
+        same_goal=version.goal_id == against.goal_id,
+        same_kind=version.kind == against.kind,
+        system_prompt_diff=diff(against.system_prompt, version.system_prompt, "system_prompt"),
+        template_diff=diff(against.template, version.template, "template"),
     )

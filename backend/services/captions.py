@@ -1,0 +1,235 @@
+"""The caption browser: filtered, keyset-paginated caption pages with their labels and overrides,
+and the captions whose labels flipped between two prompt versions.
+
+Every filter is an EXISTS on an index (labels (caption_id, prompt_version_id, model), label
+overrides (caption_id, prompt_version_id), caption_stats (run_id, caption_id)), so a page walks
+captions in sort order and stops after ``limit`` matches; nothing aggregates per request.
+"""
+
+from collections.abc import Sequence
+
+from sqlalchemy import ColumnElement, Select, and_, case, exists, or_, select, tuple_
+from sqlalchemy.orm import Session, aliased
+
+from backend.db.models import Caption, CaptionStat, Label, LabelOverride
+from backend.schemas.captions import (
+    CaptionOut,
+    CaptionPage,
+    CaptionQuery,
+    CaptionSort,
+    ChangedCaption,
+    ChangedLabelsPage,
+    LabelChange,
+    LabelOut,
+    OverrideOut,
+    Page,
+    decode_cursor,
+    encode_cursor,
+)
+
+# A label value at or above this is "helpful" (FOO); soft labels in score mode are P(FOO).
+HELPFUL = 0.5
+
+
+def label_class(value: ColumnElement[float | None]) -> ColumnElement[int]:
+    """-1 no label (a parse failure), 1 helpful, 0 not: the classes a label flips between."""
+    return case((value.is_(None), -1), (value >= HELPFUL, 1), else_=0)
+
+
+def contains_pattern(text: str) -> str:
+    """A LIKE pattern (escape character ``\\``) matching ``text`` literally, anywhere."""
+    escaped = text.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+    return f"%{escaped}%"
+
+
+def search_captions(session: Session, query: CaptionQuery) -> CaptionPage:
+    stmt = select(Caption)
+    if query.q is not None:
+        # ILIKE on PostgreSQL; lower() LIKE lower() on SQLite (case-insensitive for ASCII).
+        stmt = stmt.where(Caption.text.ilike(contains_pattern(query.q), escape="\\"))
+    if query.run_id is not None:
+        stmt = stmt.where(_seen_or_labelled_by(query.run_id))
+    scope = _label_scope(query.prompt_version_id, query.model)
+    of_caption = Label.caption_id == Caption.id
+    if query.parse_status is not None:
+        stmt = stmt.where(
+            exists().where(of_caption, *scope, Label.parse_status == query.parse_status)
+        )
+    elif query.label is None and scope:
+        stmt = stmt.where(exists().where(of_caption, *scope))
+    if query.label is not None:
+        stmt = stmt.where(_label_filter(query.label, scope, query.prompt_version_id))
+    captions, next_cursor = _page(session, stmt, query)
+    labels = _labels_of(session, [c.id for c in captions], scope)
+    overrides = _newest_overrides(session, [c.id for c in captions], query.prompt_version_id)
+    return CaptionPage(
+        items=[_caption_out(c, labels.get(c.id, []), overrides.get(c.id)) for c in captions],
+        next_cursor=next_cursor,
+    )
+
+
+def get_caption(
+    session: Session, caption_id: int, prompt_version_id: int | None = None
+) -> CaptionOut | None:
+    caption = session.get(Caption, caption_id)
+    if caption is None:
+        return None
+    labels = _labels_of(session, [caption_id], _label_scope(prompt_version_id, None)).get(
+        caption_id, []
+    )
+    override = _newest_overrides(session, [caption_id], prompt_version_id).get(caption_id)
+    return _caption_out(caption, labels, override)
+
+
+def changed_labels(
+    session: Session, version_id: int, against_id: int, model: str | None, page: Page
+) -> ChangedLabelsPage:
+    """Captions labelled under both versions by the same model whose label class differs."""
+    mine, theirs = aliased(Label), aliased(Label)
+    pair = [
+        mine.prompt_version_id == version_id,
+        theirs.prompt_version_id == against_id,
+        theirs.caption_id == mine.caption_id,
+        theirs.model == mine.model,
+        label_class(mine.value) != label_class(theirs.value),
+    ]
+    if model is not None:
+        pair.append(mine.model == model)
+    stmt = select(Caption).where(exists().where(mine.caption_id == Caption.id, *pair))
+    captions, next_cursor = _page(session, stmt, page)
+
+    changes: dict[int, list[LabelChange]] = {}
+    if captions:
+        rows = session.execute(
+            select(mine, theirs)
+            .where(mine.caption_id.in_([c.id for c in captions]), *pair)
+            .order_by(mine.caption_id, mine.model)
+        )
+        for label, against in rows:
+            changes.setdefault(label.caption_id, []).append(
+                LabelChange(
+                    model=label.model,
+                    label=LabelOut.model_validate(label),
+                    against_label=LabelOut.model_validate(against),
+                )
+            )
+    return ChangedLabelsPage(
+        items=[
+            ChangedCaption(id=c.id, text=c.text, seen=c.seen, changes=changes.get(c.id, []))
+            for c in captions
+        ],
+        next_cursor=next_cursor,
+    )
+
+
+def _label_scope(prompt_version_id: int | None, model: str | None) -> list[ColumnElement[bool]]:
+    """The labels that ``label`` and ``parse_status`` look at, and that a page shows."""
+    scope = []
+    if prompt_version_id is not None:
+        scope.append(Label.prompt_version_id == prompt_version_id)
+    if model is not None:
+        scope.append(Label.model == model)
+    return scope
+
+
+def _seen_or_labelled_by(run_id: int) -> ColumnElement[bool]:
+    # A label is stored once per (caption, version, model), by the first run that asked: a later
+    # run that saw the caption has only its caption_stats row.
+    return or_(
+        exists().where(CaptionStat.run_id == run_id, CaptionStat.caption_id == Caption.id),
+        exists().where(Label.caption_id == Caption.id, Label.run_id == run_id),
+    )
+
+
+def _label_filter(
+    wanted: str, scope: list[ColumnElement[bool]], prompt_version_id: int | None
+) -> ColumnElement[bool]:
+    """The newest override of a (caption, version) replaces every model's label of that pair
+    (as it does in the trainers' tables); where there is none, the LLM labels count."""
+    override = aliased(LabelOverride)
+    of_caption = Label.caption_id == Caption.id
+    overrides = [override.caption_id == Caption.id]
+    if prompt_version_id is not None:
+        overrides.append(override.prompt_version_id == prompt_version_id)
+    not_overridden = ~exists().where(
+        override.caption_id == Label.caption_id,
+        override.prompt_version_id == Label.prompt_version_id,
+    )
+    if wanted == "unlabelled":
+        return and_(
+            ~exists().where(of_caption, *scope, Label.parse_status == "ok"),
+            ~exists().where(*overrides),
+        )
+    newer = aliased(LabelOverride)
+    newest = ~exists().where(
+        newer.caption_id == override.caption_id,
+        newer.prompt_version_id == override.prompt_version_id,
+        newer.id > override.id,
+    )
+    helpful = wanted == "helpful"
+    by_override = override.value >= HELPFUL if helpful else override.value < HELPFUL
+    by_llm = Label.value >= HELPFUL if helpful else Label.value < HELPFUL
+    return or_(
+        exists().where(*overrides, newest, by_override),
+        exists().where(of_caption, *scope, by_llm, not_overridden),
+    )
+
+
+def _page(
+    session: Session, stmt: Select[tuple[Caption]], page: Page
+) -> tuple[Sequence[Caption], str | None]:
+    """Keyset pagination on (sort key, id): each page starts where the index scan left off."""
+    sort: CaptionSort = page.sort
+    key = Caption.seen if sort == "seen" else Caption.text
+    position = tuple_(key, Caption.id)
+    if page.cursor is not None:
+        after = tuple_(*decode_cursor(page.cursor, sort))
+        stmt = stmt.where(position < after if sort == "seen" else position > after)
+    # Most seen first; the id breaks ties in the same direction so one index scan serves both.
+    order = (key.desc(), Caption.id.desc()) if sort == "seen" else (key, Caption.id)
+    rows = session.scalars(stmt.order_by(*order).limit(page.limit + 1)).all()
+    if len(rows) <= page.limit:
+        return rows, None
+    last = rows[page.limit - 1]
+    return rows[: page.limit], encode_cursor(sort, getattr(last, sort), last.id)
+
+
+def _labels_of(
+    session: Session, caption_ids: list[int], scope: list[ColumnElement[bool]]
+) -> dict[int, list[Label]]:
+    if not caption_ids:
+        return {}
+    labels: dict[int, list[Label]] = {}
+    for label in session.scalars(
+        select(Label)
+        .where(Label.caption_id.in_(caption_ids), *scope)
+        .order_by(Label.caption_id, Label.prompt_version_id, Label.model)
+    ):
+        labels.setdefault(label.caption_id, []).append(label)
+    return labels
+
+
+def _newest_overrides(
+    session: Session, caption_ids: list[int], prompt_version_id: int | None
+) -> dict[int, LabelOverride]:
+    if not caption_ids:
+        return {}
+    stmt = select(LabelOverride).where(LabelOverride.caption_id.in_(caption_ids))
+    if prompt_version_id is not None:
+        stmt = stmt.where(LabelOverride.prompt_version_id == prompt_version_id)
+    newest: dict[int, LabelOverride] = {}
+    for override in session.scalars(stmt.order_by(LabelOverride.id.desc())):
+        newest.setdefault(override.caption_id, override)
+    return newest
+
+
+def _caption_out(
+    caption: Caption, labels: list[Label], override: LabelOverride | None
+) -> CaptionOut:
+    return CaptionOut(
+        id=caption.id,
+        text=caption.text,
+        seen=caption.seen,
+        labels=[LabelOut.model_validate(label) for label in labels],
+        override=OverrideOut.model_validate(override) if override is not None else None,
+    )
