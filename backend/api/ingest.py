@@ -1,3 +1,125 @@
-from fastapi import APIRouter
+"""The trainer's endpoints: ingest batches, poll label overrides, stream warm-start labels.
 
-router = APIRouter(prefix="/ingest", tags=["ingest"])
+All of them take the run's own token (or an admin's). The ingest body is bounded before it is
+read: a declared length past ``MAX_BODY_BYTES`` is a 413, a POST that declares none a 411.
+Validation errors leave the inputs out of their answer.
+"""
+
+import json
+from collections.abc import Callable, Coroutine, Iterator
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Query, Request, Response, status
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.routing import APIRoute
+
+from backend.api.deps import RunReporterToken, SessionDep
+from backend.db.models import Run
+from backend.db.session import session_scope
+from backend.schemas.ingest import MAX_BODY_BYTES, IngestBatchIn, IngestResult, OverrideOut
+from backend.services.ingest import IngestError, ingest, overrides_after, warm_start_labels
+
+
+class _BoundedBodyRoute(APIRoute):
+    """Refuses bodies over MAX_BODY_BYTES before FastAPI reads them into memory."""
+
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        handler = super().get_route_handler()
+
+        async def bounded(request: Request) -> Response:
+            declared = request.headers.get("content-length")
+            if request.method == "POST" and declared is None:
+                return _refuse(status.HTTP_411_LENGTH_REQUIRED, "give the body's Content-Length")
+            if declared is not None and (not declared.isdigit() or int(declared) > MAX_BODY_BYTES):
+                return _refuse(
+                    status.HTTP_413_CONTENT_TOO_LARGE,
+                    f"an ingest body is at most {MAX_BODY_BYTES} bytes; send smaller batches",
+                )
+            try:
+                return await handler(request)
+            except RequestValidationError as error:
+                # Without the inputs: echoing a 50,000-row list back helps no one, and a NaN
+                # input would make the error itself unserialisable (a 500).
+                errors = [{k: v for k, v in e.items() if k != "input"} for e in error.errors()]
+                return JSONResponse(
+                    status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
+                    content={"detail": jsonable_encoder(errors)},
+                )
+
+        return bounded
+
+
+def _refuse(code: int, detail: str) -> JSONResponse:
+    return JSONResponse(status_code=code, content={"detail": detail})
+
+
+router = APIRouter(prefix="/runs", tags=["ingest"], route_class=_BoundedBodyRoute)
+
+
+def _run(session: SessionDep, run_id: int) -> Run:
+    run = session.get(Run, run_id)
+    if run is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
+    return run
+
+
+@router.post("/{run_id}/ingest", response_model=IngestResult)
+def ingest_batch(
+    run_id: int, batch: IngestBatchIn, session: SessionDep, _token: RunReporterToken
+) -> IngestResult:
+    """Apply one batch of the trainer's metrics, labels, pair labels, caption counts and events,
+    all or nothing. A batch id seen before for this run writes nothing (``applied: false``)."""
+    run = _run(session, run_id)
+    try:
+        result = ingest(session, run, batch)
+    except IngestError as error:
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            [{"loc": list(error.loc), "msg": error.message, "type": "ingest_error"}],
+        ) from None
+    session.commit()
+    return result
+
+
+@router.get("/{run_id}/overrides", response_model=list[OverrideOut])
+def overrides(
+    run_id: int,
+    session: SessionDep,
+    _token: RunReporterToken,
+    after: Annotated[int, Query(ge=0, description="the last override id already seen")] = 0,
+    limit: Annotated[int, Query(ge=1, le=10_000)] = 1_000,
+) -> list[dict[str, Any]]:
+    """Human label overrides of the run's prompt version with id > ``after``, oldest first."""
+    return overrides_after(session, _run(session, run_id), after, limit)
+
+
+@router.get(
+    "/{run_id}/warm-start",
+    response_class=StreamingResponse,
+    responses={200: {"content": {"application/x-ndjson": {}}}},
+)
+def warm_start(
+    run_id: int, request: Request, session: SessionDep, _token: RunReporterToken
+) -> StreamingResponse:
+    """Every ok label of the run's prompt version and LLM model, as NDJSON lines
+    ``{"caption", "value"}`` (the newest human override of a caption replaces its value)."""
+    run_id = _run(session, run_id).id
+    factory = request.app.state.session_factory
+
+    def lines() -> Iterator[bytes]:
+        # Its own session: the request's is closed once the endpoint has returned.
+        for stream_session in session_scope(factory):
+            run = stream_session.get(Run, run_id)
+            assert run is not None
+            buffer: list[str] = []
+            for caption, value in warm_start_labels(stream_session, run):
+                buffer.append(json.dumps({"caption": caption, "value": value}) + "\n")
+                if len(buffer) >= 1_000:
+                    yield "".join(buffer).encode()
+                    buffer.clear()
+            if buffer:
+                yield "".join(buffer).encode()
+
+    return StreamingResponse(lines(), media_type="application/x-ndjson")

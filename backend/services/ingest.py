@@ -1,0 +1,309 @@
+"""Trainer ingest, label overrides for running trainers, and warm-start labels.
+
+A batch is applied in one transaction, exactly once per (run, batch id): its ``ingest_batches``
+row is inserted first with ON CONFLICT DO NOTHING, so a replay (or a concurrent duplicate, which
+PostgreSQL makes wait on the unique index) writes nothing. Every table is written with one bulk
+statement per batch, never a row at a time (DESIGN §8: >= 10k label rows/s). Rows are sorted by
+their unique key before upserts so that two runs ingesting the same captions on PostgreSQL take
+their row locks in the same order and cannot deadlock.
+"""
+
+import hashlib
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import Table, bindparam, func, select, update
+from sqlalchemy.dialects import postgresql, sqlite
+from sqlalchemy.orm import Session
+
+from backend.db.models import (
+    Caption,
+    CaptionStat,
+    Event,
+    IngestBatch,
+    Label,
+    LabelOverride,
+    Metric,
+    PairLabel,
+    PromptVersion,
+    Run,
+    utcnow,
+)
+from backend.schemas.ingest import IngestBatchIn, IngestLabel, IngestPairLabel, IngestResult
+from backend.services.runs import note_progress
+
+# Bound parameters per IN (...) list: under SQLite's and psycopg's limits, whatever the batch.
+_CHUNK = 5_000
+_WARM_START_FETCH = 2_000
+
+
+@dataclass
+class IngestError(ValueError):
+    """A batch the schema accepts but this run cannot take; ``loc`` names the field at fault."""
+
+    loc: tuple[str | int, ...]
+    message: str
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def caption_hash(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
+    """Apply ``batch`` to ``run`` (the caller commits), or nothing if it was applied before."""
+    done = session.scalar(
+        select(IngestBatch.rows).where(
+            IngestBatch.run_id == run.id, IngestBatch.batch_id == batch.batch_id
+        )
+    )
+    if done is not None:
+        return IngestResult(batch_id=batch.batch_id, applied=False, rows=done)
+    prompt_version = _check_records(session, run, batch)
+    # Rejected requests (the LLM server refused them) are counted by the annotator, not stored.
+    labels = [r for r in batch.labels if r.status != "rejected"]
+    pairs = [r for r in batch.pair_labels if r.status != "rejected"]
+    rows = (
+        len(batch.metrics) + len(labels) + len(pairs) + len(batch.caption_counts)
+        + len(batch.events)
+    )  # fmt: skip
+    claimed = session.execute(
+        _insert(session, IngestBatch.__table__)
+        .values(run_id=run.id, batch_id=batch.batch_id, rows=rows, created_at=utcnow())
+        .on_conflict_do_nothing(index_elements=["run_id", "batch_id"])
+    )
+    if claimed.rowcount == 0:  # a concurrent request with the same batch id got there first
+        return IngestResult(batch_id=batch.batch_id, applied=False, rows=rows)
+
+    texts = {r.caption for r in labels} | set(batch.caption_counts)
+    texts.update(c for r in pairs for c in (r.caption_a, r.caption_b))
+    caption_ids = _caption_ids(session, texts)
+    _insert_metrics(session, run, batch)
+    _upsert_labels(session, run, prompt_version, labels, caption_ids)
+    _insert_pairs(session, run, prompt_version, pairs, caption_ids)
+    _add_counts(session, run, batch.caption_counts, caption_ids)
+    if batch.events:
+        session.execute(
+            Event.__table__.insert(),
+            [
+                {"run_id": run.id, "kind": e.kind, "message": e.message, "payload": e.payload,
+                 "created_at": utcnow()}
+                for e in batch.events
+            ],
+        )  # fmt: skip
+    note_progress(session, run, max((p.env_step for p in batch.metrics), default=None))
+    return IngestResult(batch_id=batch.batch_id, applied=True, rows=rows)
+
+
+def _check_records(session: Session, run: Run, batch: IngestBatchIn) -> int | None:
+    """The run's prompt version id, after checking every record against the run."""
+    records: list[tuple[str, int, IngestLabel | IngestPairLabel]] = [
+        ("labels", i, r) for i, r in enumerate(batch.labels)
+    ]
+    records += [("pair_labels", i, r) for i, r in enumerate(batch.pair_labels)]
+    version = session.get(PromptVersion, run.prompt_version_id) if run.prompt_version_id else None
+    for field, index, record in records:
+        if record.run_id is not None and record.run_id != run.id:
+            raise IngestError(
+                ("body", field, index, "run_id"), f"record of run {record.run_id}, not {run.id}"
+            )
+        if record.status == "rejected":
+            continue
+        if version is None:
+            raise IngestError(
+                ("body", field, index, "prompt_version_id"),
+                f"run {run.id} pins no prompt version, so it cannot store labels",
+            )
+        if record.prompt_version_id not in (None, version.id):
+            raise IngestError(
+                ("body", field, index, "prompt_version_id"),
+                f"run {run.id} labels with prompt version {version.id}, "
+                f"not {record.prompt_version_id}",
+            )
+        kind = "pair" if field == "pair_labels" else "label"
+        if version.kind != kind:
+            raise IngestError(
+                ("body", field, index, "kind"),
+                f"run {run.id}'s prompt version {version.id} is a {version.kind} prompt",
+            )
+    return version.id if version else None
+
+
+def _insert(session: Session, table: Table) -> Any:
+    """The dialect's INSERT, for ON CONFLICT (both SQLite and PostgreSQL spell it the same)."""
+    dialect = session.get_bind().dialect.name
+    return (postgresql.insert if dialect == "postgresql" else sqlite.insert)(table)
+
+
+def _chunks(items: Sequence[Any]) -> Iterator[Sequence[Any]]:
+    for start in range(0, len(items), _CHUNK):
+        yield items[start : start + _CHUNK]
+
+
+def _caption_ids(session: Session, texts: Iterable[str]) -> dict[str, int]:
+    by_hash = {caption_hash(t): t for t in texts}
+    if not by_hash:
+        return {}
+    hashes = sorted(by_hash)
+    table = Caption.__table__
+    session.execute(
+        _insert(session, table).on_conflict_do_nothing(index_elements=["hash"]),
+        [{"text": by_hash[h], "hash": h, "seen": 0} for h in hashes],
+    )
+    ids: dict[str, int] = {}
+    for chunk in _chunks(hashes):
+        for caption_id, digest in session.execute(
+            select(table.c.id, table.c.hash).where(table.c.hash.in_(chunk))
+        ):
+            ids[by_hash[digest]] = caption_id
+    return ids
+
+
+def _insert_metrics(session: Session, run: Run, batch: IngestBatchIn) -> None:
+    if batch.metrics:
+        session.execute(
+            Metric.__table__.insert(),
+            [
+                {"run_id": run.id, "key": p.key, "env_step": p.env_step,
+                 "wall_time": p.wall_time, "value": p.value}
+                for p in batch.metrics
+            ],
+        )  # fmt: skip
+
+
+def _upsert_labels(
+    session: Session,
+    run: Run,
+    prompt_version: int | None,
+    labels: list[IngestLabel],
+    caption_ids: dict[str, int],
+) -> None:
+    """Insert labels; on (caption, prompt version, model) conflict the stored row stays, except
+    that an ``ok`` answer replaces a ``parse_failure``."""
+    best: dict[tuple[int, str], IngestLabel] = {}
+    for record in labels:
+        key = (caption_ids[record.caption], record.model)
+        # One row per key in a statement (PostgreSQL refuses to upsert a row twice in one).
+        if key not in best or (record.status == "ok" and best[key].status != "ok"):
+            best[key] = record
+    if not best:
+        return
+    table = Label.__table__
+    insert = _insert(session, table)
+    excluded = insert.excluded
+    upgrade = {
+        column: excluded[column]
+        for column in ("value", "raw_response", "parse_status", "latency_ms", "run_id",
+                       "created_at")
+    }  # fmt: skip
+    session.execute(
+        insert.on_conflict_do_update(
+            index_elements=["caption_id", "prompt_version_id", "model"],
+            set_=upgrade,
+            where=(table.c.parse_status == "parse_failure") & (excluded.parse_status == "ok"),
+        ),
+        [
+            {"caption_id": caption_id, "prompt_version_id": prompt_version, "model": model,
+             "value": r.value, "raw_response": r.raw, "parse_status": r.status,
+             "latency_ms": r.latency_s * 1000, "run_id": run.id, "created_at": r.created_at}
+            for (caption_id, model), r in sorted(best.items())
+        ],
+    )  # fmt: skip
+
+
+def _insert_pairs(
+    session: Session,
+    run: Run,
+    prompt_version: int | None,
+    pairs: list[IngestPairLabel],
+    caption_ids: dict[str, int],
+) -> None:
+    if pairs:
+        session.execute(
+            PairLabel.__table__.insert(),
+            [
+                {"caption_a_id": caption_ids[r.caption_a], "caption_b_id": caption_ids[r.caption_b],
+                 "prompt_version_id": prompt_version, "model": r.model,
+                 "preference": r.preference, "raw_response": r.raw, "parse_status": r.status,
+                 "latency_ms": r.latency_s * 1000, "run_id": run.id, "created_at": r.created_at}
+                for r in pairs
+            ],
+        )  # fmt: skip
+
+
+def _add_counts(
+    session: Session, run: Run, counts: dict[str, int], caption_ids: dict[str, int]
+) -> None:
+    if not counts:
+        return
+    deltas = sorted((caption_ids[c], n) for c, n in counts.items())
+    stats = CaptionStat.__table__
+    insert = _insert(session, stats)
+    session.execute(
+        insert.on_conflict_do_update(
+            index_elements=["run_id", "caption_id"],
+            set_={"count": stats.c.count + insert.excluded["count"]},
+        ),
+        [{"run_id": run.id, "caption_id": caption_id, "count": n} for caption_id, n in deltas],
+    )
+    captions = Caption.__table__
+    session.execute(
+        update(captions)
+        .where(captions.c.id == bindparam("caption_id"))
+        .values(seen=captions.c.seen + bindparam("delta")),
+        [{"caption_id": caption_id, "delta": n} for caption_id, n in deltas],
+    )
+
+
+# --- what running trainers read back -------------------------------------------------------
+
+
+def overrides_after(session: Session, run: Run, after: int, limit: int) -> list[dict[str, Any]]:
+    """Overrides of the run's prompt version with id > ``after``, oldest first.
+
+    A run without warm start gets only the overrides made since it was created: like the LLM
+    labels of earlier runs, earlier human labels would change what the paper's setup measures.
+    """
+    if run.prompt_version_id is None:
+        return []
+    query = (
+        select(LabelOverride.id, Caption.text, LabelOverride.value)
+        .join(Caption, Caption.id == LabelOverride.caption_id)
+        .where(LabelOverride.prompt_version_id == run.prompt_version_id, LabelOverride.id > after)
+        .order_by(LabelOverride.id)
+        .limit(limit)
+    )
+    if not run.warm_start:
+        query = query.where(LabelOverride.created_at >= run.created_at)
+    return [{"id": i, "caption": text, "value": value} for i, text, value in session.execute(query)]
+
+
+def warm_start_labels(session: Session, run: Run) -> Iterator[tuple[str, float]]:
+    """(caption, value) of every ok label of the run's prompt version and model, the newest
+    override of a caption replacing its LLM value; streamed, never all in memory."""
+    if run.prompt_version_id is None or run.llm_model is None:
+        return
+    newest = (
+        select(LabelOverride.caption_id, func.max(LabelOverride.id).label("id"))
+        .where(LabelOverride.prompt_version_id == run.prompt_version_id)
+        .group_by(LabelOverride.caption_id)
+        .subquery()
+    )
+    override = LabelOverride.__table__.alias("override")
+    query = (
+        select(Caption.text, func.coalesce(override.c.value, Label.value))
+        .join(Caption, Caption.id == Label.caption_id)
+        .outerjoin(newest, newest.c.caption_id == Label.caption_id)
+        .outerjoin(override, override.c.id == newest.c.id)
+        .where(
+            Label.prompt_version_id == run.prompt_version_id,
+            Label.model == run.llm_model,
+            Label.parse_status == "ok",
+            Label.value.is_not(None),
+        )
+        .execution_options(yield_per=_WARM_START_FETCH)
+    )
+    yield from session.execute(query).tuples()
