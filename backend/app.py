@@ -24,7 +24,11 @@ from backend.api import (
 )
 from backend.db import migrate
 from backend.db.session import make_engine, make_session_factory, session_scope
+from backend.scheduler import make_schedulers
+from backend.services.errors import FieldError
 from backend.services.prompts import PromptError, seed_defaults
+from backend.services.runs import queue_demo_run
+from backend.services.supervisor import RunSupervisor
 from backend.settings import Settings, get_settings
 
 log = logging.getLogger("oni.backend")
@@ -45,8 +49,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.session_factory = make_session_factory(app.state.engine)
         for session in session_scope(app.state.session_factory):
             seed_defaults(session)
+            if settings.demo_run:
+                queue_demo_run(session, settings)
         log.info("database ready: %s", app.state.engine.url.render_as_string(hide_password=True))
+        app.state.schedulers = make_schedulers(settings)
+        supervisor = RunSupervisor(app.state.session_factory, app.state.schedulers, settings)
+        if settings.supervise:
+            supervisor.start()
         yield
+        if settings.supervise:
+            supervisor.stop()  # runs keep going: a restarted backend adopts them
         app.state.engine.dispose()
 
     app = FastAPI(
@@ -60,8 +72,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
 
     @app.exception_handler(PromptError)
-    async def _prompt_error(_request: Request, err: PromptError) -> JSONResponse:
-        detail = [{"loc": ["body", err.field], "msg": str(err), "type": "prompt_error"}]
+    @app.exception_handler(FieldError)
+    async def _field_error(_request: Request, err: PromptError | FieldError) -> JSONResponse:
+        detail = [{"loc": ["body", err.field], "msg": str(err), "type": "value_error"}]
         return JSONResponse(status_code=err.status, content={"detail": detail})
 
     for module in (

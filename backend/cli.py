@@ -31,6 +31,12 @@ def _serve(args: argparse.Namespace) -> int:
             os.environ["ONI_LLM_URL"] = llm.url
             get_settings.cache_clear()
             settings = get_settings()
+    if not args.no_demo:
+        os.environ.setdefault("ONI_DEMO_RUN", "true")
+    # Trainers report to this backend: the URL they reach it at follows the chosen port.
+    os.environ.setdefault("ONI_PUBLIC_URL", f"http://{host}:{port}")
+    get_settings.cache_clear()
+    settings = get_settings()
     print(f"ONI Lab dashboard: http://{host}:{port}/", flush=True)
     if llm is None:
         uvicorn.run(create_app(settings), host=host, port=port, log_level=settings.log_level)
@@ -145,6 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-llm",
         action="store_true",
         help="do not start the embedded LLM server (it starts unless $ONI_LLM_URL is set)",
+    )
+    serve.add_argument(
+        "--no-demo", action="store_true", help="do not queue the demo run on an empty database"
     )
     serve.set_defaults(func=_serve)
 

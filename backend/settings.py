@@ -34,6 +34,46 @@ class Settings(BaseSettings):
         default=EMBEDDED_LLM_MODEL, description="Model name sent to the LLM server."
     )
 
+    public_url: str | None = Field(
+        default=None,
+        description="The backend's URL as trainers reach it (default http://<host>:<port>); "
+        "on Slurm, a name the compute nodes resolve.",
+    )
+    max_local_runs: int = Field(
+        default=1, ge=1, description="Local runs training at once; the rest wait queued."
+    )
+    cancel_grace_s: float = Field(
+        default=10.0, gt=0, description="Seconds between SIGTERM and SIGKILL on cancel."
+    )
+    supervisor_interval_s: float = Field(
+        default=1.0, gt=0, description="How often run states are checked and queued runs started."
+    )
+    supervise: bool = Field(
+        default=True, description="Start queued runs and watch running ones (off: API only)."
+    )
+
+    demo_run: bool = Field(
+        default=False,
+        description="On a database without runs, queue a short demo run at start (`oni serve` "
+        "turns this on unless --no-demo).",
+    )
+    slurm_enabled: bool = Field(default=False, description="Offer the Slurm scheduler.")
+    slurm_llm_model_path: str | None = Field(
+        default=None,
+        description="Model path (on the cluster) that a Slurm run without llm_url serves with "
+        "vLLM in its own heterogeneous-job component. Unset: Slurm runs use llm_url.",
+    )
+    slurm_llm_port: int = Field(default=8000, description="Port of that vLLM server.")
+    slurm_llm_gpus: int = Field(default=1, ge=0, description="GPUs of the LLM component.")
+
+    @property
+    def runs_dir(self) -> Path:
+        return self.data_dir / "runs"
+
+    @property
+    def resolved_public_url(self) -> str:
+        return self.public_url or f"http://{self.host}:{self.port}"
+
     @property
     def resolved_database_url(self) -> str:
         if self.database_url:

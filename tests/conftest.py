@@ -87,12 +87,14 @@ def database_url(request: pytest.FixtureRequest) -> str:
     return request.getfixturevalue(f"{request.param}_url")
 
 
-def make_settings(database_url: str, tmp_path: Path) -> Settings:
-    return Settings(
-        database_url=database_url,
-        data_dir=tmp_path,
-        frontend_dist=tmp_path / "no-frontend",
-    )
+def make_settings(database_url: str, tmp_path: Path, **overrides: object) -> Settings:
+    """Test settings: the run supervisor is off (tests tick it themselves), so launching a run
+    through the API does not start a trainer unless a test asks for one."""
+    fields: dict[str, object] = {
+        "database_url": database_url, "data_dir": tmp_path,
+        "frontend_dist": tmp_path / "no-frontend", "supervise": False,
+    }  # fmt: skip
+    return Settings(**{**fields, **overrides})
 
 
 @pytest.fixture

@@ -66,12 +66,14 @@ class Scheduler(Protocol):
         """Start the job; returns its scheduler id. Raises SchedulerError."""
         ...
 
-    def state(self, scheduler_id: str) -> JobState: ...
+    def state(self, scheduler_id: str, run_dir: Path) -> JobState:
+        """``run_dir`` is the job's: the local scheduler reads a finished job's exit code there."""
+        ...
 
     def cancel(self, scheduler_id: str) -> None:
         """Stop the job (idempotent: cancelling a finished job does nothing)."""
         ...
 
-    def find(self, run_id: int) -> str | None:
+    def find(self, run_id: int, run_dir: Path) -> str | None:
         """The id of a live job submitted for ``run_id`` (by name), if any."""
         ...

@@ -4,11 +4,17 @@ Every status change goes through ``transition``, which refuses moves the lifecyc
 and writes an event in the same transaction.
 """
 
+from collections.abc import Mapping
 from typing import Any
 
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.db.models import FINAL_STATUSES, Event, Run, utcnow
+from backend.db.models import FINAL_STATUSES, Event, Goal, PromptVersion, Run, RunGroup, utcnow
+from backend.scheduler.base import Scheduler, SchedulerError
+from backend.schemas.runs import RunCreate
+from backend.services.errors import FieldError
+from backend.settings import Settings
 
 NEXT_STATUSES = {
     "queued": {"starting", "cancelled", "failed"},
@@ -50,3 +56,111 @@ def note_progress(session: Session, run: Run, env_step: int | None) -> None:
         transition(session, run, "running", "the trainer reported in")
     if env_step is not None and env_step > run.env_steps:
         run.env_steps = env_step
+
+
+class RunRequestError(FieldError):
+    """A request the schemas accept but the database, the settings or the lifecycle refuse."""
+
+
+def prompt_kind_for(method: str) -> str:
+    # Ranking (and Motif) learn from preferences between two captions; the rest from one.
+    return "pair" if method in ("ranking", "motif") else "label"
+
+
+def create_runs(session: Session, spec: RunCreate, settings: Settings) -> RunGroup:
+    """A group with one queued run per seed (commit is the caller's); the supervisor starts them."""
+    if spec.scheduler not in available_schedulers(settings):
+        raise RunRequestError(
+            "scheduler", f"scheduler {spec.scheduler!r} is not configured on this backend"
+        )
+    version = _prompt_version(session, spec)
+    llm_url = str(spec.llm_url).rstrip("/") if spec.llm_url else settings.llm_url
+    if spec.label_source == "llm" and llm_url is None and not _slurm_starts_llm(spec, settings):
+        raise RunRequestError(
+            "llm_url", "no LLM server: give llm_url, or start the backend with one (ONI_LLM_URL)"
+        )
+    name = spec.name or f"{spec.task}-{spec.method}"
+    config = spec.model_dump(mode="json", exclude={"seeds", "name"})
+    group = RunGroup(name=name, config={**config, "seeds": spec.seeds})
+    session.add(group)
+    session.flush()
+    for seed in spec.seeds:
+        run = Run(
+            group_id=group.id,
+            name=f"{name}-s{seed}" if len(spec.seeds) > 1 else name,
+            task=spec.task,
+            method=spec.method,
+            seed=seed,
+            config=config,
+            prompt_version_id=version.id,
+            status="queued",
+            scheduler=spec.scheduler,
+            llm_url=llm_url,
+            llm_model=spec.llm_model or settings.llm_model,
+            warm_start=spec.warm_start,
+        )
+        session.add(run)
+        session.flush()
+        run.run_dir = str((settings.runs_dir / str(run.id)).resolve())
+        add_event(session, run, "created", f"queued on {spec.scheduler}", group_id=group.id)
+    return group
+
+
+def _prompt_version(session: Session, spec: RunCreate) -> PromptVersion:
+    kind = prompt_kind_for(spec.method)
+    if spec.prompt_version_id is not None:
+        version = session.get(PromptVersion, spec.prompt_version_id)
+        if version is None:
+            raise RunRequestError(
+                "prompt_version_id", f"prompt version {spec.prompt_version_id} does not exist", 404
+            )
+        if version.kind != kind:
+            raise RunRequestError(
+                "prompt_version_id",
+                f"method {spec.method} needs a {kind} prompt; version {version.id} is a "
+                f"{version.kind} prompt",
+            )
+        return version
+    version = session.scalar(
+        select(PromptVersion)
+        .join(Goal)
+        .where(Goal.name == spec.goal, PromptVersion.kind == kind)
+        .order_by(PromptVersion.version.desc())
+    )
+    if version is None:
+        raise RunRequestError("goal", f"goal {spec.goal!r} has no {kind} prompt", 404)
+    return version
+
+
+def cancel_run(session: Session, run: Run, schedulers: Mapping[str, Scheduler]) -> None:
+    """Stop a run wherever it is; a finished run is left as it is (409)."""
+    if run.status in FINAL_STATUSES:
+        raise RunRequestError("run_id", f"run {run.id} already {run.status}", 409)
+    if run.scheduler_id is not None:
+        try:
+            schedulers[run.scheduler].cancel(run.scheduler_id)
+        except SchedulerError as err:
+            raise RunRequestError("run_id", f"the scheduler refused: {err}", 502) from err
+    transition(session, run, "cancelled", "cancelled by request")
+
+
+def available_schedulers(settings: Settings) -> set[str]:
+    return {"local", "slurm"} if settings.slurm_enabled else {"local"}
+
+
+def _slurm_starts_llm(spec: RunCreate, settings: Settings) -> bool:
+    return spec.scheduler == "slurm" and settings.slurm_llm_model_path is not None
+
+
+DEMO_STEPS = 200_000  # a few minutes on a laptop: long enough to watch the curves grow
+
+
+def queue_demo_run(session: Session, settings: Settings) -> RunGroup | None:
+    """The first start of `oni serve` shows a live run instead of an empty dashboard."""
+    if session.scalar(select(Run.id).limit(1)) is not None:
+        return None
+    label_source = "llm" if settings.llm_url else "scripted"
+    spec = RunCreate(name="demo", steps=DEMO_STEPS, label_source=label_source)
+    group = create_runs(session, spec, settings)
+    session.commit()
+    return group

@@ -1,0 +1,106 @@
+"""From a queued run to a scheduler job: the trainer command line and the files it reads.
+
+The run's token and pinned prompt version go into files in its run directory, not the command
+line or the environment: both of those end up in `ps`, logs and the stored Slurm script.
+"""
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from sqlalchemy.orm import Session
+
+from backend.db.models import Run
+from backend.scheduler.base import JobSpec, LLMServerSpec
+from backend.services.tokens import create_token
+from backend.settings import Settings
+
+TOKEN_FILE = "run-token"
+PROMPT_FILE = "prompt.json"
+LOG_FILE = "train.log"
+TRAINER = [sys.executable, "-m", "backend.cli", "train"]
+
+
+def prepare_job(session: Session, run: Run, settings: Settings) -> JobSpec:
+    """Write the run's token and prompt files and describe its job (adds the token row)."""
+    assert run.run_dir is not None  # set at creation
+    run_dir = Path(run.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _token, secret = create_token(session, f"run-{run.id}", "run", run_id=run.id)
+    _write_private(run_dir / TOKEN_FILE, secret)
+    version = run.prompt_version
+    if version is not None:
+        prompt = {
+            "id": version.id, "goal": version.goal_name, "kind": version.kind,
+            "system_prompt": version.system_prompt, "template": version.template,
+        }  # fmt: skip
+        (run_dir / PROMPT_FILE).write_text(json.dumps(prompt, indent=2))
+    llm_server = _llm_server(run, settings)
+    return JobSpec(
+        run_id=run.id,
+        run_dir=run_dir,
+        command=trainer_command(run, settings, llm_url=None if llm_server else run.llm_url),
+        log_path=run_dir / LOG_FILE,
+        env={"OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"},
+        llm_server=llm_server,
+    )
+
+
+def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[str]:
+    c = run.config
+    run_dir = Path(run.run_dir or ".")
+    command = [
+        *TRAINER,
+        "--out", str(run_dir / "train"),
+        "--task", run.task,
+        "--method", run.method,
+        "--seed", str(run.seed),
+        "--steps", str(c["steps"]),
+        "--preset", c["preset"],
+        "--device", c["device"],
+        "--eta", str(c["eta"]),
+        "--nu-quantile", str(c["nu_quantile"]),
+        "--label-source", c["label_source"],
+        "--llm-model", run.llm_model or settings.llm_model,
+        "--llm-mode", c["llm_mode"],
+        "--llm-goal", c["goal"],
+        "--report-url", settings.resolved_public_url,
+        "--run-id", str(run.id),
+        "--report-token-file", str(run_dir / TOKEN_FILE),
+    ]  # fmt: skip
+    optional = {
+        "--beta": c.get("beta"),
+        "--workers": c.get("workers"),
+        "--max-episode-steps": c.get("max_episode_steps"),
+        "--llm-url": llm_url,
+    }
+    for flag, value in optional.items():
+        if value is not None:
+            command += [flag, str(value)]
+    if run.prompt_version_id is not None:
+        command += ["--prompt-file", str(run_dir / PROMPT_FILE)]
+    if not c["threshold"]:
+        command.append("--no-threshold")
+    if run.warm_start:
+        command.append("--warm-start")
+    return command
+
+
+def _llm_server(run: Run, settings: Settings) -> LLMServerSpec | None:
+    """Slurm runs without an LLM URL get their own vLLM server (the paper's two-node layout)."""
+    if run.scheduler != "slurm" or run.llm_url or settings.slurm_llm_model_path is None:
+        return None
+    port = settings.slurm_llm_port
+    command = [
+        "vllm", "serve", settings.slurm_llm_model_path, "--port", str(port),
+        "--served-model-name", run.llm_model or settings.llm_model,
+    ]  # fmt: skip
+    return LLMServerSpec(command=command, port=port, gpus=settings.slurm_llm_gpus)
+
+
+def _write_private(path: Path, text: str) -> None:
+    path.unlink(missing_ok=True)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)

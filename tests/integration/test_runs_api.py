@@ -1,0 +1,102 @@
+"""Launching, listing, reading and cancelling runs through the API (SQLite and PostgreSQL)."""
+
+from fastapi.testclient import TestClient
+
+from tests.conftest import _issue_token, create_run_row
+
+LAUNCH = {"task": "score", "method": "retrieval", "label_source": "scripted", "steps": 2000}
+
+
+def _field(response_json: dict, field: str) -> bool:
+    return any(field in map(str, error["loc"]) for error in response_json["detail"])
+
+
+def test_launch_a_seed_group(client: TestClient) -> None:
+    headers = _issue_token(client, "automation")
+    response = client.post("/api/runs", json={**LAUNCH, "seeds": [1, 2, 3]}, headers=headers)
+    assert response.status_code == 201, response.text
+    body = response.json()
+    runs = body["runs"]
+    assert [r["seed"] for r in runs] == [1, 2, 3]
+    assert {r["status"] for r in runs} == {"queued"}
+    assert body["group"]["run_ids"] == [r["id"] for r in runs]
+    assert body["group"]["statuses"] == {"queued": 3}
+    # The method's prompt kind is pinned: single-caption labels for retrieval.
+    version = client.get(f"/api/prompt-versions/{runs[0]['prompt_version_id']}").json()
+    assert (version["goal"], version["kind"]) == ("default", "label")
+
+    group = client.get(f"/api/groups/{body['group']['id']}").json()
+    assert group["run_ids"] == body["group"]["run_ids"]
+    listed = client.get("/api/runs", params={"group_id": group["id"], "sort": "created",
+                                             "order": "asc"}).json()  # fmt: skip
+    assert [r["id"] for r in listed] == group["run_ids"]
+    detail = client.get(f"/api/runs/{runs[0]['id']}").json()
+    assert detail["config"]["steps"] == 2000 and detail["script"] is None
+    events = client.get(f"/api/runs/{runs[0]['id']}/events").json()
+    assert [e["kind"] for e in events] == ["created"]
+
+
+def test_ranking_pins_a_pair_prompt(client: TestClient) -> None:
+    headers = _issue_token(client, "automation")
+    body = {**LAUNCH, "method": "ranking", "goal": "gold"}
+    run = client.post("/api/runs", json=body, headers=headers).json()["runs"][0]
+    version = client.get(f"/api/prompt-versions/{run['prompt_version_id']}").json()
+    assert (version["goal"], version["kind"]) == ("gold", "pair")
+
+
+def test_bad_launches_name_the_field_and_write_nothing(client: TestClient) -> None:
+    headers = _issue_token(client, "automation")
+    label_version = client.get("/api/prompt-versions", params={"kind": "label"}).json()[0]["id"]
+    cases = {
+        "seeds": {**LAUNCH, "seeds": [1, 1]},
+        "steps": {**LAUNCH, "steps": 10},
+        "method": {**LAUNCH, "method": "nope"},
+        "unknown_field": {**LAUNCH, "unknown_field": 1},
+        "llm_url": {**LAUNCH, "label_source": "llm"},  # no LLM server configured in tests
+        "scheduler": {**LAUNCH, "scheduler": "slurm"},  # not configured
+        "prompt_version_id": {**LAUNCH, "method": "ranking", "prompt_version_id": label_version},
+        "goal": {**LAUNCH, "goal": "no-such-goal"},
+    }
+    for field, body in cases.items():
+        response = client.post("/api/runs", json=body, headers=headers)
+        assert 400 <= response.status_code < 500, (field, response.text)
+        assert _field(response.json(), field), (field, response.json())
+    assert client.get("/api/runs").json() == []
+    assert client.get("/api/groups").json() == []
+
+
+def test_launch_and_cancel_need_the_right_token(client: TestClient) -> None:
+    assert client.post("/api/runs", json=LAUNCH).status_code == 401
+    assert (
+        client.post("/api/runs", json=LAUNCH, headers={"Authorization": "Bearer x"}).status_code
+        == 401
+    )
+    run_id, run_headers = create_run_row(client, status="queued")
+    assert client.post("/api/runs", json=LAUNCH, headers=run_headers).status_code == 403
+    assert client.post(f"/api/runs/{run_id}/cancel", headers=run_headers).status_code == 403
+    assert client.get(f"/api/runs/{run_id}").json()["status"] == "queued"
+
+
+def test_cancel_a_queued_run(client: TestClient) -> None:
+    headers = _issue_token(client, "automation")
+    run = client.post("/api/runs", json=LAUNCH, headers=headers).json()["runs"][0]
+    response = client.post(f"/api/runs/{run['id']}/cancel", headers=headers)
+    assert response.status_code == 200 and response.json()["status"] == "cancelled"
+    assert response.json()["finished_at"] is not None
+    again = client.post(f"/api/runs/{run['id']}/cancel", headers=headers)
+    assert again.status_code == 409
+    kinds = [e["kind"] for e in client.get(f"/api/runs/{run['id']}/events").json()]
+    assert kinds == ["created", "status"]
+    assert client.post("/api/runs/999999/cancel", headers=headers).status_code == 404
+
+
+def test_list_filters_and_log(client: TestClient) -> None:
+    create_run_row(client, status="running", method="classification")
+    create_run_row(client, status="failed", method="retrieval")
+    running = client.get("/api/runs", params={"status": "running"}).json()
+    assert [r["method"] for r in running] == ["classification"]
+    assert len(client.get("/api/runs", params={"status": ["running", "failed"]}).json()) == 2
+    assert client.get("/api/runs", params={"status": "bogus"}).status_code == 422
+    assert client.get("/api/runs", params={"limit": 0}).status_code == 422
+    log = client.get(f"/api/runs/{running[0]['id']}/log").json()
+    assert log["lines"] == [] and log["path"] is None
