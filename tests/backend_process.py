@@ -1,0 +1,70 @@
+"""`oni serve` as a real process for end-to-end tests: started on a port, waited for, stopped."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+
+ONI = [sys.executable, "-m", "backend.cli"]
+START_TIMEOUT_S = 60
+
+
+class BackendProcess:
+    def __init__(self, data_dir: Path, port: int, *args: str, **env: str) -> None:
+        self.port = port
+        self.url = f"http://127.0.0.1:{port}"
+        self.args = ["serve", "--port", str(port), *args]
+        self.env = {**os.environ, "ONI_DATA_DIR": str(data_dir), **env}
+        self.log_path = data_dir / "serve.log"
+        self.process: subprocess.Popen[bytes] | None = None
+
+    def oni(self, *args: str) -> str:
+        """Another `oni` command against the same data (e.g. `token create`); its stdout."""
+        return subprocess.run(
+            [*ONI, *args], env=self.env, capture_output=True, text=True, timeout=60, check=True
+        ).stdout.strip()
+
+    def token(self, role: str) -> dict[str, str]:
+        return {"Authorization": f"Bearer {self.oni('token', 'create', '--role', role)}"}
+
+    def start(self) -> "BackendProcess":
+        with self.log_path.open("a") as log:
+            self.process = subprocess.Popen(
+                [*ONI, *self.args], env=self.env, stdout=log, stderr=subprocess.STDOUT
+            )
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            try:
+                httpx.get(f"{self.url}/api/health", timeout=2).raise_for_status()
+                return self
+            except httpx.TransportError:
+                if self.process.poll() is not None:
+                    raise RuntimeError(f"oni serve exited:\n{self.log()}") from None
+                if time.monotonic() > deadline:
+                    raise TimeoutError(
+                        f"oni serve not up in {START_TIMEOUT_S} s:\n{self.log()}"
+                    ) from None
+                time.sleep(0.3)
+
+    def stop(self) -> int:
+        assert self.process is not None
+        self.process.send_signal(signal.SIGTERM)
+        try:
+            return self.process.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            return self.process.wait(timeout=10)
+
+    def log(self) -> str:
+        return self.log_path.read_text() if self.log_path.exists() else ""
+
+    def __enter__(self) -> "BackendProcess":
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        if self.process is not None and self.process.poll() is None:
+            self.stop()
