@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import Float, cast, func, select
 from sqlalchemy.orm import Session
 
 from backend.db.models import Metric, Run, RunGroup
@@ -87,8 +87,7 @@ class NotFoundError(LookupError):
         self.kind = kind
 
 
-def _floats(values: list[object]) -> np.ndarray:
-    # PostgreSQL's AVG of a bigint is a Decimal; float64 is what the curves are drawn with.
+def _floats(values: tuple[object, ...] | list[object]) -> np.ndarray:
     return np.asarray(values, dtype=np.float64)
 
 
@@ -113,7 +112,8 @@ def downsample(
     rows = select(*columns).where(*in_series).subquery()
     aggregates = [
         func.count(),
-        func.avg(rows.c.env_step),
+        # As a float: PostgreSQL's AVG of a bigint is a numeric (a Decimal per bucket in Python).
+        func.avg(cast(rows.c.env_step, Float)),
         func.avg(rows.c.value),
         func.min(rows.c.value),
         func.max(rows.c.value),

@@ -1,0 +1,408 @@
+"""Backend API budgets (DESIGN §8) on SQLite and PostgreSQL, measured through the real app.
+
+    .venv/bin/python bench/api.py --db both --labels 1000000 --metric-points 10000000
+
+For each database: a fresh one (a SQLite file under /tmp; a new schema in PostgreSQL's ``test``
+database, dropped afterwards) is migrated by the app, then filled with bulk inserts (SQLite:
+executemany in large transactions; PostgreSQL: COPY): ``--labels`` captions with one label each
+(variants of the real NetHack captions in data/, spread over the shipped label prompts, two models
+and the runs), and ``--metric-points`` points: a fifth in one 2M-point series (at the full size),
+the rest in 20 runs x 10 keys. Then, through the app in-process (FastAPI TestClient, so without a
+network hop):
+
+- caption browser: p95 of ~50 varied ``GET /api/captions`` queries (text search, filters, sort by
+  seen or text, second pages through the cursor); budget p95 <= 50 ms over 1M labels;
+- curves: ``GET /api/runs/{id}/metrics`` of a typical series, the largest series, all 10 keys of
+  a run, and ``GET /api/compare`` of the 20-run group; budget <= 200 ms and <= 2,000 points per
+  series over 10M stored points;
+- ingest: ``POST /api/runs/{id}/ingest`` with batches of 1,000 new label records, the run's own
+  token; budget >= 10k label rows/s.
+
+An endpoint that is not there yet (404/405 on its path) is reported as such, not measured.
+"""
+
+import argparse
+import hashlib
+import os
+import random
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fastapi.testclient import TestClient
+from sqlalchemy import Engine, create_engine, func, select, text
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from backend.app import create_app  # noqa: E402
+from backend.db.models import Goal, PromptVersion, Run, RunGroup  # noqa: E402
+from backend.db.session import make_session_factory  # noqa: E402
+from backend.services.tokens import create_token  # noqa: E402
+from backend.settings import Settings  # noqa: E402
+
+CORPUS = REPO / "data" / "nethack_captions.tsv"
+POSTGRES_URL = os.environ.get(
+    "ONI_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+)
+MODELS = ("smollm2-135m", "llama-3.1-8b")
+KEYS = ("reward", "len", "true_objective", "fps", "oni_intrinsic_reward_mean", "policy_loss",
+        "value_loss", "entropy", "lr", "oni_labels")  # fmt: skip
+RUNS = 20
+CHUNK = 200_000
+BUDGETS = {"caption": 50.0, "curve": 200.0, "ingest": 10_000.0}
+
+
+def corpus() -> list[str]:
+    lines = CORPUS.read_text(encoding="utf-8").splitlines()[1:]
+    return [c for c in (line.split("\t", 1)[1] for line in lines) if c]
+
+
+# --- filling ---------------------------------------------------------------------------------
+
+
+class Writer:
+    """Bulk rows into one table: executemany in big transactions, or COPY on PostgreSQL."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self.postgres = engine.dialect.name == "postgresql"
+
+    def write(self, table: str, columns: tuple[str, ...], rows: Iterator[tuple]) -> None:
+        conn = self.engine.raw_connection()
+        try:
+            cursor = conn.cursor()
+            if self.postgres:
+                with cursor.copy(f"COPY {table} ({', '.join(columns)}) FROM STDIN") as copy:
+                    for row in rows:
+                        copy.write_row(row)
+            else:
+                marks = ", ".join("?" * len(columns))
+                sql = f"INSERT INTO {table} ({', '.join(columns)}) VALUES ({marks})"
+                batch: list[tuple] = []
+                for row in rows:
+                    batch.append(row)
+                    if len(batch) == CHUNK:
+                        cursor.executemany(sql, batch)
+                        batch.clear()
+                cursor.executemany(sql, batch)
+            conn.commit()
+        finally:
+            conn.close()
+
+
+def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
+    engine: Engine = client.app.state.engine
+    writer = Writer(engine)
+    rng = random.Random(0)
+    with make_session_factory(engine)() as session:
+        versions = list(
+            session.scalars(select(PromptVersion.id).where(PromptVersion.kind == "label"))
+        )
+        group = RunGroup(name="bench-sweep", config={})
+        session.add(group)
+        session.flush()
+        runs = [
+            Run(name=f"bench-{i}", task="score", method="retrieval", seed=i, group_id=group.id,
+                prompt_version_id=versions[0], status="running", llm_model=MODELS[0])
+            for i in range(RUNS + 1)
+        ]  # fmt: skip
+        session.add_all(runs)
+        session.commit()
+        run_ids = [r.id for r in runs]
+
+    base = corpus()
+    start = datetime(2026, 12, 1, tzinfo=UTC)
+    t0 = time.perf_counter()
+
+    def caption_rows() -> Iterator[tuple]:
+        for i in range(1, labels + 1):
+            caption = f"{base[i % len(base)]} #{i}"
+            seen = int(rng.paretovariate(1.2))
+            yield i, caption, hashlib.sha256(caption.encode()).hexdigest(), seen
+
+    writer.write("captions", ("id", "text", "hash", "seen"), caption_rows())
+
+    def label_rows() -> Iterator[tuple]:
+        for i in range(1, labels + 1):
+            failed = i % 31 == 0
+            value = None if failed else (1.0 if rng.random() < 0.3 else 0.0)
+            raw = (
+                "garbled" if failed else f"reasoning... <label>{'FOO' if value else 'BAR'}</label>"
+            )
+            yield (
+                i, i, versions[i % len(versions)], MODELS[i % 2], value, raw,
+                "parse_failure" if failed else "ok", 40.0 + i % 200, run_ids[i % RUNS],
+                start + timedelta(seconds=i),
+            )  # fmt: skip
+
+    writer.write(
+        "labels",
+        ("id", "caption_id", "prompt_version_id", "model", "value", "raw_response",
+         "parse_status", "latency_ms", "run_id", "created_at"),
+        label_rows(),
+    )  # fmt: skip
+    overrides = max(1, labels // 1000)
+    writer.write(
+        "label_overrides",
+        ("caption_id", "prompt_version_id", "value", "author", "note", "created_at"),
+        ((i * 997 % labels + 1, versions[0], 1.0, "bench", "", start) for i in range(overrides)),
+    )
+    t_labels = time.perf_counter() - t0
+
+    big = metric_points // 5
+    per_series = (metric_points - big) // (RUNS * len(KEYS))
+
+    def metric_rows() -> Iterator[tuple]:
+        noise = np.random.default_rng(0)
+        for run_id in run_ids[:RUNS]:
+            for key in KEYS:
+                steps = np.arange(per_series) * 200
+                values = np.log1p(steps / 1e5) + noise.normal(0, 0.1, per_series)
+                yield from zip([run_id] * per_series, [key] * per_series, steps.tolist(),
+                               (steps / 1000.0).tolist(), values.tolist(), strict=True)  # fmt: skip
+        for lo in range(0, big, CHUNK):
+            steps = np.arange(lo, min(big, lo + CHUNK)) * 20
+            values = np.sin(steps / 1e6) + noise.normal(0, 0.1, len(steps))
+            yield from zip([run_ids[RUNS]] * len(steps), ["reward"] * len(steps), steps.tolist(),
+                           (steps / 1000.0).tolist(), values.tolist(), strict=True)  # fmt: skip
+
+    t0 = time.perf_counter()
+    writer.write("metrics", ("run_id", "key", "env_step", "wall_time", "value"), metric_rows())
+    t_metrics = time.perf_counter() - t0
+    with engine.connect() as conn:
+        if writer.postgres:
+            # COPY gave explicit ids: move the sequences past them before the app inserts.
+            for table in ("captions", "labels"):
+                conn.execute(text(f"SELECT setval(pg_get_serial_sequence('{table}', 'id'), "
+                                  f"(SELECT max(id) FROM {table}))"))  # fmt: skip
+            conn.commit()
+            conn.execution_options(isolation_level="AUTOCOMMIT").execute(text("VACUUM ANALYZE"))
+        else:
+            conn.execute(text("ANALYZE"))
+            conn.commit()
+        stored = conn.scalar(select(func.count()).select_from(text("metrics")))
+    return {
+        "run_ids": run_ids, "group_id": group.id, "versions": versions, "big_run": run_ids[RUNS],
+        "stored": stored, "fill_labels_s": t_labels, "fill_metrics_s": t_metrics,
+        "per_series": per_series, "big": big,
+    }  # fmt: skip
+
+
+# --- measuring -------------------------------------------------------------------------------
+
+
+def timed(call: Callable[[], Any]) -> tuple[float, Any]:
+    t0 = time.perf_counter()
+    response = call()
+    return (time.perf_counter() - t0) * 1000, response
+
+
+def caption_queries(info: dict[str, Any]) -> list[dict[str, Any]]:
+    words = ["newt", "gold", "door", "You kill", "hit", "welcome", "fountain", "It's a wall",
+             "jackal", "pray"]  # fmt: skip
+    pv, runs = info["versions"], info["run_ids"]
+    queries: list[dict[str, Any]] = []
+    for i, word in enumerate(words):
+        queries.append({"q": word})
+        queries.append({"q": word, "sort": "text"})
+        queries.append({"q": word, "label": ("helpful", "unhelpful", "unlabelled")[i % 3]})
+    for version in pv:
+        for model in MODELS:
+            queries.append({"prompt_version_id": version, "model": model, "sort": "seen"})
+    queries += [{"sort": "seen"}, {"sort": "text"}, {"label": "helpful"}, {"label": "unlabelled"},
+                {"parse_status": "parse_failure"}, {"parse_status": "ok", "sort": "seen"},
+                {"run_id": runs[3]}, {"run_id": runs[7], "label": "helpful"},
+                {"q": "gold", "prompt_version_id": pv[0], "model": MODELS[1]},
+                {"q": "#12345"}, {"model": MODELS[0], "parse_status": "parse_failure"}]  # fmt: skip
+    return queries
+
+
+def measure_captions(client: TestClient, info: dict[str, Any]) -> dict[str, Any]:
+    times, errors = [], []
+    for params in caption_queries(info):
+        params = {"limit": 50, **params}
+        ms, response = timed(lambda p=params: client.get("/api/captions", params=p))
+        if response.status_code != 200:
+            if response.status_code in (404, 405) and params == {"limit": 50, "q": "newt"}:
+                return {"missing": f"GET /api/captions answers {response.status_code}"}
+            errors.append(f"{params}: {response.status_code} {response.text[:120]}")
+            continue
+        times.append(ms)
+        cursor = response.json().get("next_cursor")
+        if cursor and len(times) % 3 == 0:
+            page = {**params, "cursor": cursor}
+            ms, response = timed(lambda p=page: client.get("/api/captions", params=p))
+            if response.status_code == 200:
+                times.append(ms)
+            else:
+                errors.append(f"{page}: {response.status_code} {response.text[:120]}")
+    if not times:
+        return {"missing": "no caption query answered 200", "errors": errors}
+    return {"p95": float(np.percentile(times, 95)), "p50": statistics.median(times),
+            "n": len(times), "errors": errors}  # fmt: skip
+
+
+def measure_curves(client: TestClient, info: dict[str, Any], repeats: int) -> list[tuple]:
+    run, big = info["run_ids"][5], info["big_run"]
+    cases = [
+        (f"curve: 1 series of {info['per_series']:,} points", f"/api/runs/{run}/metrics",
+         {"key": "reward"}),
+        (f"curve: 1 series of {info['big']:,} points", f"/api/runs/{big}/metrics",
+         {"key": "reward"}),
+        (f"curve: {len(KEYS)} series of {info['per_series']:,}", f"/api/runs/{run}/metrics",
+         {"key": list(KEYS)}),
+        (f"compare: group of {RUNS} runs", "/api/compare",
+         {"key": "reward", "group": info["group_id"]}),
+    ]  # fmt: skip
+    results = []
+    for name, path, params in cases:
+        client.get(path, params=params)  # warm the page cache once
+        samples, shown = [], 0
+        for _ in range(repeats):
+            ms, response = timed(lambda p=path, q=params: client.get(p, params=q))
+            if response.status_code != 200:
+                raise SystemExit(f"{path} {params}: {response.status_code} {response.text}")
+            samples.append(ms)
+            body = response.json()
+            if "points_shown" in body:
+                shown = max(len(s["x"]) for s in body["series"])
+            else:
+                shown = max(s["shown"] for s in body["series"])
+        results.append((name, statistics.median(samples), shown))
+    return results
+
+
+def measure_ingest(client: TestClient, info: dict[str, Any], batches: int) -> dict[str, Any]:
+    run_id = info["run_ids"][0]
+    with make_session_factory(client.app.state.engine)() as session:
+        _token, secret = create_token(session, "bench-run", "run", run_id=run_id)
+        session.commit()
+        goal = session.scalar(
+            select(Goal.name).join(PromptVersion).where(PromptVersion.id == info["versions"][0])
+        )
+    headers = {"Authorization": f"Bearer {secret}"}
+    now = datetime.now(UTC).isoformat()
+
+    def batch(b: int) -> dict[str, Any]:
+        labels = [
+            {"kind": "label", "run_id": run_id, "prompt_version_id": info["versions"][0],
+             "goal": goal, "prompt_sha256": "0" * 64, "model": MODELS[0], "mode": "generate",
+             "status": "ok", "raw": "<label>FOO</label>", "latency_s": 0.05, "llm_calls": 1,
+             "created_at": now, "caption": f"ingest bench {b}-{i} {uuid.uuid4().hex[:8]}",
+             "value": float(i % 2)}
+            for i in range(1000)
+        ]  # fmt: skip
+        return {"batch_id": f"bench-{b}-{uuid.uuid4().hex}", "metrics": [], "labels": labels,
+                "pair_labels": [], "caption_counts": {}, "events": []}  # fmt: skip
+
+    bodies = [batch(b) for b in range(batches)]
+    path = f"/api/runs/{run_id}/ingest"
+    t0 = time.perf_counter()
+    for body in bodies:
+        response = client.post(path, json=body, headers=headers)
+        if response.status_code in (404, 405):
+            return {"missing": f"POST {path} answers {response.status_code}"}
+        if response.status_code != 200:
+            return {"missing": f"POST {path}: {response.status_code} {response.text[:300]}"}
+    elapsed = time.perf_counter() - t0
+    return {"rows_s": batches * 1000 / elapsed, "rows": batches * 1000}
+
+
+# --- databases -------------------------------------------------------------------------------
+
+
+@contextmanager
+def fresh_database(kind: str, work: Path) -> Iterator[str]:
+    if kind == "sqlite":
+        yield f"sqlite:///{work / 'oni.db'}"
+        return
+    schema = f"oni_bench_{uuid.uuid4().hex[:10]}"
+    admin = create_engine(POSTGRES_URL)
+    with admin.begin() as conn:
+        conn.execute(text(f'CREATE SCHEMA "{schema}"'))
+    try:
+        yield f"{POSTGRES_URL}?options=-csearch_path%3D{schema}"
+    finally:
+        with admin.begin() as conn:
+            conn.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
+        admin.dispose()
+
+
+def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
+    work = Path(tempfile.mkdtemp(prefix=f"oni-bench-{kind}-", dir="/tmp"))
+    rows: list[tuple] = []
+    try:
+        with fresh_database(kind, work) as url:
+            # API only: the supervisor would try to start (or fail) the bench's process-less runs.
+            settings = Settings(
+                database_url=url, data_dir=work, frontend_dist=work / "none", supervise=False
+            )
+            with TestClient(create_app(settings)) as client:
+                info = fill(client, args.labels, args.metric_points)
+                print(f"[{kind}] filled {args.labels:,} labels in {info['fill_labels_s']:.0f} s, "
+                      f"{info['stored']:,} metric points in {info['fill_metrics_s']:.0f} s",
+                      flush=True)  # fmt: skip
+                captions = measure_captions(client, info)
+                if "missing" in captions:
+                    rows.append((kind, "caption query p95 (ms)", captions["missing"], "<= 50", ""))
+                else:
+                    rows.append((kind, f"caption query p95 (ms), {captions['n']} queries",
+                                 captions["p95"], BUDGETS["caption"], "<="))  # fmt: skip
+                    rows.append((kind, "caption query p50 (ms)", captions["p50"], "", ""))
+                for error in captions.get("errors", [])[:5]:
+                    print(f"[{kind}] caption query failed: {error}")
+                for name, ms, shown in measure_curves(client, info, args.repeats):
+                    rows.append((kind, f"{name} -> {shown} shown (ms)", ms, BUDGETS["curve"], "<="))
+                ingest = measure_ingest(client, info, args.ingest_batches)
+                if "missing" in ingest:
+                    rows.append((kind, "ingest label rows/s", ingest["missing"], ">= 10000", ""))
+                else:
+                    rows.append((kind, f"ingest label rows/s ({ingest['rows']:,} rows)",
+                                 ingest["rows_s"], BUDGETS["ingest"], ">="))  # fmt: skip
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return rows
+
+
+def table(rows: list[tuple]) -> str:
+    lines = ["| db | measurement | value | budget | ratio | met |", "|---|---|---|---|---|---|"]
+    for kind, name, value, budget, sense in rows:
+        if isinstance(value, str) or not sense:
+            shown = value if isinstance(value, str) else f"{value:,.1f}"
+            lines.append(f"| {kind} | {name} | {shown} | {budget} | | |")
+            continue
+        ratio = value / budget
+        met = ratio <= 1 if sense == "<=" else ratio >= 1
+        lines.append(f"| {kind} | {name} | {value:,.1f} | {sense} {budget:,.0f} | {ratio:.2f} | "
+                     f"{'yes' if met else '**no**'} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--db", choices=["sqlite", "postgres", "both"], default="both")
+    parser.add_argument("--labels", type=int, default=1_000_000)
+    parser.add_argument("--metric-points", type=int, default=10_000_000)
+    parser.add_argument("--ingest-batches", type=int, default=20, help="of 1,000 labels each")
+    parser.add_argument("--repeats", type=int, default=5, help="timed requests per curve case")
+    args = parser.parse_args()
+    if args.labels < 1000 or args.metric_points < RUNS * len(KEYS) * 10:
+        parser.error("--labels >= 1000 and --metric-points >= 2000")
+    rows: list[tuple] = []
+    for kind in ("sqlite", "postgres") if args.db == "both" else (args.db,):
+        rows += bench(kind, args)
+    print(table(rows))
+
+
+if __name__ == "__main__":
+    main()
