@@ -69,4 +69,25 @@ def add_train_parser(commands: Any) -> None:
         help="fraction of LLM labels kept (the paper's 0.1 / 0.01 ablation)",
     )  # fmt: skip
     add_cli_options(parser)
+    backend = parser.add_argument_group(
+        "reporting to the ONI Lab backend (off without --report-url)"
+    )
+    backend.add_argument(
+        "--report-url", default=None, metavar="URL",
+        help="backend base URL, e.g. http://127.0.0.1:8000: ship metrics, labels and events there",
+    )  # fmt: skip
+    backend.add_argument("--run-id", type=int, default=None, help="the run's id in the backend")
+    backend.add_argument(
+        "--report-token-file", type=Path, default=None, metavar="PATH",
+        help="file holding the run's token (never on the command line or in the environment)",
+    )  # fmt: skip
+    backend.add_argument(
+        "--prompt-file", type=Path, default=None, metavar="PATH",
+        help='the run\'s pinned prompt version: JSON {"id", "goal", "kind", "system_prompt", '
+        '"template"} (default: the shipped prompt of --llm-goal)',
+    )  # fmt: skip
+    backend.add_argument(
+        "--warm-start", action="store_true",
+        help="first load every SQL label of the prompt version and model (off: the paper's setup)",
+    )  # fmt: skip
     parser.set_defaults(func=_train)

@@ -6,8 +6,11 @@ runner is built is the one place where ONI substitutes its subclass; nothing els
 """
 
 import hashlib
+import json
 import multiprocessing.util
 import time
+from collections import Counter
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,6 +25,7 @@ from trainer.methods import make_label_source, make_method
 from trainer.rewards.composite import RewardConfig, composite_reward, decode_captions
 
 CHECKPOINT_KEY = "oni_reward"
+CAPTIONS_FILE = "captions.jsonl"
 
 
 class OniLearner(Learner):
@@ -34,6 +38,7 @@ class OniLearner(Learner):
         self.method = make_method(self.cfg)
         self.label_source: LabelSource | None = make_label_source(self.cfg)
         self.subsampler = LabelSubsampler(self.cfg.oni_label_subsample)
+        self.caption_counts = CaptionCounts(Path(self.cfg.train_dir) / CAPTIONS_FILE)
         # Sample Factory has no learner stop hook. Finalizers with an exit priority run when the
         # learner process exits, before multiprocessing terminates its daemonic children: the
         # annotator gets to stop cleanly (its last records whole) and the feedback thread ends.
@@ -45,6 +50,7 @@ class OniLearner(Learner):
         return super().init()
 
     def _close_oni(self) -> None:
+        self.caption_counts.flush()
         if self.label_source is not None:
             self.label_source.close()
         self.method.close()
@@ -72,6 +78,8 @@ class OniLearner(Learner):
         counts = obs["caption_count"][:, 1:].cpu().numpy().reshape(messages.shape[:2])
         dones = batch["dones"].cpu().numpy().astype(bool)
         captions, inverse = decode_captions(messages)  # one lookup per unique caption
+        occurrences = np.bincount(inverse.ravel(), minlength=len(captions))
+        self.caption_counts.add(captions, occurrences)
         r_int = self.method.rewards(captions)[inverse]
         r_int[dones] = 0.0
 
@@ -82,7 +90,6 @@ class OniLearner(Learner):
         unlabelled = np.array([self.method.wants_annotation(c) for c in captions])
         if self.label_source is not None:
             if unlabelled.any():
-                occurrences = np.bincount(inverse.ravel(), minlength=len(captions))
                 self.label_source.offer(
                     {
                         c: int(n)
@@ -114,6 +121,37 @@ class OniLearner(Learner):
         super()._load_state(checkpoint_dict, load_progress)
         if CHECKPOINT_KEY in checkpoint_dict:
             self.method.load_state_dict(checkpoint_dict[CHECKPOINT_KEY])
+
+
+class CaptionCounts:
+    """How often the agent saw each caption, appended to captions.jsonl as one
+    ``{"counts": {caption: n}}`` line at most every ``every_s`` (and at exit), for the reporter.
+
+    The learner already has each batch's unique captions and their occurrences; adding them up
+    is a dict update per unique caption, and the file sees one small write every few seconds.
+    """
+
+    def __init__(self, path: Path, every_s: float = 5.0) -> None:
+        self.path = path
+        self.every_s = every_s
+        self.counts: Counter[str] = Counter()
+        self.next_write = time.monotonic() + every_s
+
+    def add(self, captions: list[str], occurrences: np.ndarray) -> None:
+        for caption, n in zip(captions, occurrences.tolist(), strict=True):
+            if caption:  # the empty message: a step without a caption
+                self.counts[caption] += n
+        if time.monotonic() >= self.next_write:
+            self.flush()
+
+    def flush(self) -> None:
+        self.next_write = time.monotonic() + self.every_s
+        if not self.counts:
+            return
+        line = json.dumps({"counts": self.counts}) + "\n"
+        with self.path.open("a") as f:  # one write: a crash leaves whole lines
+            f.write(line)
+        self.counts = Counter()
 
 
 class LabelSubsampler:

@@ -2,7 +2,9 @@
 
 All Sample Factory settings ONI uses are chosen here, per policy preset; everything under
 ``--out`` belongs to the run: Sample Factory's checkpoints and TensorBoard summaries,
-``metrics.jsonl``, and ``config.json``. Starting again on the same ``--out`` resumes.
+``metrics.jsonl``, ``labels.jsonl``, ``captions.jsonl`` (caption counts), ``events.jsonl`` and
+``config.json``. Starting again on the same ``--out`` resumes. With ``--report-url`` a reporter
+thread ships those records to the backend as well (trainer/reporter/, docs/reporting.md).
 """
 
 import argparse
@@ -24,15 +26,20 @@ from sample_factory.train import make_runner
 from sample_factory.utils.utils import str2bool
 
 from trainer import learner_hook
-from trainer.annotator.options import add_sf_options, sf_values
+from trainer.annotator.options import add_sf_options, load_prompt_file, sf_values
 from trainer.envs.tasks import TASKS
-from trainer.methods import LABEL_SOURCES, METHODS, paper_beta
+from trainer.methods import FEEDBACK, LABEL_SOURCES, METHODS, paper_beta
 from trainer.policy.cdgpt5 import make_nethack_encoder
 from trainer.policy.presets import PRESETS, RNN_SIZES
+from trainer.reporter.client import BackendLink, read_token
+from trainer.reporter.events import append_event
+from trainer.reporter.reporter import Reporter
 from trainer.sf_env import make_sf_env
 
 ENV_NAME = "oni_nethack"
 EXPERIMENT = "run"
+# How long a finished trainer keeps trying to deliver its last records (then `oni report` can).
+REPORTER_CLOSE_TIMEOUT_S = 30.0
 
 # APPO settings from the paper's table 2 where they apply; the rest are Sample Factory's.
 APPO_ARGS = {
@@ -77,6 +84,12 @@ def add_oni_args(parser: argparse.ArgumentParser) -> None:
     oni.add_argument("--oni_label_subsample", type=float, default=1.0)
     oni.add_argument("--oni_rm_cpu_share", type=float, default=1.0)
     oni.add_argument("--policy_preset", default="small", choices=sorted(PRESETS))
+    # Reporting to the backend; the annotator process reads these (options.annotator_config).
+    oni.add_argument("--oni_report_url", type=str, default="")
+    oni.add_argument("--oni_run_id", type=int, default=None)
+    oni.add_argument("--oni_report_token_file", type=str, default="")
+    oni.add_argument("--oni_prompt_file", type=str, default="")
+    oni.add_argument("--oni_warm_start", type=str2bool, default=False)
     add_sf_options(oni)
 
 
@@ -113,8 +126,17 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "oni_label_subsample": args.label_subsample,
         "oni_rm_cpu_share": args.rm_cpu_share,
         "policy_preset": args.preset,
+        # Absolute: the learner and annotator processes read these files.
+        "oni_report_url": args.report_url or "",
+        "oni_report_token_file": str(args.report_token_file.resolve())
+        if args.report_token_file
+        else "",
+        "oni_prompt_file": str(args.prompt_file.resolve()) if args.prompt_file else "",
+        "oni_warm_start": args.warm_start,
         **sf_values(args),
     }
+    if args.run_id is not None:
+        sf_args["oni_run_id"] = args.run_id
     if args.max_episode_steps:
         sf_args["oni_max_episode_steps"] = args.max_episode_steps
     argv = _sf_argv(sf_args)
@@ -153,6 +175,7 @@ class MetricsRecorder(AlgoObserver):
         self.train_every_s = train_every_s
         self.last_train_record = -float("inf")
         self.pending_train: dict[str, Any] | None = None  # the newest, until written
+        self.last_written_train: tuple[int, float] | None = None  # (env_step, wall_time)
         self.started = time.monotonic()
         self.last_print = 0.0
         self.start_steps: int | None = None
@@ -181,9 +204,16 @@ class MetricsRecorder(AlgoObserver):
             self._flush_train()
 
     def _flush_train(self) -> None:
-        if self.pending_train is not None:
-            self._append(self.pending_train)
-            self.pending_train = None
+        if self.pending_train is None:
+            return
+        record, self.pending_train = self.pending_train, None
+        point = (record["env_step"], record["wall_time"])
+        if self.last_written_train is not None:
+            steps, seconds = (a - b for a, b in zip(point, self.last_written_train, strict=True))
+            if seconds > 0:
+                record["fps"] = steps / seconds  # since the previous train record
+        self.last_written_train = point
+        self._append(record)
 
     def _append(self, record: dict[str, Any]) -> None:
         with self.path.open("a") as f:
@@ -282,6 +312,25 @@ def _check_args(args: argparse.Namespace) -> str | None:
             return "--method motif needs --motif-model MODEL.pt (write one with `oni motif train`)"
         if not args.motif_model.is_file():
             return f"--motif-model: no such file: {args.motif_model}"
+    if args.report_url:
+        if args.run_id is None or args.report_token_file is None:
+            return "--report-url needs --run-id and --report-token-file"
+        try:
+            read_token(args.report_token_file)
+        except (OSError, ValueError) as error:
+            return f"--report-token-file: {error}"
+    elif args.warm_start:
+        return "--warm-start loads labels from the backend: it needs --report-url"
+    if args.prompt_file is not None:
+        try:
+            prompt = load_prompt_file(args.prompt_file)
+        except ValueError as error:
+            return f"--prompt-file: {error}"
+        wanted = {"labels": "label", "pairs": "pair"}.get(FEEDBACK[args.method] or "")
+        if wanted is not None and prompt.kind != wanted:
+            return (
+                f"--prompt-file: --method {args.method} needs a {wanted} prompt, not {prompt.kind}"
+            )
     return None
 
 
@@ -291,6 +340,24 @@ def train(args: argparse.Namespace) -> int:
         print(f"oni train: error: {problem}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
+    reporter = None
+    if args.report_url:
+        link = BackendLink(args.report_url, args.run_id, str(args.report_token_file.resolve()))
+        reporter = Reporter(args.out, link)
+        reporter.start()
+    append_event(args.out, "trainer_started", f"training for {int(args.steps):,} env steps",
+                 pid=os.getpid(), method=args.method, task=args.task, seed=args.seed)  # fmt: skip
+    code = 1
+    try:
+        code = _run(args)
+    finally:
+        append_event(args.out, "trainer_finished", f"exit status {code}", exit_code=code)
+        if reporter is not None:
+            reporter.close(REPORTER_CLOSE_TIMEOUT_S)
+    return code
+
+
+def _run(args: argparse.Namespace) -> int:
     register_components()
     cfg, runner = make_runner(build_cfg(args))
     recorder = MetricsRecorder(args.out, cfg.train_for_env_steps)

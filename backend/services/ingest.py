@@ -306,4 +306,4 @@ def warm_start_labels(session: Session, run: Run) -> Iterator[tuple[str, float]]
         )
         .execution_options(yield_per=_WARM_START_FETCH)
     )
-    yield from session.execute(query).tuples()
+    yield from session.execute(query)

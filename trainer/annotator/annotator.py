@@ -5,6 +5,10 @@ each dispatcher takes a batch from the queue, asks the LLM, parses strictly (one
 question for an answer that does not parse), writes every answer to the sink, then publishes the
 labels. A batch the server did not answer goes back to the queue; the circuit breaker in the
 client keeps the dispatchers idle while the server is down.
+
+Labels from SQL (``adopt``: warm start from earlier runs, human overrides) are published like
+the LLM's and their captions are never asked about; an override also wins over an LLM answer
+that was already on its way.
 """
 
 import asyncio
@@ -30,6 +34,7 @@ from trainer.annotator.parsing import (
 from trainer.annotator.prompts import ChatFormat, Message, PromptSpec, chat_format_for
 from trainer.annotator.queue import AnnotationQueue, Order
 from trainer.annotator.sink import LabelSink, Record
+from trainer.reporter.client import BackendLink
 
 Mode = Literal["generate", "score"]
 Endpoint = Literal["completions", "chat"]
@@ -57,6 +62,7 @@ class AnnotatorConfig:
     chat_format: str = "auto"
     run_id: int | None = None
     prompt: PromptSpec | None = None  # the run's pinned version; None: the shipped one for goal
+    backend: BackendLink | None = None  # where warm-start labels and overrides come from
 
 
 @dataclass
@@ -70,6 +76,8 @@ class AnnotatorStats:
     failed_batches: int = 0  # requeued because the server gave no answer
     free_ties: int = 0  # identical pairs, recorded as ties without an LLM call
     internal_errors: int = 0  # exceptions in the annotator's own code (reported, then skipped)
+    warm_start_labels: int = 0  # labels of earlier runs taken from SQL before asking the LLM
+    overrides: int = 0  # human labels received from the backend
 
 
 @dataclass
@@ -103,6 +111,7 @@ class Annotator:
         self.pairs = PairSampler()
         self.batch_size = self.config.batch_size or 1
         self.answered: set[str] = set()  # checked independently of the queue's own bookkeeping
+        self.overridden: set[str] = set()  # captions a human labelled: the LLM's answer is unused
         self.connected = False
         self._work = asyncio.Event()
         self._stopping = asyncio.Event()
@@ -114,10 +123,32 @@ class Annotator:
         previous = self.sink.previous_labels(self.prompt.sha256, self.config.model)
         self.queue.mark_answered(list(previous))
         self.answered.update(previous)
+        self._publish_values({c: v for c, v in previous.items() if v is not None})
+
+    def adopt(self, labels: dict[str, float], source: Literal["warm_start", "override"]) -> None:
+        """Labels from SQL: earlier runs' LLM answers (``warm_start``; this run's own answers
+        stay) or human ``override``s (they replace any label)."""
+        if self.config.annotate != "labels":
+            return
+        if source == "override":
+            self.overridden.update(labels)
+            self.stats.overrides += len(labels)
+        else:
+            labels = {c: v for c, v in labels.items() if c not in self.answered}
+            self.stats.warm_start_labels += len(labels)
+        captions = list(labels)
+        self.queue.mark_answered(captions)
+        # Not asked again even if a request about it is in flight: its answer is recorded, and
+        # requeue() would otherwise put it back.
+        self.queue.in_flight.difference_update(captions)
+        self.answered.update(captions)
+        self._publish_values(labels)
+
+    def _publish_values(self, labels: dict[str, float]) -> None:
+        """Labels that are not new LLM answers: published, never written to the sink again."""
         records = [
             LabelRecord(caption=c, value=v, raw="", latency_s=0, llm_calls=0, **self._common("ok"))
-            for c, v in previous.items()
-            if v is not None
+            for c, v in labels.items()
         ]
         if records:
             self.publish(records)
@@ -386,7 +417,11 @@ class Annotator:
                 self.stats.parse_failures += 1
             else:
                 self.stats.rejected += 1
-        labelled = [r for r in records if r.status == "ok"]
+        labelled = [
+            r
+            for r in records
+            if r.status == "ok" and not (r.kind == "label" and r.caption in self.overridden)
+        ]
         if labelled:
             self.publish(labelled)
 

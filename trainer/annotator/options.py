@@ -3,14 +3,16 @@ user-facing CLI (``--llm-url``) and Sample Factory's config (``--oni_llm_url``),
 reaches the learner process."""
 
 import argparse
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_URL
 from trainer.annotator.annotator import AnnotatorConfig
-from trainer.annotator.prompts import CHAT_FORMATS
+from trainer.annotator.prompts import CHAT_FORMATS, PromptSpec
 from trainer.annotator.queue import ORDERS
+from trainer.reporter.client import BackendLink
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,43 @@ def sf_values(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def annotator_config(cfg: Any) -> AnnotatorConfig:
-    return AnnotatorConfig(**{o.name: getattr(cfg, f"oni_llm_{o.name}") for o in OPTIONS})
+    return AnnotatorConfig(
+        **{o.name: getattr(cfg, f"oni_llm_{o.name}") for o in OPTIONS},
+        run_id=cfg.oni_run_id,
+        prompt=load_prompt_file(Path(cfg.oni_prompt_file)) if cfg.oni_prompt_file else None,
+        backend=backend_link(cfg),
+    )
+
+
+def backend_link(cfg: Any) -> BackendLink | None:
+    """Where the run reports (``oni train --report-url``), or None for a standalone run."""
+    if not cfg.oni_report_url:
+        return None
+    return BackendLink(
+        url=cfg.oni_report_url,
+        run_id=cfg.oni_run_id,
+        token_file=cfg.oni_report_token_file,
+        warm_start=cfg.oni_warm_start,
+    )
+
+
+def load_prompt_file(path: Path) -> PromptSpec:
+    """A run's pinned prompt version, as the backend writes it for ``oni train --prompt-file``:
+    JSON ``{"id", "goal", "kind", "system_prompt", "template"}``. Raises ValueError naming what
+    is wrong."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path}: {error}") from None
+    fields = {"id": int, "goal": str, "kind": str, "system_prompt": str, "template": str}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a JSON object with {sorted(fields)}")
+    for name, kind in fields.items():
+        if not isinstance(data.get(name), kind) or isinstance(data.get(name), bool):
+            raise ValueError(f"{path}: {name!r} must be a {kind.__name__}")
+    if data["kind"] not in ("label", "pair"):
+        raise ValueError(f"{path}: 'kind' must be 'label' or 'pair', not {data['kind']!r}")
+    return PromptSpec(**{name: data[name] for name in fields})
 
 
 def sink_path(cfg: Any) -> Path:

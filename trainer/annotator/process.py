@@ -3,6 +3,8 @@
 The learner calls ``offer`` and ``poll`` on every batch; both only touch multiprocessing queues
 and return at once. The child process runs the asyncio ``Annotator``; it exits when told to, or
 when its parent (the learner process) is gone, so a killed trainer leaves nothing behind.
+When the run reports to a backend, the child also brings warm-start labels and human overrides
+from it (trainer/reporter/follow.py) and publishes them like the LLM's labels.
 """
 
 import asyncio
@@ -15,6 +17,8 @@ from typing import Any
 
 from trainer.annotator.annotator import Annotator, AnnotatorConfig, say
 from trainer.annotator.sink import JsonlLabelSink, Record
+from trainer.reporter.events import append_event
+from trainer.reporter.follow import BackendFollower
 
 STATS_EVERY_S = 1.0
 
@@ -86,24 +90,73 @@ async def _serve(
 ) -> None:
     annotator = Annotator(config, JsonlLabelSink(sink_path), lambda r: outbox.put(_message(r)))
     annotator.resume()
-    task = asyncio.create_task(annotator.run())
+    follower = BackendFollower(config.backend, annotator) if config.backend else None
+    # With warm start, the LLM is asked nothing until the first attempt is over (the labels of
+    # earlier runs are the point); if that attempt fails, the follower retries in the background.
+    warm = (
+        asyncio.create_task(follower.warm_start())
+        if follower and config.backend.warm_start
+        else None
+    )
+    following: asyncio.Task | None = None
+    task: asyncio.Task | None = None
+    breaker = BreakerEvents(annotator, sink_path.parent)
     loop = asyncio.get_running_loop()
     next_stats = loop.time()
-    while not task.done():
+    while task is None or not task.done():
         if _drain(inbox, annotator) or os.getppid() != parent_pid:
             annotator.stop()
             break
+        if task is None and (warm is None or warm.done()):
+            task = asyncio.create_task(annotator.run())
+            if follower is not None:
+                following = asyncio.create_task(follower.run())
         if loop.time() >= next_stats:
             outbox.put(("stats", annotator.snapshot()))
+            breaker.check()
             next_stats = loop.time() + STATS_EVERY_S
         await asyncio.sleep(0.02)
-    await task
+    if follower is not None:
+        follower.stopping.set()
+        for pending in (warm, following):
+            if pending is not None:
+                pending.cancel()
+                await asyncio.gather(pending, return_exceptions=True)
+    if task is not None:
+        await task
     stats = annotator.snapshot()
     outbox.put(("stats", stats))
     say(
         f"stopped: {stats['labelled']} labelled, {stats['parse_failures']} parse failures, "
         f"{stats['failed_batches']} failed batches, {stats['queue_size']} captions left queued"
     )
+
+
+class BreakerEvents:
+    """Run events when the LLM client's circuit breaker opens and when it closes again."""
+
+    def __init__(self, annotator: Annotator, run_dir: Path) -> None:
+        self.annotator = annotator
+        self.run_dir = run_dir
+        self.open = False
+
+    def check(self) -> None:
+        breaker = self.annotator.client.breaker
+        now_open = breaker.state != "closed"
+        if now_open == self.open:
+            return
+        self.open = now_open
+        if now_open:
+            append_event(
+                self.run_dir, "annotator_breaker_opened",
+                f"the LLM server at {self.annotator.config.url} stopped answering",
+                times_opened=breaker.times_opened,
+            )  # fmt: skip
+        else:
+            append_event(
+                self.run_dir, "annotator_breaker_closed",
+                f"the LLM server at {self.annotator.config.url} answers again",
+            )  # fmt: skip
 
 
 def _drain(inbox: Any, annotator: Annotator) -> bool:
