@@ -7,6 +7,7 @@ must be able to place each component on a different node, so a one-node cluster 
 two-component job (docs/slurm.md, "The test cluster"). The nodes' NodeAddr is 127.0.0.1.
 """
 
+import contextlib
 import os
 import shutil
 import signal
@@ -24,6 +25,8 @@ NODES = ("node1", "node2")
 START_TIMEOUT_S = 60
 COMMAND_TIMEOUT_S = 20
 STOP_TIMEOUT_S = 10
+# squeue lists recently finished jobs too; teardown waits for these only.
+LIVE_STATES = "PENDING,CONFIGURING,REQUEUED,RUNNING,COMPLETING,SUSPENDED,STOPPED,SIGNALING"
 CLIENTS = ("sbatch", "squeue", "scontrol", "scancel", "sinfo", "srun")
 DAEMONS = ("slurmctld", "slurmd", "munged")
 # Debian puts the daemons in /usr/sbin, which a non-login PATH may lack.
@@ -140,7 +143,7 @@ def _cancel_all(bins: dict[str, str]) -> None:
     deadline = time.monotonic() + STOP_TIMEOUT_S
     while time.monotonic() < deadline:
         done = subprocess.run(
-            [bins["squeue"], "-h", "-o", "%A"], capture_output=True, text=True,
+            [bins["squeue"], "-h", "-t", LIVE_STATES, "-o", "%A"], capture_output=True, text=True,
             timeout=COMMAND_TIMEOUT_S,
         )  # fmt: skip
         if done.returncode != 0 or not done.stdout.strip():
@@ -148,24 +151,24 @@ def _cancel_all(bins: dict[str, str]) -> None:
         time.sleep(0.2)
 
 
-def _stop(pid_file: Path) -> None:
-    """End one daemon we started, by the pid it wrote."""
-    try:
-        pid = int(pid_file.read_text().strip())
-    except (OSError, ValueError):
-        return
-    for sig in (signal.SIGTERM, signal.SIGKILL):
+def _stop(pid_files: list[Path]) -> None:
+    """End the daemons we started, by the pids they wrote: all at once (each takes ~2 s)."""
+    pids = []
+    for pid_file in pid_files:
         try:
-            os.kill(pid, sig)
-        except ProcessLookupError:
-            return
+            pids.append(int(pid_file.read_text().strip()))
+        except (OSError, ValueError):
+            continue
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, sig)
         deadline = time.monotonic() + STOP_TIMEOUT_S
-        while time.monotonic() < deadline:
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                return
+        while pids and time.monotonic() < deadline:
+            pids = [pid for pid in pids if Path(f"/proc/{pid}").exists()]
             time.sleep(0.1)
+        if not pids:
+            return
 
 
 def _memory_mb() -> int:
@@ -211,10 +214,9 @@ def slurm_cluster() -> Iterator[SlurmCluster]:
         yield cluster
     finally:
         _cancel_all(bins)
-        for node in NODES:
-            _stop(root / "run" / f"slurmd-{node}.pid")
-        _stop(root / "run" / "slurmctld.pid")
-        _stop(root / "run" / "munged.pid")
+        run = root / "run"
+        _stop([run / "slurmctld.pid", *(run / f"slurmd-{node}.pid" for node in NODES)])
+        _stop([run / "munged.pid"])
         if previous_conf is None:
             os.environ.pop("SLURM_CONF", None)
         else:
