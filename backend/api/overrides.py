@@ -6,20 +6,16 @@ from typing import Annotated
 from fastapi import APIRouter, Query, status
 
 from backend.api.deps import AdminToken, SessionDep
-from backend.api.errors import field_error
 from backend.db.models import LabelOverride
 from backend.schemas.captions import OverrideIn, OverrideOut, OverrideQuery
-from backend.services.overrides import OverrideError, create_override, list_overrides
+from backend.services.overrides import create_override, list_overrides
 
 router = APIRouter(prefix="/overrides", tags=["overrides"])
 
 
 @router.post("", response_model=OverrideOut, status_code=status.HTTP_201_CREATED)
 def create(body: OverrideIn, session: SessionDep, token: AdminToken) -> LabelOverride:
-    try:
-        override = create_override(session, body, author=token.name)
-    except OverrideError as err:
-        raise field_error(err.status, "body", err.field, str(err)) from err
+    override = create_override(session, body, author=token.name)
     session.commit()
     return override
 

@@ -11,28 +11,20 @@ from sqlalchemy.orm import Session
 
 from backend.db.models import Caption, LabelOverride, PromptVersion
 from backend.schemas.captions import OverrideIn, OverrideQuery
-
-
-class OverrideError(ValueError):
-    """Bad override input; ``field`` names the request field at fault."""
-
-    def __init__(self, field: str, message: str, status: int) -> None:
-        super().__init__(message)
-        self.field = field
-        self.status = status
+from backend.services.errors import FieldError
 
 
 def create_override(session: Session, spec: OverrideIn, author: str) -> LabelOverride:
-    """Add an override (commit is the caller's)."""
+    """Add an override (commit is the caller's); FieldError names the body field at fault."""
     if session.get(Caption, spec.caption_id) is None:
-        raise OverrideError("caption_id", f"caption {spec.caption_id} does not exist", 404)
+        raise FieldError("caption_id", f"caption {spec.caption_id} does not exist", 404)
     version = session.get(PromptVersion, spec.prompt_version_id)
     if version is None:
-        raise OverrideError(
+        raise FieldError(
             "prompt_version_id", f"prompt version {spec.prompt_version_id} does not exist", 404
         )
     if version.kind != "label":
-        raise OverrideError(
+        raise FieldError(
             "prompt_version_id",
             f"prompt version {version.id} is a {version.kind} prompt; overrides correct labels",
             422,
