@@ -54,6 +54,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         log.info("database ready: %s", app.state.engine.url.render_as_string(hide_password=True))
         app.state.schedulers = make_schedulers(settings)
         supervisor = RunSupervisor(app.state.session_factory, app.state.schedulers, settings)
+        app.state.supervisor = supervisor
         if settings.supervise:
             supervisor.start()
         yield

@@ -65,6 +65,16 @@ class Settings(BaseSettings):
     )
     slurm_llm_port: int = Field(default=8000, description="Port of that vLLM server.")
     slurm_llm_gpus: int = Field(default=1, ge=0, description="GPUs of the LLM component.")
+    slurm_llm_cpus: int = Field(default=4, ge=1, description="CPUs of the LLM component.")
+    slurm_partition: str | None = Field(default=None, description="Default: the cluster's.")
+    slurm_time_limit: str = Field(default="24:00:00", description="sbatch --time per component.")
+    slurm_trainer_cpus: int = Field(default=8, ge=1, description="CPUs of the trainer component.")
+    slurm_trainer_gpus: int = Field(default=0, ge=0, description="GPUs of the trainer component.")
+    slurm_extra_args: list[str] = Field(
+        default=[], description='More #SBATCH options, as JSON: ["--account=rl", "--mem=64G"].'
+    )
+    slurm_bin_dir: Path | None = Field(default=None, description="Where sbatch is, if not on PATH.")
+    slurm_command_timeout_s: float = Field(default=30.0, gt=0)
 
     @property
     def runs_dir(self) -> Path:

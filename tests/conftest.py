@@ -16,6 +16,7 @@ from backend.app import create_app
 from backend.db.session import make_session_factory
 from backend.services.tokens import create_token
 from backend.settings import Settings
+from tests.slurm_cluster import slurm_cluster  # noqa: F401  (a session fixture)
 from trainer.llm_server import LLMServerError, ServerProcess, start_embedded_server
 
 LLM_READY_TIMEOUT_S = 120

@@ -217,7 +217,9 @@ class LabelOverride(Base):
     """A human correction; the newest one per (caption, prompt version) wins over every LLM."""
 
     __tablename__ = "label_overrides"
-    __table_args__ = (Index("ix_label_overrides_caption_version", "caption_id", "prompt_version_id"),)
+    __table_args__ = (
+        Index("ix_label_overrides_caption_version", "caption_id", "prompt_version_id"),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
     caption_id: Mapped[int] = mapped_column(ForeignKey("captions.id"))

@@ -14,11 +14,9 @@ import pytest
 
 from backend.scheduler.base import JobSpec, JobState, LLMServerSpec, SchedulerError
 from backend.scheduler.slurm import SCRIPT_FILE, SlurmConfig, SlurmScheduler
-from tests import slurm_cluster as cluster_helper
 from tests.slurm_cluster import SlurmCluster, _free_port
 
 # The session fixture, here until tests/conftest.py imports it for every module.
-slurm_cluster = cluster_helper.slurm_cluster
 
 pytestmark = pytest.mark.slurm
 
