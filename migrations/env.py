@@ -2,6 +2,7 @@
 
 from alembic import context
 
+from backend.db.migrate import comparison_filter
 from backend.db.models import Base
 from backend.db.session import make_engine
 
@@ -18,6 +19,7 @@ def run_migrations_online() -> None:
                 target_metadata=target_metadata,
                 # SQLite cannot ALTER most constraints in place; batch mode rebuilds the table.
                 render_as_batch=connection.dialect.name == "sqlite",
+                include_object=comparison_filter(connection.dialect.name),
             )
             with context.begin_transaction():
                 context.run_migrations()

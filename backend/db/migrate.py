@@ -1,5 +1,8 @@
 """Apply Alembic migrations programmatically (backend start-up and ``oni db upgrade``)."""
 
+from collections.abc import Callable
+from typing import Any
+
 from alembic import command
 from alembic.config import Config
 
@@ -33,3 +36,14 @@ def current_revision(database_url: str) -> str | None:
             return MigrationContext.configure(conn).get_current_revision()
     finally:
         engine.dispose()
+
+
+def comparison_filter(dialect: str) -> Callable[..., bool]:
+    """Alembic's ``include_object`` for ``dialect``: autogenerate ignores ``ddl_if(dialect=...)``,
+    so without this a PostgreSQL-only index would look missing on SQLite."""
+
+    def include(obj: Any, _name: str | None, type_: str, _reflected: bool, _other: Any) -> bool:
+        condition = getattr(obj, "_ddl_if", None) if type_ == "index" else None
+        return condition is None or condition.dialect in (None, dialect)
+
+    return include

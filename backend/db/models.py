@@ -160,7 +160,18 @@ class Metric(Base):
 
 class Caption(Base):
     __tablename__ = "captions"
-    __table_args__ = (Index("ix_captions_seen", "seen"),)
+    __table_args__ = (
+        # Keyset pages of the caption browser, by frequency or alphabetically.
+        Index("ix_captions_seen_id", "seen", "id"),
+        Index("ix_captions_text_id", "text", "id"),
+        # Substring search (ILIKE '%q%') over a million captions; PostgreSQL only (pg_trgm).
+        Index(
+            "ix_captions_text_trgm",
+            "text",
+            postgresql_using="gin",
+            postgresql_ops={"text": "public.gin_trgm_ops"},
+        ).ddl_if(dialect="postgresql"),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
     text: Mapped[str] = mapped_column(Text)

@@ -57,9 +57,7 @@ def upgrade() -> None:
 
     with op.batch_alter_table("tokens") as batch:
         batch.add_column(sa.Column("run_id", sa.Integer(), nullable=True))
-        batch.create_foreign_key(
-            "fk_tokens_run_id", "runs", ["run_id"], ["id"], ondelete="CASCADE"
-        )
+        batch.create_foreign_key("fk_tokens_run_id", "runs", ["run_id"], ["id"], ondelete="CASCADE")
         batch.drop_constraint("ck_tokens_role", type_="check")
         batch.create_check_constraint("ck_tokens_role", "role IN ('admin', 'automation', 'run')")
         batch.create_check_constraint(
