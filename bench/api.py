@@ -228,7 +228,9 @@ def caption_queries(info: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def measure_captions(client: TestClient, info: dict[str, Any]) -> dict[str, Any]:
-    times, errors = [], []
+    times: list[tuple[float, dict[str, Any]]] = []
+    errors: list[str] = []
+    client.get("/api/captions", params={"limit": 50})  # the first request warms up the app
     for params in caption_queries(info):
         params = {"limit": 50, **params}
         ms, response = timed(lambda p=params: client.get("/api/captions", params=p))
@@ -237,19 +239,20 @@ def measure_captions(client: TestClient, info: dict[str, Any]) -> dict[str, Any]
                 return {"missing": f"GET /api/captions answers {response.status_code}"}
             errors.append(f"{params}: {response.status_code} {response.text[:120]}")
             continue
-        times.append(ms)
+        times.append((ms, params))
         cursor = response.json().get("next_cursor")
         if cursor and len(times) % 3 == 0:
             page = {**params, "cursor": cursor}
             ms, response = timed(lambda p=page: client.get("/api/captions", params=p))
             if response.status_code == 200:
-                times.append(ms)
+                times.append((ms, page))
             else:
                 errors.append(f"{page}: {response.status_code} {response.text[:120]}")
     if not times:
         return {"missing": "no caption query answered 200", "errors": errors}
-    return {"p95": float(np.percentile(times, 95)), "p50": statistics.median(times),
-            "n": len(times), "errors": errors}  # fmt: skip
+    ms = [t for t, _ in times]
+    return {"p95": float(np.percentile(ms, 95)), "p50": statistics.median(ms), "n": len(ms),
+            "errors": errors, "slowest": sorted(times, key=lambda t: -t[0])[:5]}  # fmt: skip
 
 
 def measure_curves(client: TestClient, info: dict[str, Any], repeats: int) -> list[tuple]:
@@ -361,6 +364,8 @@ def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
                     rows.append((kind, "caption query p50 (ms)", captions["p50"], "", ""))
                 for error in captions.get("errors", [])[:5]:
                     print(f"[{kind}] caption query failed: {error}")
+                for ms, params in captions.get("slowest", []):
+                    print(f"[{kind}] slow caption query: {ms:.0f} ms {params}")
                 for name, ms, shown in measure_curves(client, info, args.repeats):
                     rows.append((kind, f"{name} -> {shown} shown (ms)", ms, BUDGETS["curve"], "<="))
                 ingest = measure_ingest(client, info, args.ingest_batches)
