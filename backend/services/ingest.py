@@ -9,12 +9,13 @@ their row locks in the same order and cannot deadlock.
 """
 
 import hashlib
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Table, bindparam, func, select, update
+from sqlalchemy import Table, bindparam, func, select
 from sqlalchemy.dialects import postgresql, sqlite
+from sqlalchemy.dialects.postgresql import ARRAY
 from sqlalchemy.orm import Session
 
 from backend.db.models import (
@@ -80,13 +81,13 @@ def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
 
     texts = {r.caption for r in labels} | set(batch.caption_counts)
     texts.update(c for r in pairs for c in (r.caption_a, r.caption_b))
-    caption_ids = _caption_ids(session, texts)
+    caption_ids = _caption_ids(session, texts, batch.caption_counts)
     _insert_metrics(session, run, batch)
     _upsert_labels(session, run, prompt_version, labels, caption_ids)
     _insert_pairs(session, run, prompt_version, pairs, caption_ids)
     _add_counts(session, run, batch.caption_counts, caption_ids)
     if batch.events:
-        session.execute(
+        session.execute(  # few rows, and a JSON column: a plain executemany
             Event.__table__.insert(),
             [
                 {"run_id": run.id, "kind": e.kind, "message": e.message, "payload": e.payload,
@@ -138,20 +139,59 @@ def _insert(session: Session, table: Table) -> Any:
     return (postgresql.insert if dialect == "postgresql" else sqlite.insert)(table)
 
 
+def _insert_rows(
+    session: Session,
+    table: Table,
+    rows: list[dict[str, Any]],
+    on_conflict: Callable[[Any], Any] | None = None,
+) -> None:
+    """One INSERT of many rows, ``on_conflict(insert)`` adding its ON CONFLICT clause.
+
+    On PostgreSQL the rows travel as one array per column, unnested into the INSERT: one short
+    statement whatever the row count (psycopg would otherwise run, or parse, a statement per
+    row, and 10k labels took over a second). SQLite's executemany is fast as it is.
+    """
+    if not rows:
+        return
+    insert = _insert(session, table)
+    if session.get_bind().dialect.name != "postgresql":
+        session.execute(on_conflict(insert) if on_conflict else insert, rows)
+        return
+    columns = list(rows[0])
+    arrays = select(
+        *(
+            func.unnest(
+                bindparam(f"rows_{c}", [r[c] for r in rows], type_=ARRAY(table.c[c].type))
+            ).label(c)
+            for c in columns
+        )
+    )
+    statement = insert.from_select(columns, arrays)
+    session.execute(on_conflict(statement) if on_conflict else statement)
+
+
 def _chunks(items: Sequence[Any]) -> Iterator[Sequence[Any]]:
     for start in range(0, len(items), _CHUNK):
         yield items[start : start + _CHUNK]
 
 
-def _caption_ids(session: Session, texts: Iterable[str]) -> dict[str, int]:
+def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -> dict[str, int]:
+    """Ids of the captions (inserted if new), their ``seen`` totals raised by ``seen``: one
+    upsert, which also takes the row locks in hash order."""
     by_hash = {caption_hash(t): t for t in texts}
     if not by_hash:
         return {}
     hashes = sorted(by_hash)
     table = Caption.__table__
-    session.execute(
-        _insert(session, table).on_conflict_do_nothing(index_elements=["hash"]),
-        [{"text": by_hash[h], "hash": h, "seen": 0} for h in hashes],
+    _insert_rows(
+        session,
+        table,
+        [{"text": by_hash[h], "hash": h, "seen": seen.get(by_hash[h], 0)} for h in hashes],
+        lambda insert: insert.on_conflict_do_update(
+            index_elements=["hash"],
+            set_={"seen": table.c.seen + insert.excluded.seen},
+            where=insert.excluded.seen > 0,  # a caption only labelled: no row rewritten
+        ),
     )
     ids: dict[str, int] = {}
     for chunk in _chunks(hashes):
@@ -164,8 +204,9 @@ def _caption_ids(session: Session, texts: Iterable[str]) -> dict[str, int]:
 
 def _insert_metrics(session: Session, run: Run, batch: IngestBatchIn) -> None:
     if batch.metrics:
-        session.execute(
-            Metric.__table__.insert(),
+        _insert_rows(
+            session,
+            Metric.__table__,
             [
                 {"run_id": run.id, "key": p.key, "env_step": p.env_step,
                  "wall_time": p.wall_time, "value": p.value}
@@ -192,25 +233,26 @@ def _upsert_labels(
     if not best:
         return
     table = Label.__table__
-    insert = _insert(session, table)
-    excluded = insert.excluded
-    upgrade = {
-        column: excluded[column]
-        for column in ("value", "raw_response", "parse_status", "latency_ms", "run_id",
-                       "created_at")
-    }  # fmt: skip
-    session.execute(
-        insert.on_conflict_do_update(
+    columns = ("value", "raw_response", "parse_status", "latency_ms", "run_id", "created_at")
+
+    def upgrade(insert: Any) -> Any:
+        excluded = insert.excluded
+        return insert.on_conflict_do_update(
             index_elements=["caption_id", "prompt_version_id", "model"],
-            set_=upgrade,
+            set_={column: excluded[column] for column in columns},
             where=(table.c.parse_status == "parse_failure") & (excluded.parse_status == "ok"),
-        ),
+        )
+
+    _insert_rows(
+        session,
+        table,
         [
             {"caption_id": caption_id, "prompt_version_id": prompt_version, "model": model,
              "value": r.value, "raw_response": r.raw, "parse_status": r.status,
              "latency_ms": r.latency_s * 1000, "run_id": run.id, "created_at": r.created_at}
             for (caption_id, model), r in sorted(best.items())
         ],
+        upgrade,
     )  # fmt: skip
 
 
@@ -222,8 +264,9 @@ def _insert_pairs(
     caption_ids: dict[str, int],
 ) -> None:
     if pairs:
-        session.execute(
-            PairLabel.__table__.insert(),
+        _insert_rows(
+            session,
+            PairLabel.__table__,
             [
                 {"caption_a_id": caption_ids[r.caption_a], "caption_b_id": caption_ids[r.caption_b],
                  "prompt_version_id": prompt_version, "model": r.model,
@@ -241,20 +284,14 @@ def _add_counts(
         return
     deltas = sorted((caption_ids[c], n) for c, n in counts.items())
     stats = CaptionStat.__table__
-    insert = _insert(session, stats)
-    session.execute(
-        insert.on_conflict_do_update(
+    _insert_rows(
+        session,
+        stats,
+        [{"run_id": run.id, "caption_id": caption_id, "count": n} for caption_id, n in deltas],
+        lambda insert: insert.on_conflict_do_update(
             index_elements=["run_id", "caption_id"],
             set_={"count": stats.c.count + insert.excluded["count"]},
         ),
-        [{"run_id": run.id, "caption_id": caption_id, "count": n} for caption_id, n in deltas],
-    )
-    captions = Caption.__table__
-    session.execute(
-        update(captions)
-        .where(captions.c.id == bindparam("caption_id"))
-        .values(seen=captions.c.seen + bindparam("delta")),
-        [{"caption_id": caption_id, "delta": n} for caption_id, n in deltas],
     )
 
 

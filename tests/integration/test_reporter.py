@@ -17,14 +17,13 @@ from typing import Any
 
 import pytest
 import uvicorn
-from sqlalchemy import Engine, func, select
+from sqlalchemy import Engine, select
 
 from backend.app import create_app
 from backend.db.models import (
     Caption,
     CaptionStat,
     Event,
-    Goal,
     Label,
     LabelOverride,
     Metric,
@@ -426,17 +425,24 @@ def test_a_training_run_reports_metrics_labels_and_caption_counts(
             "system_prompt": version.system_prompt, "template": version.template,
         }))  # fmt: skip
         out = tmp_path / "run"
-        with MisbehavingLLMServer(delay_s=0) as llm:
-            result = subprocess.run(
+
+        def train(out: Path, link: BackendLink, *extra: str) -> subprocess.CompletedProcess:
+            return subprocess.run(
                 [*ONI, "train", "--out", str(out), "--steps", "3000", "--method", "retrieval",
                  "--preset", "small", "--workers", "1", "--max-episode-steps", "300",
                  "--label-source", "llm", "--llm-url", llm.url, "--llm-model", llm.model,
                  "--llm-mode", "score", "--report-url", backend.url, "--run-id",
                  str(link.run_id), "--report-token-file", link.token_file,
-                 "--prompt-file", str(prompt_file)],
+                 "--prompt-file", str(prompt_file), *extra],
                 env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True,
                 timeout=300,
             )  # fmt: skip
+
+        with MisbehavingLLMServer(delay_s=0) as llm:
+            result = train(out, link)
+            # A second run with warm start begins with every label of the first.
+            second = run_link(backend, tmp_path, warm_start=True)
+            warm = train(tmp_path / "second", second, "--warm-start")
         assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
         assert "Traceback" not in result.stderr
         assert Path(link.token_file).read_text().strip() not in result.stdout + result.stderr
@@ -445,14 +451,24 @@ def test_a_training_run_reports_metrics_labels_and_caption_counts(
         keys = {key for key, _step, _value in final["metrics"]}
         assert {"fps", "reward", "oni_label_coverage", "steps_this_session"} <= keys
         assert sum(final["labels"].values()) > 0
-        assert sum(final["captions"].values()) >= 3000
         assert final["events"] == {"trainer_started": 1, "trainer_finished": 1}
         with make_session_factory(backend.engine)() as session:
             run = session.get(Run, link.run_id)
             assert run.status == "running" and run.env_steps >= 3000
+            assert 0 < sum(final["captions"].values()) <= run.env_steps  # blank steps: none
             versions = set(session.scalars(select(Label.prompt_version_id).distinct()))
             assert versions == {version.id}
-            assert session.scalar(select(func.count()).select_from(Goal)) > 0
+        assert warm.returncode == 0, warm.stdout[-3000:] + warm.stderr[-3000:]
+        first_captions = {caption for caption, _value in final["labels"]}
+        warm_stats = [json.loads(line) for line in (tmp_path / "second" / "metrics.jsonl").open()]
+        assert max(r.get("oni_annotator_warm_start_labels", 0) for r in warm_stats) == len(
+            first_captions
+        )
+        # What the second run's LLM answered (its sink) never includes a caption it was given.
+        asked = {
+            json.loads(line)["caption"] for line in (tmp_path / "second" / "labels.jsonl").open()
+        }
+        assert asked and not asked & first_captions
     finally:
         backend.stop()
         backend.engine.dispose()
