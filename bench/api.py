@@ -111,9 +111,11 @@ def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
         group = RunGroup(name="bench-sweep", config={})
         session.add(group)
         session.flush()
+        # RUNS seeds in the group; the last run, with the one large series, stands alone.
         runs = [
-            Run(name=f"bench-{i}", task="score", method="retrieval", seed=i, group_id=group.id,
-                prompt_version_id=versions[0], status="running", llm_model=MODELS[0])
+            Run(name=f"bench-{i}", task="score", method="retrieval", seed=i,
+                group_id=group.id if i < RUNS else None, prompt_version_id=versions[0],
+                status="running", llm_model=MODELS[0])
             for i in range(RUNS + 1)
         ]  # fmt: skip
         session.add_all(runs)
@@ -264,7 +266,7 @@ def measure_curves(client: TestClient, info: dict[str, Any], repeats: int) -> li
          {"key": "reward"}),
         (f"curve: {len(KEYS)} series of {info['per_series']:,}", f"/api/runs/{run}/metrics",
          {"key": list(KEYS)}),
-        (f"compare: group of {RUNS} runs", "/api/compare",
+        (f"compare: group of {RUNS} runs x {info['per_series']:,}", "/api/compare",
          {"key": "reward", "group": info["group_id"]}),
     ]  # fmt: skip
     results = []
