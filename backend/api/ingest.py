@@ -2,7 +2,6 @@
 
 All of them take the run's own token (or an admin's). The ingest body is bounded before it is
 read: a declared length past ``MAX_BODY_BYTES`` is a 413, a POST that declares none a 411.
-Validation errors leave the inputs out of their answer.
 """
 
 import json
@@ -10,8 +9,6 @@ from collections.abc import Callable, Coroutine, Iterator
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
-from fastapi.encoders import jsonable_encoder
-from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
 from fastapi.routing import APIRoute
 
@@ -37,16 +34,7 @@ class _BoundedBodyRoute(APIRoute):
                     status.HTTP_413_CONTENT_TOO_LARGE,
                     f"an ingest body is at most {MAX_BODY_BYTES} bytes; send smaller batches",
                 )
-            try:
-                return await handler(request)
-            except RequestValidationError as error:
-                # Without the inputs: echoing a 50,000-row list back helps no one, and a NaN
-                # input would make the error itself unserialisable (a 500).
-                errors = [{k: v for k, v in e.items() if k != "input"} for e in error.errors()]
-                return JSONResponse(
-                    status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
-                    content={"detail": jsonable_encoder(errors)},
-                )
+            return await handler(request)
 
         return bounded
 

@@ -1,9 +1,15 @@
 """Annotation records: what the annotator writes to its sink (a file, or the ingest API)."""
 
 from datetime import datetime
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+
+# Bounds of the SQL columns the records land in (a longer value would fail in the database).
+MAX_CAPTION_CHARS = 1024  # NetHack messages are 256 bytes; room for other environments
+MAX_RAW_CHARS = 200_000  # a generate-mode answer and its follow-up, at max_tokens 4096 each
+MAX_MODEL_CHARS = 256  # labels.model
+CaptionText = Annotated[str, StringConstraints(max_length=MAX_CAPTION_CHARS)]
 
 
 class AnnotationRecord(BaseModel):
@@ -18,13 +24,13 @@ class AnnotationRecord(BaseModel):
 
     run_id: int | None = None
     prompt_version_id: int | None = None
-    goal: str
-    prompt_sha256: str
-    model: str
+    goal: str = Field(max_length=64)
+    prompt_sha256: str = Field(max_length=64)
+    model: str = Field(min_length=1, max_length=MAX_MODEL_CHARS)
     mode: Literal["generate", "score"]
     status: Literal["ok", "parse_failure", "rejected"]
-    failure: str | None = None
-    raw: str
+    failure: str | None = Field(default=None, max_length=10_000)
+    raw: str = Field(max_length=MAX_RAW_CHARS)
     latency_s: float = Field(ge=0)
     llm_calls: int = Field(ge=0)  # 2 when a follow-up question was asked; 0 for a free tie
     created_at: datetime
@@ -32,12 +38,12 @@ class AnnotationRecord(BaseModel):
 
 class LabelRecord(AnnotationRecord):
     kind: Literal["label"] = "label"
-    caption: str
+    caption: CaptionText
     value: float | None = Field(default=None, ge=0, le=1)  # 1 FOO, 0 BAR, or P(FOO) in score mode
 
 
 class PairLabelRecord(AnnotationRecord):
     kind: Literal["pair"] = "pair"
-    caption_a: str
-    caption_b: str
+    caption_a: CaptionText
+    caption_b: CaptionText
     preference: Literal[0, 1, 2] | None = None  # 0 tie, 1 caption_a, 2 caption_b

@@ -8,9 +8,9 @@ the field, a body past ``MAX_BODY_BYTES`` a 413.
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import BaseModel, ConfigDict, Field
 
-from backend.schemas.annotations import LabelRecord, PairLabelRecord
+from backend.schemas.annotations import CaptionText, LabelRecord, PairLabelRecord
 
 MAX_METRICS = 50_000
 MAX_LABELS = 10_000
@@ -18,12 +18,6 @@ MAX_PAIR_LABELS = 10_000
 MAX_CAPTION_COUNTS = 50_000
 MAX_EVENTS = 1_000
 MAX_BODY_BYTES = 64 * 1024 * 1024
-MAX_CAPTION_CHARS = 1024  # NetHack messages are 256 bytes; room for other environments
-MAX_RAW_CHARS = 200_000  # a generate-mode answer and its follow-up, at max_tokens 4096 each
-MAX_MODEL_CHARS = 256  # labels.model
-
-
-CaptionText = Annotated[str, StringConstraints(max_length=MAX_CAPTION_CHARS)]
 CountDelta = Annotated[int, Field(ge=1, le=2**40)]
 
 
@@ -35,23 +29,6 @@ class MetricPoint(BaseModel):
     wall_time: float = Field(allow_inf_nan=False)
     # Non-finite values have no place on a curve (and SQLite would store NaN as NULL).
     value: float = Field(allow_inf_nan=False)
-
-
-class IngestLabel(LabelRecord):
-    """A ``LabelRecord`` bounded to what the SQL columns hold."""
-
-    caption: CaptionText
-    model: str = Field(min_length=1, max_length=MAX_MODEL_CHARS)
-    raw: str = Field(max_length=MAX_RAW_CHARS)
-
-
-class IngestPairLabel(PairLabelRecord):
-    """A ``PairLabelRecord`` bounded to what the SQL columns hold."""
-
-    caption_a: CaptionText
-    caption_b: CaptionText
-    model: str = Field(min_length=1, max_length=MAX_MODEL_CHARS)
-    raw: str = Field(max_length=MAX_RAW_CHARS)
 
 
 class EventIn(BaseModel):
@@ -68,8 +45,8 @@ class IngestBatchIn(BaseModel):
     # "<file>:<start>-<end>" from the trainer's reporter; any unique string from other clients.
     batch_id: str = Field(min_length=1, max_length=128)
     metrics: list[MetricPoint] = Field(default_factory=list, max_length=MAX_METRICS)
-    labels: list[IngestLabel] = Field(default_factory=list, max_length=MAX_LABELS)
-    pair_labels: list[IngestPairLabel] = Field(default_factory=list, max_length=MAX_PAIR_LABELS)
+    labels: list[LabelRecord] = Field(default_factory=list, max_length=MAX_LABELS)
+    pair_labels: list[PairLabelRecord] = Field(default_factory=list, max_length=MAX_PAIR_LABELS)
     # caption -> how many more times the agent saw it since the last batch.
     caption_counts: dict[CaptionText, CountDelta] = Field(
         default_factory=dict, max_length=MAX_CAPTION_COUNTS

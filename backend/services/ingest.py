@@ -31,7 +31,8 @@ from backend.db.models import (
     Run,
     utcnow,
 )
-from backend.schemas.ingest import IngestBatchIn, IngestLabel, IngestPairLabel, IngestResult
+from backend.schemas.annotations import LabelRecord, PairLabelRecord
+from backend.schemas.ingest import IngestBatchIn, IngestResult
 from backend.services.runs import note_progress
 
 # Bound parameters per IN (...) list: under SQLite's and psycopg's limits, whatever the batch.
@@ -101,7 +102,7 @@ def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
 
 def _check_records(session: Session, run: Run, batch: IngestBatchIn) -> int | None:
     """The run's prompt version id, after checking every record against the run."""
-    records: list[tuple[str, int, IngestLabel | IngestPairLabel]] = [
+    records: list[tuple[str, int, LabelRecord | PairLabelRecord]] = [
         ("labels", i, r) for i, r in enumerate(batch.labels)
     ]
     records += [("pair_labels", i, r) for i, r in enumerate(batch.pair_labels)]
@@ -219,12 +220,12 @@ def _upsert_labels(
     session: Session,
     run: Run,
     prompt_version: int | None,
-    labels: list[IngestLabel],
+    labels: list[LabelRecord],
     caption_ids: dict[str, int],
 ) -> None:
     """Insert labels; on (caption, prompt version, model) conflict the stored row stays, except
     that an ``ok`` answer replaces a ``parse_failure``."""
-    best: dict[tuple[int, str], IngestLabel] = {}
+    best: dict[tuple[int, str], LabelRecord] = {}
     for record in labels:
         key = (caption_ids[record.caption], record.model)
         # One row per key in a statement (PostgreSQL refuses to upsert a row twice in one).
@@ -260,7 +261,7 @@ def _insert_pairs(
     session: Session,
     run: Run,
     prompt_version: int | None,
-    pairs: list[IngestPairLabel],
+    pairs: list[PairLabelRecord],
     caption_ids: dict[str, int],
 ) -> None:
     if pairs:
