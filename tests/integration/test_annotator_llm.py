@@ -18,28 +18,7 @@ from trainer.annotator.annotator import Annotator, AnnotatorConfig
 from trainer.annotator.sink import JsonlLabelSink
 
 
-def warm_up(llm_server, scratch: Path) -> None:
-    """One label request first: llama.cpp's first prompt pays for the shared template prefix
-    (~7 s here), which would otherwise eat much of a short run's annotation time."""
-    cfg = AnnotatorConfig(url=llm_server.url, model=llm_server.model, mode="score")
-    published: list = []
-    annotator = Annotator(cfg, JsonlLabelSink(scratch / "warm-up.jsonl"), published.extend)
-
-    async def run() -> None:
-        task = asyncio.create_task(annotator.run())
-        annotator.offer({"Welcome to NetHack!": 1})
-        for _ in range(1200):
-            if annotator.stats.labelled + annotator.stats.parse_failures:
-                break
-            await asyncio.sleep(0.05)
-        annotator.stop()
-        await task
-
-    asyncio.run(run())
-
-
 def test_retrieval_training_with_the_embedded_server(llm_server, tmp_path: Path) -> None:
-    warm_up(llm_server, tmp_path / "scratch")
     out = tmp_path / "run"
     command = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out), "--steps", "12000",
