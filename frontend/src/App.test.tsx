@@ -1,10 +1,13 @@
 import { afterEach, describe, expect, it } from "vitest";
-import { cleanup, fireEvent, render, screen, within } from "@testing-library/react";
+import { act, cleanup, fireEvent, render, screen, within } from "@testing-library/react";
 import App from "./App";
 import { goals, health, promptVersion } from "./fixtures";
 import { jsonResponse, mockFetch } from "./testUtils";
 
-afterEach(cleanup);
+afterEach(() => {
+  cleanup();
+  window.location.hash = "";
+});
 
 const defaultVersions = [
   promptVersion({ id: 3, kind: "label", version: 1, template: "Old: {caption}" }),
@@ -19,6 +22,7 @@ describe("App", () => {
       "/api/goals": () => jsonResponse(goals),
       "/api/prompt-versions?goal=default": () => jsonResponse(defaultVersions),
     });
+    window.location.hash = "#/prompts";
     render(<App />);
 
     expect(await screen.findByText(/backend ok · sqlite/)).toBeTruthy();
@@ -43,6 +47,7 @@ describe("App", () => {
       "/api/health": () => jsonResponse(health),
       "/api/goals": () => jsonResponse({ detail: "database locked" }, 503, "Service Unavailable"),
     });
+    window.location.hash = "#/prompts";
     render(<App />);
     const alert = await screen.findByRole("alert");
     expect(alert.textContent).toContain("503");
@@ -61,15 +66,26 @@ describe("App", () => {
     expect((await screen.findByRole("alert")).textContent).toContain("Failed to fetch");
   });
 
-  it("switches to the Runs placeholder tab", async () => {
+  it("routes by the location hash and marks the active tab", async () => {
     mockFetch({
       "/api/health": () => jsonResponse(health),
       "/api/goals": () => jsonResponse(goals),
       "/api/prompt-versions?goal=default": () => jsonResponse(defaultVersions),
     });
+    window.location.hash = "#/prompts";
     render(<App />);
-    fireEvent.click(screen.getByRole("tab", { name: "Runs" }));
-    expect(screen.getByText(/No runs yet — launching arrives with the scheduler/)).toBeTruthy();
+    expect(screen.getByRole("tab", { name: "Prompts" }).getAttribute("aria-selected")).toBe("true");
+    await act(async () => {
+      window.location.hash = "#/captions";
+      window.dispatchEvent(new HashChangeEvent("hashchange"));
+    });
+    expect(screen.getByRole("tab", { name: "Captions" }).getAttribute("aria-selected")).toBe("true");
+    expect(screen.getByRole("tab", { name: "Prompts" }).getAttribute("aria-selected")).toBe("false");
+    await act(async () => {
+      window.location.hash = "#/runs/7";
+      window.dispatchEvent(new HashChangeEvent("hashchange"));
+    });
+    // A run's page lives under the Runs tab.
     expect(screen.getByRole("tab", { name: "Runs" }).getAttribute("aria-selected")).toBe("true");
   });
 });

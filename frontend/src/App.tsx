@@ -1,22 +1,52 @@
-import { useState } from "react";
 import Header from "./components/Header";
-import Tabs, { type TabId } from "./components/Tabs";
-import GoalsPage from "./components/GoalsPage";
-import RunsPage from "./components/RunsPage";
+import Tabs, { type Tab } from "./components/Tabs";
+import { href, useRoute, type PageId } from "./components/route";
+import CaptionsPage from "./pages/Captions";
+import ComparePage from "./pages/Compare";
+import LaunchPage from "./pages/Launch";
+import PromptsPage from "./pages/Prompts";
+import RunDetailPage from "./pages/RunDetail";
+import RunsPage from "./pages/Runs";
 
-const TABS: { id: TabId; label: string }[] = [
-  { id: "goals", label: "Goals & prompts" },
-  { id: "runs", label: "Runs" },
+const TABS: Tab[] = [
+  { id: "runs", label: "Runs", href: href("runs") },
+  { id: "launch", label: "Launch", href: href("launch") },
+  { id: "compare", label: "Compare", href: href("compare") },
+  { id: "captions", label: "Captions", href: href("captions") },
+  { id: "prompts", label: "Prompts", href: href("prompts") },
 ];
 
 export default function App() {
-  const [tab, setTab] = useState<TabId>("goals");
+  const route = useRoute();
+  // The run detail page belongs under the Runs tab.
+  const active: PageId = route.page === "run" ? "runs" : route.page;
+
+  let page;
+  switch (route.page) {
+    case "run":
+      page = <RunDetailPage key={route.runId} runId={route.runId ?? 0} />;
+      break;
+    case "launch":
+      page = <LaunchPage />;
+      break;
+    case "compare":
+      page = <ComparePage params={route.params} />;
+      break;
+    case "captions":
+      page = <CaptionsPage />;
+      break;
+    case "prompts":
+      page = <PromptsPage />;
+      break;
+    default:
+      page = <RunsPage />;
+  }
 
   return (
     <div className="app">
       <Header />
-      <Tabs tabs={TABS} active={tab} onSelect={setTab} />
-      <main className="page">{tab === "goals" ? <GoalsPage /> : <RunsPage />}</main>
+      <Tabs tabs={TABS} active={active} />
+      <main className="page">{page}</main>
     </div>
   );
 }

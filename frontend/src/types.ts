@@ -1,4 +1,4 @@
-// Shapes of the backend's JSON responses (see backend/ for the source of truth).
+// Shapes of the backend's JSON (the pydantic schemas in backend/schemas/ are the source of truth).
 
 export interface Health {
   status: string;
@@ -15,6 +15,11 @@ export interface Goal {
   created_at: string;
 }
 
+export interface GoalCreate {
+  name: string;
+  description: string;
+}
+
 export type PromptKind = "label" | "pair";
 
 export interface PromptVersion {
@@ -29,4 +34,323 @@ export interface PromptVersion {
   author: string;
   note: string;
   created_at: string;
+}
+
+/** An edit (parent_id) inherits what it leaves out; a first version names goal and kind. */
+export interface PromptVersionCreate {
+  parent_id?: number | null;
+  goal?: string | null;
+  kind?: PromptKind | null;
+  template?: string | null;
+  system_prompt?: string | null;
+  note?: string;
+}
+
+export interface PromptDiff {
+  version: PromptVersion;
+  against: PromptVersion;
+  same_goal: boolean;
+  same_kind: boolean;
+  /** difflib.unified_diff lines from `against` to `version`. */
+  system_prompt_diff: string[];
+  template_diff: string[];
+}
+
+// ---- runs -------------------------------------------------------------------------------------
+
+export type RunStatus = "queued" | "starting" | "running" | "succeeded" | "failed" | "cancelled";
+export const RUN_STATUSES: readonly RunStatus[] = [
+  "queued", "starting", "running", "succeeded", "failed", "cancelled",
+];
+export const FINAL_STATUSES: ReadonlySet<RunStatus> = new Set(["succeeded", "failed", "cancelled"]);
+export type SchedulerName = "local" | "slurm";
+export type LabelSource = "llm" | "scripted" | "none";
+export type LlmMode = "generate" | "score";
+
+/** POST /api/runs: one config, trained once per seed (a seed group). */
+export interface RunCreate {
+  name?: string;
+  task?: string;
+  method?: string;
+  goal?: string;
+  prompt_version_id?: number | null;
+  seeds?: number[];
+  steps?: number;
+  preset?: string;
+  workers?: number | null;
+  device?: "cpu" | "gpu";
+  beta?: number | null;
+  eta?: number;
+  threshold?: boolean;
+  nu_quantile?: number;
+  label_source?: LabelSource;
+  llm_url?: string | null;
+  llm_model?: string | null;
+  llm_mode?: LlmMode;
+  warm_start?: boolean;
+  scheduler?: SchedulerName;
+  max_episode_steps?: number | null;
+}
+
+export interface Run {
+  id: number;
+  group_id: number | null;
+  name: string;
+  task: string;
+  method: string;
+  seed: number;
+  status: RunStatus;
+  scheduler: SchedulerName;
+  scheduler_id: string | null;
+  config: Record<string, unknown>;
+  prompt_version_id: number | null;
+  llm_url: string | null;
+  llm_model: string | null;
+  warm_start: boolean;
+  env_steps: number;
+  created_at: string;
+  started_at: string | null;
+  finished_at: string | null;
+  exit_code: number | null;
+  exit_reason: string | null;
+  labels: number;
+  fps: number | null;
+}
+
+export interface RunDetail extends Run {
+  /** The Slurm batch script, for Slurm runs. */
+  script: string | null;
+}
+
+export interface RunGroup {
+  id: number;
+  name: string;
+  config: Record<string, unknown>;
+  created_at: string;
+  run_ids: number[];
+  statuses: Record<string, number>;
+}
+
+export interface RunsLaunched {
+  group: RunGroup;
+  runs: Run[];
+}
+
+export interface RunEvent {
+  id: number;
+  run_id: number | null;
+  kind: string;
+  message: string;
+  payload: Record<string, unknown>;
+  created_at: string;
+}
+
+export interface LogTail {
+  run_id: number;
+  path: string | null;
+  lines: string[];
+  truncated: boolean;
+}
+
+export type RunSort = "created" | "status" | "env_steps" | "task" | "method";
+
+export interface RunQuery {
+  status?: RunStatus[];
+  group_id?: number;
+  task?: string;
+  method?: string;
+  sort?: RunSort;
+  order?: "asc" | "desc";
+  limit?: number;
+  offset?: number;
+}
+
+/** GET /api/defaults: what the launch form offers and the paper's defaults. */
+export interface Defaults {
+  tasks: string[];
+  methods: string[];
+  presets: string[];
+  schedulers: SchedulerName[];
+  llm_modes: LlmMode[];
+  /** β per method, then per task (the paper's appendix A). */
+  paper_beta: Record<string, Record<string, number>>;
+  eta: number;
+  nu_quantile: number;
+  steps: number;
+  seeds: number[];
+  task: string;
+  method: string;
+  preset: string;
+  goal: string;
+}
+
+// ---- metrics ----------------------------------------------------------------------------------
+
+export interface MetricSeries {
+  key: string;
+  /** Points stored for (run, key). */
+  stored: number;
+  /** Points in this response (buckets). */
+  shown: number;
+  env_step: number[];
+  value: (number | null)[];
+  min: (number | null)[];
+  max: (number | null)[];
+}
+
+export interface RunMetrics {
+  run_id: number;
+  series: MetricSeries[];
+}
+
+export interface MetricKey {
+  key: string;
+  count: number;
+}
+
+export type Axis = "env_step" | "wall_time";
+
+export interface CompareSeries {
+  label: string;
+  run_ids: number[];
+  n: number;
+  x: number[];
+  mean: (number | null)[];
+  lo: (number | null)[];
+  hi: (number | null)[];
+}
+
+export interface Compare {
+  key: string;
+  axis: Axis;
+  series: CompareSeries[];
+  points_stored: number;
+  points_shown: number;
+}
+
+export interface CompareQuery {
+  key: string;
+  runs?: number[];
+  groups?: number[];
+  axis?: Axis;
+  grid?: number;
+  smooth?: number;
+}
+
+// ---- live (SSE) -------------------------------------------------------------------------------
+
+export interface MetricPoint {
+  key: string;
+  env_step: number;
+  wall_time: number;
+  value: number;
+}
+
+export interface LabelPoint {
+  id: number;
+  caption_id: number;
+  value: number | null;
+  parse_status: string;
+}
+
+// ---- captions, labels, overrides --------------------------------------------------------------
+
+export type LabelClass = "helpful" | "unhelpful" | "unlabelled";
+export type ParseStatus = "ok" | "parse_failure";
+export type CaptionSort = "seen" | "text";
+
+export interface Label {
+  id: number;
+  prompt_version_id: number;
+  model: string;
+  value: number | null;
+  parse_status: string;
+  raw_response: string;
+  latency_ms: number | null;
+  run_id: number | null;
+  created_at: string;
+}
+
+export interface Override {
+  id: number;
+  caption_id: number;
+  prompt_version_id: number;
+  value: number;
+  author: string;
+  note: string;
+  created_at: string;
+}
+
+export interface OverrideCreate {
+  caption_id: number;
+  prompt_version_id: number;
+  value: number;
+  note?: string;
+}
+
+export interface OverrideQuery {
+  caption_id?: number;
+  prompt_version_id?: number;
+  limit?: number;
+}
+
+export interface Caption {
+  id: number;
+  text: string;
+  seen: number;
+  labels: Label[];
+  override: Override | null;
+}
+
+export interface CaptionPage {
+  items: Caption[];
+  next_cursor: string | null;
+}
+
+export interface CaptionQuery {
+  q?: string;
+  prompt_version_id?: number;
+  model?: string;
+  run_id?: number;
+  label?: LabelClass;
+  parse_status?: ParseStatus;
+  sort?: CaptionSort;
+  limit?: number;
+  cursor?: string;
+}
+
+export interface LabelChange {
+  model: string;
+  label: Label;
+  against_label: Label;
+}
+
+export interface ChangedCaption {
+  id: number;
+  text: string;
+  seen: number;
+  changes: LabelChange[];
+}
+
+export interface ChangedLabelsPage {
+  items: ChangedCaption[];
+  next_cursor: string | null;
+}
+
+export interface ChangedLabelsQuery {
+  against: number;
+  model?: string;
+  limit?: number;
+  cursor?: string;
+}
+
+// ---- tokens -----------------------------------------------------------------------------------
+
+export type Role = "admin" | "automation";
+
+export interface TokenCreated {
+  id: number;
+  name: string;
+  role: Role;
+  token: string;
 }

@@ -1,6 +1,7 @@
 import { fetchHealth } from "../api";
 import { useApi } from "../useApi";
 import ErrorBanner from "./ErrorBanner";
+import TokenField from "./TokenField";
 
 export default function Header() {
   const health = useApi("health", fetchHealth);
@@ -26,6 +27,7 @@ export default function Header() {
         <span className={`health health-${tone}`} data-testid="health">
           {status}
         </span>
+        <TokenField />
       </div>
       <ErrorBanner message={health.error && `Health check failed — ${health.error}`} />
     </header>

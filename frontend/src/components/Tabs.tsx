@@ -1,25 +1,30 @@
-export type TabId = "goals" | "runs";
+import type { PageId } from "./route";
 
-interface Props {
-  tabs: { id: TabId; label: string }[];
-  active: TabId;
-  onSelect: (id: TabId) => void;
+export interface Tab {
+  id: PageId;
+  label: string;
+  href: string;
 }
 
-export default function Tabs({ tabs, active, onSelect }: Props) {
+interface Props {
+  tabs: Tab[];
+  active: PageId;
+}
+
+/** The page links; each tab is a real link (middle-click opens it in a new tab). */
+export default function Tabs({ tabs, active }: Props) {
   return (
     <nav className="tabs" role="tablist">
       {tabs.map((t) => (
-        <button
+        <a
           key={t.id}
-          type="button"
+          href={t.href}
           role="tab"
           aria-selected={t.id === active}
           className={t.id === active ? "tab tab-active" : "tab"}
-          onClick={() => onSelect(t.id)}
         >
           {t.label}
-        </button>
+        </a>
       ))}
     </nav>
   );

@@ -1,0 +1,3 @@
+export default function RunDetailPage({ runId }: { runId: number }) {
+  return <section><h2>Run {runId}</h2></section>;
+}
