@@ -13,6 +13,7 @@ from fastapi.staticfiles import StaticFiles
 from backend import __version__
 from backend.api import (
     captions,
+    defaults,
     goals,
     groups,
     health,
@@ -89,7 +90,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (
         health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
-        overrides,
+        overrides, defaults,
     ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 

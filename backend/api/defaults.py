@@ -1,0 +1,41 @@
+"""The launch form's choices and defaults, read from the code that enforces them (RunCreate, the
+task, method and preset registries, PAPER_BETA), so the dashboard never keeps its own copy."""
+
+from typing import Any, get_args
+
+from fastapi import APIRouter
+
+from backend.schemas.defaults import Defaults
+from backend.schemas.runs import RunCreate, SchedulerName
+from trainer.envs.tasks import TASKS
+from trainer.methods import METHODS, paper_beta
+from trainer.policy.presets import PRESETS
+
+router = APIRouter(tags=["runs"])
+
+# Offline Motif trains from a model file on the trainer's disk; RunCreate refuses it.
+API_METHODS = [m for m in METHODS if m != "motif"]
+
+
+def _default(field: str) -> Any:
+    return RunCreate.model_fields[field].default
+
+
+@router.get("/defaults", response_model=Defaults)
+def defaults() -> Defaults:
+    return Defaults(
+        tasks=list(TASKS),
+        methods=API_METHODS,
+        presets=list(PRESETS),
+        schedulers=list(get_args(SchedulerName)),
+        llm_modes=list(get_args(RunCreate.model_fields["llm_mode"].annotation)),
+        paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in API_METHODS},
+        eta=_default("eta"),
+        nu_quantile=_default("nu_quantile"),
+        steps=_default("steps"),
+        seeds=_default("seeds"),
+        task=_default("task"),
+        method=_default("method"),
+        preset=_default("preset"),
+        goal=_default("goal"),
+    )

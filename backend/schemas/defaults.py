@@ -1,0 +1,24 @@
+"""GET /api/defaults: what a launch form offers and the paper's defaults, from one place."""
+
+from pydantic import BaseModel, Field
+
+from backend.schemas.runs import SchedulerName
+
+
+class Defaults(BaseModel):
+    tasks: list[str]
+    methods: list[str] = Field(description="Methods the API launches (motif is CLI-only).")
+    presets: list[str]
+    schedulers: list[SchedulerName]
+    llm_modes: list[str]
+    paper_beta: dict[str, dict[str, float]] = Field(
+        description="β per method, then per task (paper appendix A)."
+    )
+    eta: float
+    nu_quantile: float
+    steps: int
+    seeds: list[int]
+    task: str
+    method: str
+    preset: str
+    goal: str
