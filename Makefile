@@ -37,15 +37,17 @@ test: install system-deps
 
 install: $(VENV)/.installed frontend/dist/index.html
 
-# The Slurm tests start a real cluster (tests/slurm_cluster.py) from Debian's packages: install
-# them when sbatch is missing (CI runs `make test` as root on a clean Debian 12). `apt-get update`
-# only when the install fails, since the package lists are usually fresh enough.
-SYSTEM_PACKAGES := slurm-wlm munge
+# The Slurm tests start a real cluster (tests/slurm_cluster.py) and the browser tests drive
+# Debian's Chromium (never a downloaded browser): install what is missing (CI runs `make test` as
+# root on a clean Debian 12). `apt-get update` only when the install fails, since the package
+# lists are usually fresh enough.
+SYSTEM_PACKAGES = $(if $(shell command -v sbatch),,slurm-wlm munge) \
+	$(if $(wildcard /usr/bin/chromium),,chromium)
 system-deps:
-	@command -v sbatch >/dev/null 2>&1 || { \
+	@packages="$(strip $(SYSTEM_PACKAGES))"; [ -z "$$packages" ] || { \
 		export DEBIAN_FRONTEND=noninteractive; \
-		apt-get install -y --no-install-recommends $(SYSTEM_PACKAGES) || \
-		{ apt-get update && apt-get install -y --no-install-recommends $(SYSTEM_PACKAGES); }; }
+		apt-get install -y --no-install-recommends $$packages || \
+		{ apt-get update && apt-get install -y --no-install-recommends $$packages; }; }
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
