@@ -3,7 +3,7 @@ them)."""
 
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, status
+from fastapi import APIRouter, HTTPException, Query, Request, status
 from sqlalchemy import select
 
 from backend.api.deps import AdminToken, SessionDep
@@ -12,8 +12,14 @@ from backend.db.models import Goal, PromptVersion
 from backend.schemas.captions import ChangedLabelsPage, ChangedLabelsQuery
 from backend.schemas.common import PromptKind
 from backend.schemas.prompt_diff import PromptDiff
-from backend.schemas.prompts import PromptVersionCreate, PromptVersionOut
+from backend.schemas.prompts import (
+    PromptTrialIn,
+    PromptTrialOut,
+    PromptVersionCreate,
+    PromptVersionOut,
+)
 from backend.services.captions import changed_labels
+from backend.services.prompt_trial import LLMUnavailable, try_prompt
 from backend.services.prompts import create_version, diff_versions
 
 router = APIRouter(prefix="/prompt-versions", tags=["prompts"])
@@ -81,3 +87,15 @@ def create(body: PromptVersionCreate, session: SessionDep, token: AdminToken) ->
     version = create_version(session, body, author=token.name)
     session.commit()
     return version
+
+
+@router.post("/try", response_model=PromptTrialOut)
+def try_draft(
+    body: PromptTrialIn, request: Request, session: SessionDep, _token: AdminToken
+) -> PromptTrialOut:
+    """Label captions with a draft through the configured LLM, as a run's annotator would;
+    nothing is saved. 503 when no LLM server is configured or it does not answer."""
+    try:
+        return try_prompt(session, body, request.app.state.settings)
+    except LLMUnavailable as err:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(err)) from err

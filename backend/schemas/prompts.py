@@ -1,9 +1,11 @@
 """Goals and prompt versions."""
 
 from datetime import datetime
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
+from backend.schemas.annotations import MAX_CAPTION_CHARS
 from backend.schemas.common import Name, PromptKind
 
 
@@ -63,3 +65,59 @@ class PromptVersionCreate(BaseModel):
         if self.parent_id is None and self.template is None:
             raise ValueError("a first version needs a template")
         return self
+
+
+MAX_TRIAL_CAPTIONS = 20
+TrialCaption = Annotated[str, StringConstraints(min_length=1, max_length=MAX_CAPTION_CHARS)]
+
+
+class PromptTrialIn(BaseModel):
+    """``POST /api/prompt-versions/try``: a draft asked about captions; nothing is saved.
+
+    The captions are ``captions`` when given, else the ``sample`` most seen ones in SQL.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    goal: str = Name
+    kind: Literal["label"] = "label"  # pair drafts need caption pairs; not offered yet
+    system_prompt: str = Field(default="", max_length=20000)
+    template: str = Field(min_length=1, max_length=20000)
+    captions: list[TrialCaption] | None = Field(
+        default=None, min_length=1, max_length=MAX_TRIAL_CAPTIONS
+    )
+    sample: int | None = Field(default=None, ge=1, le=MAX_TRIAL_CAPTIONS)
+    mode: Literal["generate", "score"] = "generate"
+    max_tokens: int = Field(default=512, ge=1, le=4096, description="generate mode's limit")
+    timeout_s: float = Field(default=60.0, gt=0, le=120, description="for the whole trial")
+
+    @model_validator(mode="after")
+    def _captions_or_sample(self) -> "PromptTrialIn":
+        if self.captions is not None and self.sample is not None:
+            raise ValueError("give captions or sample, not both")
+        return self
+
+
+TrialStatus = Literal["ok", "parse_failure", "rejected", "no_answer"]
+
+
+class PromptTrialResult(BaseModel):
+    caption: str
+    label: float | None  # 1 FOO, 0 BAR, P(FOO) in score mode; None unless parse_status is ok
+    raw: str
+    # no_answer: the LLM did not answer within the trial's timeout.
+    parse_status: TrialStatus
+    latency_ms: float | None
+    seen: int | None  # how often agents saw it; None for a caption SQL does not have
+    # The caption's label under the goal's newest saved version, by the same model (LLM only).
+    current_label: float | None
+    current_parse_status: str | None
+
+
+class PromptTrialOut(BaseModel):
+    llm_url: str
+    model: str
+    mode: Literal["generate", "score"]
+    current_version_id: int | None  # what current_label refers to
+    timed_out: bool
+    results: list[PromptTrialResult]
