@@ -171,9 +171,10 @@ def test_heterogeneous_job_trainer_reaches_its_llm_component(
     state, seen = _wait(scheduler, job_id, run_dir, _final)
     assert state.status == "succeeded", (state, job.log_path.read_text())
     assert (run_dir / "url.txt").read_text() == f"http://127.0.0.1:{port}/v1"
+    # The trainer component read what only the LLM component serves: both ran, and the
+    # generated URL led from one to the other. (The server's own access-log line is not checked:
+    # srun may drop the last output of a step it kills when the job ends.)
     assert (run_dir / "got.txt").read_text() == nonce
-    # Both components ran, on different nodes: the paper's cross-node layout.
-    assert "GET /v1" in job.log_path.read_text()
 
 
 def test_a_requeued_job_runs_again_in_the_same_run_dir(
