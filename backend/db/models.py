@@ -158,6 +158,30 @@ class Metric(Base):
     value: Mapped[float] = mapped_column(Float)
 
 
+class MetricRollup(Base):
+    """Pre-aggregated blocks of a series: at ``level`` (a shift), row ``bucket`` holds the points
+    with ``env_step >> level == bucket``. Count, min, max and sums merge exactly, so ingest adds a
+    batch into them (ON CONFLICT DO UPDATE) and a curve over millions of points groups a few
+    thousand of these rows instead of scanning its points (DESIGN §8: <= 200 ms over 10M)."""
+
+    __tablename__ = "metric_rollups"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    key: Mapped[str] = mapped_column(String(128), primary_key=True)
+    level: Mapped[int] = mapped_column(Integer, primary_key=True)
+    bucket: Mapped[int] = mapped_column(BigInteger, primary_key=True)
+    n: Mapped[int] = mapped_column(BigInteger)
+    step_min: Mapped[int] = mapped_column(BigInteger)
+    step_max: Mapped[int] = mapped_column(BigInteger)
+    # A float: a sum of up to 2^62-sized steps would overflow a bigint; only its mean is used.
+    step_sum: Mapped[float] = mapped_column(Float)
+    value_min: Mapped[float] = mapped_column(Float)
+    value_max: Mapped[float] = mapped_column(Float)
+    value_sum: Mapped[float] = mapped_column(Float)
+    wall_min: Mapped[float] = mapped_column(Float)
+    wall_sum: Mapped[float] = mapped_column(Float)
+
+
 class Caption(Base):
     __tablename__ = "captions"
     __table_args__ = (

@@ -26,6 +26,7 @@ from backend.db.models import (
     Label,
     LabelOverride,
     Metric,
+    MetricRollup,
     PairLabel,
     PromptVersion,
     Run,
@@ -33,6 +34,7 @@ from backend.db.models import (
 )
 from backend.schemas.annotations import LabelRecord, PairLabelRecord
 from backend.schemas.ingest import IngestBatchIn, IngestResult
+from backend.services.metrics import rollup_rows
 from backend.services.runs import note_progress
 
 # Bound parameters per IN (...) list: under SQLite's and psycopg's limits, whatever the batch.
@@ -204,16 +206,37 @@ def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -
 
 
 def _insert_metrics(session: Session, run: Run, batch: IngestBatchIn) -> None:
-    if batch.metrics:
-        _insert_rows(
-            session,
-            Metric.__table__,
-            [
-                {"run_id": run.id, "key": p.key, "env_step": p.env_step,
-                 "wall_time": p.wall_time, "value": p.value}
-                for p in batch.metrics
-            ],
-        )  # fmt: skip
+    """The points, and their sums added into the series' rollups (metrics.rollup_rows): one
+    statement each, in the batch's transaction, so the rollups always equal the points."""
+    if not batch.metrics:
+        return
+    _insert_rows(
+        session,
+        Metric.__table__,
+        [
+            {"run_id": run.id, "key": p.key, "env_step": p.env_step,
+             "wall_time": p.wall_time, "value": p.value}
+            for p in batch.metrics
+        ],
+    )  # fmt: skip
+    table = MetricRollup.__table__
+    postgres = session.get_bind().dialect.name == "postgresql"
+    # Two-argument min/max: SQLite's scalar min()/max(), PostgreSQL's least()/greatest().
+    smaller, larger = (func.least, func.greatest) if postgres else (func.min, func.max)
+
+    def merge(insert: Any) -> Any:
+        new, old = insert.excluded, table.c
+        return insert.on_conflict_do_update(
+            index_elements=["run_id", "key", "level", "bucket"],
+            set_={
+                **{c: old[c] + new[c] for c in ("n", "step_sum", "value_sum", "wall_sum")},
+                **{c: smaller(old[c], new[c]) for c in ("step_min", "value_min", "wall_min")},
+                **{c: larger(old[c], new[c]) for c in ("step_max", "value_max")},
+            },
+        )
+
+    points = [(p.key, p.env_step, p.wall_time, p.value) for p in batch.metrics]
+    _insert_rows(session, table, rollup_rows(run.id, points), merge)
 
 
 def _upsert_labels(

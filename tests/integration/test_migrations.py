@@ -22,6 +22,7 @@ TABLES = {
     "events",
     "run_groups",
     "ingest_batches",
+    "metric_rollups",
 }
 
 
