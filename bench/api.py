@@ -1,14 +1,17 @@
 """Backend API budgets (DESIGN §8) on SQLite and PostgreSQL, measured through the real app.
 
     .venv/bin/python bench/api.py --db both --labels 1000000 --metric-points 10000000
+    .venv/bin/python bench/api.py --db both --captions 170000   # the realistic caption shape
 
 For each database: a fresh one (a SQLite file under /tmp; a new schema in PostgreSQL's ``test``
 database, dropped afterwards) is migrated by the app, then filled with bulk inserts (SQLite:
-executemany in large transactions; PostgreSQL: COPY): ``--labels`` captions with one label each
-(variants of the real NetHack captions in data/, spread over the shipped label prompts, two models
-and the runs), and ``--metric-points`` points: a fifth in one 2M-point series (at the full size),
-the rest in 20 runs x 10 keys. Then, through the app in-process (FastAPI TestClient, so without a
-network hop):
+executemany in large transactions; PostgreSQL: COPY): ``--labels`` labels over ``--captions``
+captions (default: as many, one label each, the worst case for search; the real corpus has ~3.5k
+distinct captions, so 3 prompt versions x 2 models give ~170k captions for 1M labels), variants of
+the real NetHack captions in data/, spread over the shipped label prompts, two models and the runs;
+and ``--metric-points`` points: a fifth in one 2M-point series (at the full size), the rest in 20
+runs x 10 keys, their rollups by the backfill of migration 0004. Then, through the app in-process
+(FastAPI TestClient, so without a network hop):
 
 - caption browser: p95 of ~50 varied ``GET /api/captions`` queries (text search, filters, sort by
   seen or text, second pages through the cursor); budget p95 <= 50 ms over 1M labels;
@@ -16,13 +19,15 @@ network hop):
   a run, and ``GET /api/compare`` of the 20-run group; budget <= 200 ms and <= 2,000 points per
   series over 10M stored points;
 - ingest: ``POST /api/runs/{id}/ingest`` with batches of 1,000 new label records, the run's own
-  token; budget >= 10k label rows/s.
+  token; budget >= 10k label rows/s; and batches of 10,000 metric points (10 keys x 1,000 steps),
+  reported as points/s (no budget: it must not collapse under the rollup upserts).
 
 An endpoint that is not there yet (404/405 on its path) is reported as such, not measured.
 """
 
 import argparse
 import hashlib
+import math
 import os
 import random
 import shutil
@@ -47,6 +52,7 @@ sys.path.insert(0, str(REPO))
 from backend.app import create_app  # noqa: E402
 from backend.db.models import Goal, PromptVersion, Run, RunGroup  # noqa: E402
 from backend.db.session import make_session_factory  # noqa: E402
+from backend.services.metrics import backfill_rollups  # noqa: E402
 from backend.services.tokens import create_token  # noqa: E402
 from backend.settings import Settings  # noqa: E402
 
@@ -100,7 +106,7 @@ class Writer:
             conn.close()
 
 
-def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
+def fill(client: TestClient, labels: int, captions: int, metric_points: int) -> dict[str, Any]:
     engine: Engine = client.app.state.engine
     writer = Writer(engine)
     rng = random.Random(0)
@@ -122,12 +128,15 @@ def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
         session.commit()
         run_ids = [r.id for r in runs]
 
+    if captions * len(versions) * len(MODELS) < labels:
+        # At most one label per (caption, prompt version, model).
+        raise SystemExit(f"--captions {captions:,} is too few for {labels:,} labels")
     base = corpus()
     start = datetime(2026, 12, 1, tzinfo=UTC)
     t0 = time.perf_counter()
 
     def caption_rows() -> Iterator[tuple]:
-        for i in range(1, labels + 1):
+        for i in range(1, captions + 1):
             caption = f"{base[i % len(base)]} #{i}"
             seen = int(rng.paretovariate(1.2))
             yield i, caption, hashlib.sha256(caption.encode()).hexdigest(), seen
@@ -141,10 +150,14 @@ def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
             raw = (
                 "garbled" if failed else f"reasoning... <label>{'FOO' if value else 'BAR'}</label>"
             )
+            # The k-th label of a caption takes the caption's k-th (version, model) pair after
+            # its own offset: unique per caption, and spread over all pairs.
+            caption, k = (i - 1) % captions, (i - 1) // captions
+            pair = (caption + k) % (len(versions) * len(MODELS))
             yield (
-                i, i, versions[i % len(versions)], MODELS[i % 2], value, raw,
-                "parse_failure" if failed else "ok", 40.0 + i % 200, run_ids[i % RUNS],
-                start + timedelta(seconds=i),
+                i, caption + 1, versions[pair % len(versions)], MODELS[pair // len(versions)],
+                value, raw, "parse_failure" if failed else "ok", 40.0 + i % 200,
+                run_ids[i % RUNS], start + timedelta(seconds=i),
             )  # fmt: skip
 
     writer.write(
@@ -157,7 +170,7 @@ def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
     writer.write(
         "label_overrides",
         ("caption_id", "prompt_version_id", "value", "author", "note", "created_at"),
-        ((i * 997 % labels + 1, versions[0], 1.0, "bench", "", start) for i in range(overrides)),
+        ((i * 997 % captions + 1, versions[0], 1.0, "bench", "", start) for i in range(overrides)),
     )
     t_labels = time.perf_counter() - t0
 
@@ -181,6 +194,10 @@ def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     writer.write("metrics", ("run_id", "key", "env_step", "wall_time", "value"), metric_rows())
     t_metrics = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with engine.begin() as conn:
+        backfill_rollups(conn)
+    t_rollups = time.perf_counter() - t0
     with engine.connect() as conn:
         if writer.postgres:
             # COPY gave explicit ids: move the sequences past them before the app inserts.
@@ -193,9 +210,11 @@ def fill(client: TestClient, labels: int, metric_points: int) -> dict[str, Any]:
             conn.execute(text("ANALYZE"))
             conn.commit()
         stored = conn.scalar(select(func.count()).select_from(text("metrics")))
+        rollups = conn.scalar(select(func.count()).select_from(text("metric_rollups")))
     return {
         "run_ids": run_ids, "group_id": group.id, "versions": versions, "big_run": run_ids[RUNS],
         "stored": stored, "fill_labels_s": t_labels, "fill_metrics_s": t_metrics,
+        "rollups": rollups, "fill_rollups_s": t_rollups,
         "per_series": per_series, "big": big,
     }  # fmt: skip
 
@@ -287,15 +306,30 @@ def measure_curves(client: TestClient, info: dict[str, Any], repeats: int) -> li
     return results
 
 
+def run_headers(client: TestClient, run_id: int) -> dict[str, str]:
+    with make_session_factory(client.app.state.engine)() as session:
+        _token, secret = create_token(session, f"bench-run-{run_id}", "run", run_id=run_id)
+        session.commit()
+    return {"Authorization": f"Bearer {secret}"}
+
+
+def post_all(client: TestClient, path: str, headers: dict[str, str], bodies: list[dict]) -> Any:
+    """Seconds to post every body in turn, or a string saying why one failed."""
+    t0 = time.perf_counter()
+    for body in bodies:
+        response = client.post(path, json=body, headers=headers)
+        if response.status_code != 200:
+            return f"POST {path}: {response.status_code} {response.text[:300]}"
+    return time.perf_counter() - t0
+
+
 def measure_ingest(client: TestClient, info: dict[str, Any], batches: int) -> dict[str, Any]:
     run_id = info["run_ids"][0]
+    headers = run_headers(client, run_id)
     with make_session_factory(client.app.state.engine)() as session:
-        _token, secret = create_token(session, "bench-run", "run", run_id=run_id)
-        session.commit()
         goal = session.scalar(
             select(Goal.name).join(PromptVersion).where(PromptVersion.id == info["versions"][0])
         )
-    headers = {"Authorization": f"Bearer {secret}"}
     now = datetime.now(UTC).isoformat()
 
     def batch(b: int) -> dict[str, Any]:
@@ -310,17 +344,32 @@ def measure_ingest(client: TestClient, info: dict[str, Any], batches: int) -> di
         return {"batch_id": f"bench-{b}-{uuid.uuid4().hex}", "metrics": [], "labels": labels,
                 "pair_labels": [], "caption_counts": {}, "events": []}  # fmt: skip
 
-    bodies = [batch(b) for b in range(batches)]
-    path = f"/api/runs/{run_id}/ingest"
-    t0 = time.perf_counter()
-    for body in bodies:
-        response = client.post(path, json=body, headers=headers)
-        if response.status_code in (404, 405):
-            return {"missing": f"POST {path} answers {response.status_code}"}
-        if response.status_code != 200:
-            return {"missing": f"POST {path}: {response.status_code} {response.text[:300]}"}
-    elapsed = time.perf_counter() - t0
+    elapsed = post_all(
+        client, f"/api/runs/{run_id}/ingest", headers, [batch(b) for b in range(batches)]
+    )
+    if isinstance(elapsed, str):
+        return {"missing": elapsed}
     return {"rows_s": batches * 1000 / elapsed, "rows": batches * 1000}
+
+
+def measure_metric_ingest(client: TestClient, info: dict[str, Any], batches: int) -> dict:
+    """Batches of 10 keys x 1,000 consecutive steps (200 apart) appended to a run's series, as a
+    trainer reports them: points and rollup upserts in one transaction per batch."""
+    run_id = info["run_ids"][1]
+    headers = run_headers(client, run_id)
+    first = info["per_series"] * 200  # after the series the fill stored
+    bodies = [
+        {"batch_id": f"bench-metrics-{b}", "metrics": [
+            {"key": key, "env_step": first + (b * 1000 + i) * 200, "wall_time": 1e6 + b + i / 1e3,
+             "value": math.sin(i / 100)}
+            for key in KEYS for i in range(1000)
+        ]}
+        for b in range(batches)
+    ]  # fmt: skip
+    elapsed = post_all(client, f"/api/runs/{run_id}/ingest", headers, bodies)
+    if isinstance(elapsed, str):
+        return {"missing": elapsed}
+    return {"points_s": batches * 10_000 / elapsed, "points": batches * 10_000}
 
 
 # --- databases -------------------------------------------------------------------------------
@@ -353,10 +402,11 @@ def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
                 database_url=url, data_dir=work, frontend_dist=work / "none", supervise=False
             )
             with TestClient(create_app(settings)) as client:
-                info = fill(client, args.labels, args.metric_points)
-                print(f"[{kind}] filled {args.labels:,} labels in {info['fill_labels_s']:.0f} s, "
-                      f"{info['stored']:,} metric points in {info['fill_metrics_s']:.0f} s",
-                      flush=True)  # fmt: skip
+                info = fill(client, args.labels, args.captions, args.metric_points)
+                print(f"[{kind}] filled {args.labels:,} labels of {args.captions:,} captions in "
+                      f"{info['fill_labels_s']:.0f} s, {info['stored']:,} metric points in "
+                      f"{info['fill_metrics_s']:.0f} s, their {info['rollups']:,} rollup rows "
+                      f"(backfill) in {info['fill_rollups_s']:.0f} s", flush=True)  # fmt: skip
                 captions = measure_captions(client, info)
                 if "missing" in captions:
                     rows.append((kind, "caption query p95 (ms)", captions["missing"], "<= 50", ""))
@@ -376,6 +426,12 @@ def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
                 else:
                     rows.append((kind, f"ingest label rows/s ({ingest['rows']:,} rows)",
                                  ingest["rows_s"], BUDGETS["ingest"], ">="))  # fmt: skip
+                points = measure_metric_ingest(client, info, args.ingest_batches // 2)
+                if "missing" in points:
+                    rows.append((kind, "ingest metric points/s", points["missing"], "", ""))
+                else:
+                    rows.append((kind, f"ingest metric points/s ({points['points']:,} points)",
+                                 points["points_s"], "", ""))  # fmt: skip
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return rows
@@ -399,12 +455,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--db", choices=["sqlite", "postgres", "both"], default="both")
     parser.add_argument("--labels", type=int, default=1_000_000)
+    parser.add_argument("--captions", type=int, help="distinct captions (default: --labels)")
     parser.add_argument("--metric-points", type=int, default=10_000_000)
     parser.add_argument("--ingest-batches", type=int, default=20, help="of 1,000 labels each")
     parser.add_argument("--repeats", type=int, default=5, help="timed requests per curve case")
     args = parser.parse_args()
     if args.labels < 1000 or args.metric_points < RUNS * len(KEYS) * 10:
         parser.error("--labels >= 1000 and --metric-points >= 2000")
+    args.captions = args.captions or args.labels
+    if args.captions > args.labels:
+        parser.error("--captions <= --labels")
     rows: list[tuple] = []
     for kind in ("sqlite", "postgres") if args.db == "both" else (args.db,):
         rows += bench(kind, args)
