@@ -3,10 +3,13 @@ with the paper's per-method defaults (§4, appendix A)."""
 
 import dataclasses
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from trainer.annotator.options import annotator_config, sink_path
+from trainer.envs.tasks import TASKS
 from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
+from trainer.options import Option
 from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
 from trainer.rewards.retrieval import RetrievalReward
@@ -93,6 +96,33 @@ LABEL_SOURCES: dict[str, Callable[[Any, Feedback], LabelSource]] = {
     "llm": _llm_source,
     "scripted": lambda cfg, feedback: ScriptedLabelSource(feedback),
 }
+
+TASK_OPTIONS = (
+    Option("task", str, "score", "NetHack task", tuple(sorted(TASKS))),
+    Option("max_episode_steps", int, None, "end episodes after this many steps (task default)"),
+)  # fmt: skip
+
+REWARD_OPTIONS = (
+    Option("method", str, "none", "intrinsic reward method", tuple(sorted(METHODS))),
+    Option("beta", float, None, "intrinsic reward coefficient (the paper's for method and task)"),
+    Option("ext_coeff", float, None, "extrinsic coefficient (task default)"),
+    Option("count_exponent", float, 3.0, "z of the episodic normalisation r / N(c)^z", cli=False),
+    Option("label_source", str, "llm", "llm: the annotator and an LLM server; scripted: a fixed "
+           "rule, for tests", ("none", *LABEL_SOURCES)),
+    Option("eta", float, 0.5, "classification threshold"),
+    Option("threshold", bool, True, "classification: reward P(y=1|c) itself instead of "
+           "1[P > eta]"),
+    Option("nu_quantile", float, 0.5, "ranking, motif: reward z above this standard-normal "
+           "quantile (0.5: nu = 0)"),
+    Option("motif_model", Path, None, "motif: the reward model written by `oni motif train` "
+           "(required for --method motif)", metavar="MODEL.pt"),
+    Option("continuous_after", int, 25_000, "labels after which the reward model trains in the "
+           "learner thread (paper §3.1)"),
+    Option("rm_cpu_share", float, 1.0, "most of one core the reward-model feedback thread may "
+           "use (1: the paper's cadence)"),
+    Option("label_subsample", float, 1.0, "fraction of LLM labels kept (the paper's 0.1 / 0.01 "
+           "ablation)"),
+)  # fmt: skip
 
 
 def make_method(cfg: Any) -> IntrinsicReward:

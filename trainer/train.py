@@ -23,12 +23,12 @@ from sample_factory.algo.utils.misc import EPISODIC, TRAIN_STATS, ExperimentStat
 from sample_factory.cfg.arguments import parse_full_cfg, parse_sf_args
 from sample_factory.envs.env_utils import register_env
 from sample_factory.train import make_runner
-from sample_factory.utils.utils import str2bool
 
 from trainer import learner_hook
-from trainer.annotator.options import add_sf_options, load_prompt_file, sf_values
+from trainer.annotator.options import ANNOTATOR_OPTIONS, REPORTING_OPTIONS, load_prompt_file
 from trainer.envs.tasks import TASKS
-from trainer.methods import FEEDBACK, LABEL_SOURCES, METHODS, paper_beta
+from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, paper_beta
+from trainer.options import add_sf_options, sf_values
 from trainer.policy.cdgpt5 import make_nethack_encoder
 from trainer.policy.presets import PRESETS, RNN_SIZES
 from trainer.reporter.client import BackendLink, read_token
@@ -67,30 +67,13 @@ SCALE_ARGS = {
 }
 
 
+ONI_OPTIONS = (*TASK_OPTIONS, *REWARD_OPTIONS, *ANNOTATOR_OPTIONS, *REPORTING_OPTIONS)
+
+
 def add_oni_args(parser: argparse.ArgumentParser) -> None:
     oni = parser.add_argument_group("ONI")
-    oni.add_argument("--oni_task", default="score", choices=sorted(TASKS))
-    oni.add_argument("--oni_method", default="none", choices=sorted(METHODS))
-    oni.add_argument("--oni_beta", type=float, default=0.1)
-    oni.add_argument("--oni_ext_coeff", type=float, default=None)
-    oni.add_argument("--oni_count_exponent", type=float, default=3.0)
-    oni.add_argument("--oni_label_source", default="llm", choices=["none", *LABEL_SOURCES])
-    oni.add_argument("--oni_max_episode_steps", type=int, default=None)
-    oni.add_argument("--oni_eta", type=float, default=0.5)
-    oni.add_argument("--oni_threshold", type=str2bool, default=True)
-    oni.add_argument("--oni_nu_quantile", type=float, default=0.5)
-    oni.add_argument("--oni_motif_model", type=str, default="")
-    oni.add_argument("--oni_continuous_after", type=int, default=25_000)
-    oni.add_argument("--oni_label_subsample", type=float, default=1.0)
-    oni.add_argument("--oni_rm_cpu_share", type=float, default=1.0)
+    add_sf_options(oni, ONI_OPTIONS)
     oni.add_argument("--policy_preset", default="small", choices=sorted(PRESETS))
-    # Reporting to the backend; the annotator process reads these (options.annotator_config).
-    oni.add_argument("--oni_report_url", type=str, default="")
-    oni.add_argument("--oni_run_id", type=int, default=None)
-    oni.add_argument("--oni_report_token_file", type=str, default="")
-    oni.add_argument("--oni_prompt_file", type=str, default="")
-    oni.add_argument("--oni_warm_start", type=str2bool, default=False)
-    add_sf_options(oni)
 
 
 def build_cfg(args: argparse.Namespace) -> Any:
@@ -112,33 +95,11 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "keep_checkpoints": 2,
         "restart_behavior": "resume",
         "experiment_summaries_interval": 10,
-        "oni_task": args.task,
-        "oni_method": args.method,
+        "policy_preset": args.preset,
+        **sf_values(args, ONI_OPTIONS),
         "oni_beta": paper_beta(args.method, args.task) if args.beta is None else args.beta,
         "oni_ext_coeff": task.ext_coeff if args.ext_coeff is None else args.ext_coeff,
-        "oni_label_source": args.label_source,
-        "oni_eta": args.eta,
-        "oni_threshold": args.threshold,
-        "oni_nu_quantile": args.nu_quantile,
-        # Absolute, so that config.json records which file the run was rewarded by.
-        "oni_motif_model": str(args.motif_model.resolve()) if args.motif_model else "",
-        "oni_continuous_after": args.continuous_after,
-        "oni_label_subsample": args.label_subsample,
-        "oni_rm_cpu_share": args.rm_cpu_share,
-        "policy_preset": args.preset,
-        # Absolute: the learner and annotator processes read these files.
-        "oni_report_url": args.report_url or "",
-        "oni_report_token_file": str(args.report_token_file.resolve())
-        if args.report_token_file
-        else "",
-        "oni_prompt_file": str(args.prompt_file.resolve()) if args.prompt_file else "",
-        "oni_warm_start": args.warm_start,
-        **sf_values(args),
     }
-    if args.run_id is not None:
-        sf_args["oni_run_id"] = args.run_id
-    if args.max_episode_steps:
-        sf_args["oni_max_episode_steps"] = args.max_episode_steps
     argv = _sf_argv(sf_args)
     parser, _ = parse_sf_args(argv)
     add_oni_args(parser)

@@ -1,10 +1,7 @@
-"""The annotator's ``oni train`` options, declared once for both parsers that need them: the
-user-facing CLI (``--llm-url``) and Sample Factory's config (``--oni_llm_url``), which is what
-reaches the learner process."""
+"""The annotator's and the backend reporting's ``oni train`` options (see trainer/options.py),
+and how the learner process turns its config back into an ``AnnotatorConfig``."""
 
-import argparse
 import json
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -12,74 +9,45 @@ from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_URL
 from trainer.annotator.annotator import AnnotatorConfig
 from trainer.annotator.prompts import CHAT_FORMATS, PromptSpec
 from trainer.annotator.queue import ORDERS
+from trainer.options import Option
 from trainer.reporter.client import BackendLink
 
-
-@dataclass(frozen=True)
-class Option:
-    name: str  # AnnotatorConfig field
-    type: type
-    default: Any
-    help: str
-    choices: tuple[str, ...] | None = None
-
-    @property
-    def flag(self) -> str:
-        return "--" + self.name.replace("_", "-")
-
-
-OPTIONS = (
-    Option("url", str, EMBEDDED_LLM_URL, "OpenAI-compatible base URL of the LLM server"),
-    Option("model", str, EMBEDDED_LLM_MODEL, "model name the server serves"),
-    Option("goal", str, "default", "goal whose shipped prompt labels captions"),
-    Option("mode", str, "generate", "generate: reasoning, then <label>", ("generate", "score")),
-    Option("endpoint", str, "completions", "API used in generate mode", ("completions", "chat")),
-    Option("batch_size", int, None, "prompts per request (default: 100 for vLLM, else 1)"),
-    Option("concurrency", int, 2, "requests in flight"),
-    Option("order", str, "lifo", "which queued captions go first", ORDERS),
-    Option("queue_size", int, 10_000, "captions kept waiting; the oldest are dropped"),
-    Option("max_tokens", int, 4096, "generation limit per answer"),
-    Option("timeout_s", float, 120.0, "seconds before a request is given up and retried"),
-    Option("chat_format", str, "auto", "template for /v1/completions", ("auto", *CHAT_FORMATS)),
+ANNOTATOR_OPTIONS = (
+    Option("llm_url", str, EMBEDDED_LLM_URL, "OpenAI-compatible base URL of the LLM server"),
+    Option("llm_model", str, EMBEDDED_LLM_MODEL, "model name the server serves"),
+    Option("llm_goal", str, "default", "goal whose shipped prompt labels captions"),
+    Option("llm_mode", str, "generate", "generate: reasoning, then <label>", ("generate", "score")),
+    Option("llm_endpoint", str, "completions", "API used in generate mode",
+           ("completions", "chat")),
+    Option("llm_batch_size", int, None, "prompts per request (default: 100 for vLLM, else 1)"),
+    Option("llm_concurrency", int, 2, "requests in flight"),
+    Option("llm_order", str, "lifo", "which queued captions go first", ORDERS,
+           flag="--annotation-order"),
+    Option("llm_queue_size", int, 10_000, "captions kept waiting; the oldest are dropped",
+           flag="--annotation-queue-size"),
+    Option("llm_max_tokens", int, 4096, "generation limit per answer"),
+    Option("llm_timeout_s", float, 120.0, "seconds before a request is given up and retried"),
+    Option("llm_chat_format", str, "auto", "template for /v1/completions",
+           ("auto", *CHAT_FORMATS)),
 )  # fmt: skip
 
-
-def _cli_flag(option: Option) -> str:
-    # The server's options read --llm-url, --llm-model; the queue's --annotation-order.
-    prefix = "annotation" if option.name in ("order", "queue_size") else "llm"
-    return f"--{prefix}-{option.name.replace('_', '-')}"
-
-
-def add_cli_options(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group("annotator (label source llm)")
-    for option in OPTIONS:
-        group.add_argument(
-            _cli_flag(option),
-            dest=f"llm_{option.name}",
-            type=option.type,
-            default=option.default,
-            choices=option.choices,
-            help=option.help,
-        )
-
-
-def add_sf_options(parser: argparse.ArgumentParser) -> None:
-    for option in OPTIONS:
-        parser.add_argument(
-            f"--oni_llm_{option.name}", type=option.type, default=option.default,
-            choices=option.choices,
-        )  # fmt: skip
-
-
-def sf_values(args: argparse.Namespace) -> dict[str, Any]:
-    """CLI values as Sample Factory arguments (None means: keep the default)."""
-    values = {f"oni_llm_{o.name}": getattr(args, f"llm_{o.name}") for o in OPTIONS}
-    return {k: v for k, v in values.items() if v is not None}
+REPORTING_OPTIONS = (
+    Option("report_url", str, None, "backend base URL, e.g. http://127.0.0.1:8000: ship metrics, "
+           "labels and events there", metavar="URL"),
+    Option("run_id", int, None, "the run's id in the backend"),
+    Option("report_token_file", Path, None, "file holding the run's token (never on the command "
+           "line or in the environment)", metavar="PATH"),
+    Option("prompt_file", Path, None, 'the run\'s pinned prompt version: JSON {"id", "goal", '
+           '"kind", "system_prompt", "template"} (default: the shipped prompt of --llm-goal)',
+           metavar="PATH"),
+    Option("warm_start", bool, False, "first load every SQL label of the prompt version and model "
+           "(off: the paper's setup)"),
+)  # fmt: skip
 
 
 def annotator_config(cfg: Any) -> AnnotatorConfig:
     return AnnotatorConfig(
-        **{o.name: getattr(cfg, f"oni_llm_{o.name}") for o in OPTIONS},
+        **{o.name.removeprefix("llm_"): getattr(cfg, o.sf_name) for o in ANNOTATOR_OPTIONS},
         run_id=cfg.oni_run_id,
         prompt=load_prompt_file(Path(cfg.oni_prompt_file)) if cfg.oni_prompt_file else None,
         backend=backend_link(cfg),

@@ -1,0 +1,42 @@
+"""`oni train`'s options reach Sample Factory's config (what the learner and annotator processes
+read) with the value the user gave, for every option in the one table that declares them."""
+
+from pathlib import Path
+
+from backend.cli import build_parser
+from trainer.annotator.options import annotator_config
+from trainer.methods import paper_beta
+from trainer.train import ONI_OPTIONS, build_cfg
+
+
+def _cfg(tmp_path: Path, *argv: str):
+    return build_cfg(build_parser().parse_args(["train", "--out", str(tmp_path), *argv]))
+
+
+def test_given_values_reach_the_config(tmp_path: Path) -> None:
+    cfg = _cfg(
+        tmp_path,
+        "--task", "oracle", "--method", "classification", "--beta", "0.25", "--eta", "0.3",
+        "--no-threshold", "--warm-start", "--annotation-order", "frequency",
+        "--annotation-queue-size", "7", "--llm-url", "http://llm:8000/v1", "--llm-mode", "score",
+        "--motif-model", "model.pt", "--max-episode-steps", "50", "--run-id", "9",
+    )  # fmt: skip
+    assert (cfg.oni_task, cfg.oni_method, cfg.oni_beta, cfg.oni_eta) == (
+        "oracle", "classification", 0.25, 0.3,
+    )  # fmt: skip
+    assert cfg.oni_threshold is False and cfg.oni_warm_start is True
+    assert (cfg.oni_max_episode_steps, cfg.oni_run_id) == (50, 9)
+    assert cfg.oni_motif_model == str(Path("model.pt").resolve())  # absolute for other processes
+    annotator = annotator_config(cfg)
+    assert (annotator.order, annotator.queue_size) == ("frequency", 7)
+    assert (annotator.url, annotator.mode) == ("http://llm:8000/v1", "score")
+
+
+def test_defaults(tmp_path: Path) -> None:
+    cfg = _cfg(tmp_path, "--method", "ranking", "--task", "score")
+    assert cfg.oni_beta == paper_beta("ranking", "score")
+    assert cfg.oni_threshold is True and cfg.oni_warm_start is False
+    assert cfg.oni_count_exponent == 3.0  # a config-only option
+    assert cfg.oni_motif_model == "" and cfg.oni_max_episode_steps is None
+    for option in ONI_OPTIONS:
+        assert hasattr(cfg, option.sf_name), option.name

@@ -1,0 +1,77 @@
+"""`oni train`'s ONI options, each declared once for both parsers that read it: the user-facing
+CLI (``--eta``, ``--llm-url``) and Sample Factory's config (``--oni_eta``, ``--oni_llm_url``),
+which is what reaches the learner and annotator processes (``cfg.oni_eta``).
+
+Booleans become ``--no-<name>`` on the CLI when they default to on, ``--<name>`` when off. Paths
+reach Sample Factory absolute (``""`` for none): other processes, with other working directories,
+open them, and ``config.json`` records which files a run used.
+"""
+
+import argparse
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sample_factory.utils.utils import str2bool
+
+
+@dataclass(frozen=True)
+class Option:
+    name: str  # the config field is cfg.oni_<name>; the CLI's dest is <name>
+    type: type
+    default: Any
+    help: str = ""
+    choices: tuple[str, ...] | None = None
+    flag: str | None = None  # default --<name with dashes>
+    metavar: str | None = None
+    cli: bool = True  # False: a Sample Factory setting only
+
+    @property
+    def sf_name(self) -> str:
+        return f"oni_{self.name}"
+
+    @property
+    def cli_flag(self) -> str:
+        if self.flag:
+            return self.flag
+        dashed = self.name.replace("_", "-")
+        return f"--no-{dashed}" if self.type is bool and self.default else f"--{dashed}"
+
+    def add_to_cli(self, group: Any) -> None:
+        if self.type is bool:
+            action = "store_false" if self.default else "store_true"
+            group.add_argument(self.cli_flag, dest=self.name, action=action, help=self.help)
+            return
+        group.add_argument(
+            self.cli_flag, dest=self.name, type=self.type, default=self.default,
+            choices=self.choices, metavar=self.metavar, help=self.help,
+        )  # fmt: skip
+
+    def add_to_sf(self, parser: Any) -> None:
+        kind = {bool: str2bool, Path: str}.get(self.type, self.type)
+        default = "" if self.type is Path else self.default
+        parser.add_argument(f"--{self.sf_name}", type=kind, default=default, choices=self.choices)
+
+    def sf_value(self, value: Any) -> Any:
+        if self.type is Path:
+            return str(Path(value).resolve()) if value else ""
+        return value
+
+
+def add_cli_options(parser: argparse.ArgumentParser, title: str, options: Iterable[Option]) -> None:
+    group = parser.add_argument_group(title)
+    for option in options:
+        if option.cli:
+            option.add_to_cli(group)
+
+
+def add_sf_options(parser: Any, options: Iterable[Option]) -> None:
+    for option in options:
+        option.add_to_sf(parser)
+
+
+def sf_values(args: argparse.Namespace, options: Iterable[Option]) -> dict[str, Any]:
+    """CLI values as Sample Factory arguments; None (not given, no default) keeps SF's default."""
+    values = {o.sf_name: o.sf_value(getattr(args, o.name)) for o in options if o.cli}
+    return {name: value for name, value in values.items() if value is not None}
