@@ -147,19 +147,25 @@ def _insert_rows(
     table: Table,
     rows: list[dict[str, Any]],
     on_conflict: Callable[[Any], Any] | None = None,
-) -> None:
-    """One INSERT of many rows, ``on_conflict(insert)`` adding its ON CONFLICT clause.
+    returning: tuple[str, ...] = (),
+) -> list[Any]:
+    """One INSERT of many rows, ``on_conflict(insert)`` adding its ON CONFLICT clause; the
+    ``returning`` columns of the rows it wrote.
 
     On PostgreSQL the rows travel as one array per column, unnested into the INSERT: one short
     statement whatever the row count (psycopg would otherwise run, or parse, a statement per
     row, and 10k labels took over a second). SQLite's executemany is fast as it is.
     """
     if not rows:
-        return
+        return []
     insert = _insert(session, table)
     if session.get_bind().dialect.name != "postgresql":
-        session.execute(on_conflict(insert) if on_conflict else insert, rows)
-        return
+        statement = on_conflict(insert) if on_conflict else insert
+        if returning:
+            statement = statement.returning(*(table.c[c] for c in returning))
+            return list(session.execute(statement, rows))
+        session.execute(statement, rows)
+        return []
     columns = list(rows[0])
     arrays = select(
         *(
@@ -170,7 +176,11 @@ def _insert_rows(
         )
     )
     statement = insert.from_select(columns, arrays)
-    session.execute(on_conflict(statement) if on_conflict else statement)
+    statement = on_conflict(statement) if on_conflict else statement
+    if returning:
+        return list(session.execute(statement.returning(*(table.c[c] for c in returning))))
+    session.execute(statement)
+    return []
 
 
 def _chunks(items: Sequence[Any]) -> Iterator[Sequence[Any]]:
@@ -186,7 +196,7 @@ def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -
         return {}
     hashes = sorted(by_hash)
     table = Caption.__table__
-    _insert_rows(
+    written = _insert_rows(
         session,
         table,
         [{"text": by_hash[h], "hash": h, "seen": seen.get(by_hash[h], 0)} for h in hashes],
@@ -195,9 +205,12 @@ def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -
             set_={"seen": table.c.seen + insert.excluded.seen},
             where=insert.excluded.seen > 0,  # a caption only labelled: no row rewritten
         ),
+        returning=("id", "hash"),
     )
-    ids: dict[str, int] = {}
-    for chunk in _chunks(hashes):
+    # New and re-counted captions came back from the upsert; the others (already stored, only
+    # labelled) are looked up, in a later statement that sees rows other requests committed.
+    ids = {by_hash[digest]: caption_id for caption_id, digest in written}
+    for chunk in _chunks([h for h in hashes if by_hash[h] not in ids]):
         for caption_id, digest in session.execute(
             select(table.c.id, table.c.hash).where(table.c.hash.in_(chunk))
         ):
