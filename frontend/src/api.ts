@@ -279,10 +279,16 @@ export interface RunStreamHandlers {
   events?: (events: RunEvent[]) => void;
   /** The connection dropped (EventSource retries by itself unless the run ended). */
   error?: () => void;
+  open?: () => void;
 }
 
 /** EventSource is absent in some environments (jsdom): live updates are then simply off. */
-function openStream(path: string, handlers: Record<string, ((data: never) => void) | undefined>, onError?: () => void): () => void {
+function openStream(
+  path: string,
+  handlers: Record<string, ((data: never) => void) | undefined>,
+  onError?: () => void,
+  onOpen?: () => void,
+): () => void {
   if (typeof EventSource === "undefined") return () => undefined;
   const source = new EventSource(path);
   for (const [event, handler] of Object.entries(handlers)) {
@@ -292,6 +298,7 @@ function openStream(path: string, handlers: Record<string, ((data: never) => voi
     });
   }
   source.onerror = () => onError?.();
+  source.onopen = () => onOpen?.();
   return () => source.close();
 }
 
@@ -301,11 +308,15 @@ function openStream(path: string, handlers: Record<string, ((data: never) => voi
  * reconnects).
  */
 export function openRunStream(runId: number, handlers: RunStreamHandlers): () => void {
-  const { error, ...events } = handlers;
-  return openStream(`/api/runs/${runId}/stream`, events, error);
+  const { error, open, ...events } = handlers;
+  return openStream(`/api/runs/${runId}/stream`, events, error, open);
 }
 
 /** Follow the run list: `runs` carries the runs whose status or progress changed. */
-export function openRunsStream(onRuns: (runs: Run[]) => void, onError?: () => void): () => void {
-  return openStream("/api/stream/runs", { runs: onRuns }, onError);
+export function openRunsStream(
+  onRuns: (runs: Run[]) => void,
+  onError?: () => void,
+  onOpen?: () => void,
+): () => void {
+  return openStream("/api/stream/runs", { runs: onRuns }, onError, onOpen);
 }

@@ -1,3 +1,196 @@
+import { useEffect, useState, type FormEvent } from "react";
+import { ApiError, errorMessage, fetchDefaults, fetchGoals, fetchHealth, fetchPromptVersions, fieldErrors, launchRuns } from "../api";
+import { useAdminToken } from "../auth";
+import ErrorBanner from "../components/ErrorBanner";
+import Field from "../components/Field";
+import Loading from "../components/Loading";
+import { href, navigate, runHref } from "../components/route";
+import type { Defaults } from "../types";
+import { useApi } from "../useApi";
+import { initialForm, paperBeta, promptKindFor, toRequest, updateForm, usesEta, usesNu, type LaunchForm } from "./launchForm";
+
 export default function LaunchPage() {
-  return <section><h2>Launch</h2></section>;
+  const defaults = useApi("defaults", fetchDefaults);
+  return (
+    <section className="launch-page">
+      <h2>Launch runs</h2>
+      <ErrorBanner message={defaults.error && `Could not load the launch defaults — ${defaults.error}`} />
+      {defaults.loading && <Loading what="defaults" />}
+      {defaults.data && <LaunchFormView defaults={defaults.data} />}
+    </section>
+  );
 }
+
+function LaunchFormView({ defaults }: { defaults: Defaults }) {
+  const [form, setForm] = useState<LaunchForm>(() => initialForm(defaults));
+  const [errors, setErrors] = useState<Record<string, string>>({});
+  const [failure, setFailure] = useState<string | null>(null);
+  const [submitting, setSubmitting] = useState(false);
+  const token = useAdminToken();
+  const goals = useApi("goals", fetchGoals);
+  const health = useApi("health", fetchHealth);
+  const kind = promptKindFor(form.method);
+  const versions = useApi(`${form.goal}/${kind}`, (signal) => fetchPromptVersions(form.goal, signal, kind));
+
+  // A goal that no longer exists (or the default one, before goals arrive) falls back to the first.
+  useEffect(() => {
+    if (goals.data?.length && !goals.data.some((g) => g.name === form.goal)) {
+      setForm((f) => updateForm(defaults, f, { goal: goals.data?.[0].name ?? f.goal }));
+    }
+  }, [goals.data, form.goal, defaults]);
+
+  const set = (patch: Partial<LaunchForm>) => setForm((f) => updateForm(defaults, f, patch));
+  const paper = paperBeta(defaults, form.method, form.task);
+
+  const submit = async (e: FormEvent) => {
+    e.preventDefault();
+    setFailure(null);
+    const { body, errors: local } = toRequest(form);
+    setErrors(local);
+    if (Object.keys(local).length) return;
+    setSubmitting(true);
+    try {
+      const launched = await launchRuns(body);
+      const first = launched.runs[0];
+      navigate(launched.runs.length === 1 && first ? runHref(first.id) : href("runs"));
+    } catch (err) {
+      const byField = fieldErrors(err);
+      setErrors(byField);
+      const general = byField[""];
+      const unplaced = Object.keys(byField).filter((k) => k && !FIELDS.has(k));
+      if (!(err instanceof ApiError) || err.isAuth || !err.issues.length) setFailure(`Launch failed — ${errorMessage(err)}`);
+      else if (general || unplaced.length) {
+        setFailure(`Launch refused — ${[general, ...unplaced.map((k) => `${k}: ${byField[k]}`)].filter(Boolean).join("; ")}`);
+      }
+    } finally {
+      setSubmitting(false);
+    }
+  };
+
+  const input = (id: keyof LaunchForm & string, apiField: string, props: Record<string, unknown> = {}) => (
+    <input
+      id={id}
+      name={apiField}
+      value={String(form[id])}
+      aria-invalid={Boolean(errors[apiField])}
+      aria-describedby={errors[apiField] ? `${id}-error` : undefined}
+      onChange={(e) => set({ [id]: e.target.value } as Partial<LaunchForm>)}
+      {...props}
+    />
+  );
+
+  return (
+    <form className="form" onSubmit={(e) => void submit(e)} noValidate>
+      {!token && <p className="notice small">Launching needs an admin token: enter it at the top right.</p>}
+      <ErrorBanner message={failure} />
+      <fieldset>
+        <legend>Experiment</legend>
+        <div className="form-grid">
+          <Field id="task" label="Task" error={errors.task}>
+            <select id="task" value={form.task} onChange={(e) => set({ task: e.target.value })}>
+              {defaults.tasks.map((t) => <option key={t}>{t}</option>)}
+            </select>
+          </Field>
+          <Field id="method" label="Method" error={errors.method}>
+            <select id="method" value={form.method} onChange={(e) => set({ method: e.target.value })}>
+              {defaults.methods.map((m) => <option key={m}>{m}</option>)}
+            </select>
+          </Field>
+          <Field id="name" label="Name" error={errors.name} hint={`default: ${form.task}-${form.method}`}>
+            {input("name", "name", { placeholder: `${form.task}-${form.method}`, maxLength: 100 })}
+          </Field>
+          <Field id="steps" label="Env steps" error={errors.steps}>
+            {input("steps", "steps", { inputMode: "numeric" })}
+          </Field>
+          <Field id="seeds" label="Seeds" error={errors.seeds} hint="one run per seed, e.g. 0, 1, 2">
+            {input("seeds", "seeds")}
+          </Field>
+          <Field id="preset" label="Network preset" error={errors.preset}>
+            <select id="preset" value={form.preset} onChange={(e) => set({ preset: e.target.value })}>
+              {defaults.presets.map((p) => <option key={p}>{p}</option>)}
+            </select>
+          </Field>
+        </div>
+      </fieldset>
+      <fieldset>
+        <legend>Intrinsic reward</legend>
+        <div className="form-grid">
+          <Field
+            id="beta"
+            label="β (intrinsic reward scale)"
+            error={errors.beta}
+            hint={
+              <>
+                paper: {paper ?? "—"} for {form.method} on {form.task}
+                {form.betaEdited && paper !== null && (
+                  <button type="button" className="link-button" onClick={() => setForm({ ...form, beta: String(paper), betaEdited: false })}>
+                    reset
+                  </button>
+                )}
+              </>
+            }
+          >
+            {input("beta", "beta", { inputMode: "decimal" })}
+          </Field>
+          <Field id="eta" label="η (classification threshold)" error={errors.eta} hint={usesEta(form.method) ? `paper: ${defaults.eta}` : "classification only"}>
+            {input("eta", "eta", { inputMode: "decimal", disabled: !usesEta(form.method) })}
+          </Field>
+          <Field id="nuQuantile" label="ν quantile (ranking threshold)" error={errors.nu_quantile} hint={usesNu(form.method) ? `paper: ${defaults.nu_quantile}` : "ranking only"}>
+            {input("nuQuantile", "nu_quantile", { inputMode: "decimal", disabled: !usesNu(form.method) })}
+          </Field>
+          <Field id="goal" label="Goal" error={errors.goal}>
+            <select id="goal" value={form.goal} onChange={(e) => set({ goal: e.target.value })}>
+              {!goals.data?.some((g) => g.name === form.goal) && <option>{form.goal}</option>}
+              {goals.data?.map((g) => <option key={g.id}>{g.name}</option>)}
+            </select>
+          </Field>
+          <Field id="promptVersionId" label={`Prompt version (${kind})`} error={errors.prompt_version_id} hint={versions.error ? `could not load versions — ${versions.error}` : undefined}>
+            <select id="promptVersionId" value={form.promptVersionId} onChange={(e) => set({ promptVersionId: e.target.value })}>
+              <option value="">newest</option>
+              {versions.data?.map((v) => (
+                <option key={v.id} value={v.id}>
+                  v{v.version} (#{v.id}){v.note ? ` — ${v.note}` : ""}
+                </option>
+              ))}
+            </select>
+          </Field>
+          <Field id="warmStart" label="Warm start" error={errors.warm_start} hint="start from stored labels of this prompt and model (off reproduces the paper)">
+            <input id="warmStart" type="checkbox" checked={form.warmStart} onChange={(e) => set({ warmStart: e.target.checked })} />
+          </Field>
+        </div>
+      </fieldset>
+      <fieldset>
+        <legend>Where it runs</legend>
+        <div className="form-grid">
+          <Field id="scheduler" label="Scheduler" error={errors.scheduler}>
+            <select id="scheduler" value={form.scheduler} onChange={(e) => set({ scheduler: e.target.value })}>
+              {defaults.schedulers.map((s) => <option key={s}>{s}</option>)}
+            </select>
+          </Field>
+          <Field id="llmUrl" label="LLM endpoint" error={errors.llm_url} hint={`default: ${health.data?.llm_url ?? "the backend's LLM server"}`}>
+            {input("llmUrl", "llm_url", { placeholder: health.data?.llm_url ?? "http://host:8000/v1", type: "url" })}
+          </Field>
+          <Field id="llmModel" label="LLM model" error={errors.llm_model} hint="default: the backend's">
+            {input("llmModel", "llm_model")}
+          </Field>
+          <Field id="llmMode" label="Annotation mode" error={errors.llm_mode}>
+            <select id="llmMode" value={form.llmMode} onChange={(e) => set({ llmMode: e.target.value })}>
+              {defaults.llm_modes.map((m) => <option key={m}>{m}</option>)}
+            </select>
+          </Field>
+        </div>
+      </fieldset>
+      <div className="form-actions">
+        <button type="submit" className="primary" disabled={submitting}>
+          {submitting ? "Launching…" : "Launch"}
+        </button>
+      </div>
+    </form>
+  );
+}
+
+// Body fields the form shows errors next to; others go to the banner.
+const FIELDS = new Set([
+  "task", "method", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
+  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode",
+]);

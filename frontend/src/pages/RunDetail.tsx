@@ -1,3 +1,321 @@
+import { useEffect, useMemo, useRef, useState } from "react";
+import type { Trace } from "plotly.js-dist-min";
+import {
+  cancelRun, errorMessage, fetchCaptions, fetchMetricKeys, fetchRun, fetchRunEvents, fetchRunLog,
+  fetchRunMetrics, openRunStream,
+} from "../api";
+import ErrorBanner from "../components/ErrorBanner";
+import Loading from "../components/Loading";
+import Plot from "../components/Plot";
+import StatusBadge from "../components/StatusBadge";
+import { formatDuration, formatNumber, formatTime, parseTime, runDuration } from "../components/format";
+import { href } from "../components/route";
+import { appendLivePoints, emptySeries, pointsShownText, seriesTraces } from "../plots/downsample";
+import { colorAt } from "../plots/colors";
+import { resolvePanels } from "../plots/panels";
+import { FINAL_STATUSES, type MetricPoint, type MetricSeries, type RunDetail, type RunEvent } from "../types";
+import { useApi } from "../useApi";
+
+const MAX_POINTS = 1000;
+const POLL_MS = 5000;
+
+/** Calls `fn` now and then every `ms` while `active`. */
+function usePoll(active: boolean, ms: number, fn: () => void) {
+  const saved = useRef(fn);
+  saved.current = fn;
+  useEffect(() => {
+    saved.current();
+    if (!active) return;
+    const timer = setInterval(() => saved.current(), ms);
+    return () => clearInterval(timer);
+  }, [active, ms]);
+}
+
 export default function RunDetailPage({ runId }: { runId: number }) {
-  return <section><h2>Run {runId}</h2></section>;
+  const initial = useApi(`run-${runId}`, (signal) => fetchRun(runId, signal));
+  const [run, setRun] = useState<RunDetail | null>(null);
+  const [series, setSeries] = useState<Record<string, MetricSeries>>({});
+  const [keys, setKeys] = useState<string[] | null>(null);
+  const [curveError, setCurveError] = useState<string | null>(null);
+  const [events, setEvents] = useState<RunEvent[]>([]);
+  const [actionError, setActionError] = useState<string | null>(null);
+  const [streamState, setStreamState] = useState<"connecting" | "live" | "ended" | "dropped">("connecting");
+  const [refetch, setRefetch] = useState(0);
+
+  useEffect(() => {
+    if (initial.data) setRun(initial.data);
+  }, [initial.data]);
+
+  // History first (keys, then their downsampled curves), then the stream from "now" on.
+  useEffect(() => {
+    const controller = new AbortController();
+    (async () => {
+      const available = await fetchMetricKeys(runId, controller.signal);
+      const wanted = resolvePanels(available.map((k) => k.key)).shown.map((p) => p.key);
+      const loaded = wanted.length
+        ? (await fetchRunMetrics(runId, wanted, MAX_POINTS, controller.signal)).series
+        : [];
+      if (controller.signal.aborted) return;
+      setKeys(available.map((k) => k.key));
+      setSeries((live) => {
+        const next: Record<string, MetricSeries> = {};
+        for (const s of loaded) {
+          // Points that streamed in while the history loaded are kept.
+          const pending = live[s.key];
+          next[s.key] = pending ? appendLivePoints(s, pendingPoints(pending)) : s;
+        }
+        for (const [key, s] of Object.entries(live)) next[key] ??= s;
+        return next;
+      });
+      setCurveError(null);
+    })().catch((err: unknown) => {
+      if (!controller.signal.aborted) setCurveError(errorMessage(err));
+    });
+    return () => controller.abort();
+  }, [runId, refetch]);
+
+  useEffect(() => {
+    fetchRunEvents(runId).then(setEvents, (err: unknown) => setActionError(`Could not load events — ${errorMessage(err)}`));
+  }, [runId]);
+
+  const active = run !== null && !FINAL_STATUSES.has(run.status);
+  useEffect(() => {
+    if (!initial.data || FINAL_STATUSES.has(initial.data.status)) {
+      if (initial.data) setStreamState("ended");
+      return;
+    }
+    let close = () => undefined as void;
+    close = openRunStream(runId, {
+      open: () => setStreamState("live"),
+      status: (r) => {
+        setRun((prev) => (prev ? { ...prev, ...r } : prev));
+        if (FINAL_STATUSES.has(r.status)) {
+          setStreamState("ended");
+          close(); // the server ended the stream; without this EventSource would reconnect
+        }
+      },
+      metrics: (points) => {
+        setSeries((current) => withLivePoints(current, points));
+        setKeys((k) => (k ? [...new Set([...k, ...points.map((p) => p.key)])] : k));
+      },
+      events: (fresh) => setEvents((current) => mergeEvents(current, fresh)),
+      error: () => setStreamState((s) => (s === "ended" ? s : "dropped")),
+    });
+    return () => close();
+  }, [runId, initial.data]);
+
+  // Live points pile up beyond the downsampled history: fetch a fresh summary now and then.
+  useEffect(() => {
+    if (Object.values(series).some((s) => s.shown > 2 * MAX_POINTS)) setRefetch((n) => n + 1);
+  }, [series]);
+
+  const onCancel = async () => {
+    if (!run) return;
+    setActionError(null);
+    try {
+      const updated = await cancelRun(run.id);
+      setRun({ ...run, ...updated });
+    } catch (err) {
+      setActionError(`Could not cancel — ${errorMessage(err)}`);
+    }
+  };
+
+  if (initial.error) return <ErrorBanner message={`Could not load run ${runId} — ${initial.error}`} />;
+  if (!run) return <Loading what={`run ${runId}`} />;
+
+  return (
+    <section className="run-detail">
+      <RunHeader run={run} onCancel={() => void onCancel()} streamState={streamState} />
+      <ErrorBanner message={actionError} />
+      <Curves keys={keys} series={series} error={curveError} />
+      <LatencyPanel runId={run.id} active={active} />
+      <div className="two-columns">
+        <div className="panel">
+          <h3>Events</h3>
+          <EventList events={events} />
+        </div>
+        <div className="panel">
+          <h3>Config</h3>
+          <pre className="code small" data-testid="run-config">{JSON.stringify(run.config, null, 2)}</pre>
+        </div>
+      </div>
+      <LogTailPanel runId={run.id} active={active} />
+      {run.script && (
+        <div className="panel">
+          <h3>Slurm script</h3>
+          <pre className="code small" data-testid="slurm-script">{run.script}</pre>
+        </div>
+      )}
+    </section>
+  );
+}
+
+function pendingPoints(s: MetricSeries): MetricPoint[] {
+  return s.env_step.map((step, i) => ({ key: s.key, env_step: step, wall_time: 0, value: s.value[i] ?? NaN }));
+}
+
+function withLivePoints(current: Record<string, MetricSeries>, points: MetricPoint[]): Record<string, MetricSeries> {
+  const next = { ...current };
+  for (const key of new Set(points.map((p) => p.key))) {
+    next[key] = appendLivePoints(next[key] ?? emptySeries(key), points);
+  }
+  return next;
+}
+
+function mergeEvents(current: RunEvent[], fresh: RunEvent[]): RunEvent[] {
+  const seen = new Set(current.map((e) => e.id));
+  return [...current, ...fresh.filter((e) => !seen.has(e.id))];
+}
+
+function RunHeader({ run, onCancel, streamState }: { run: RunDetail; onCancel: () => void; streamState: string }) {
+  const [now, setNow] = useState(() => Date.now());
+  const running = run.status === "running";
+  useEffect(() => {
+    if (!running) return;
+    const timer = setInterval(() => setNow(Date.now()), 1000);
+    return () => clearInterval(timer);
+  }, [running]);
+  return (
+    <div className="run-header panel">
+      <div className="toolbar">
+        <h2>
+          Run #{run.id} {run.name}
+        </h2>
+        <StatusBadge status={run.status} />
+        <span className="small muted" data-testid="stream-state">
+          {streamState === "live" ? "● live" : streamState === "ended" ? "final" : streamState === "dropped" ? "○ reconnecting…" : "connecting…"}
+        </span>
+        <span className="spacer" />
+        {run.group_id !== null && (
+          <a className="button" href={href("compare", { group: run.group_id })}>
+            Compare seed group {run.group_id}
+          </a>
+        )}
+        {!FINAL_STATUSES.has(run.status) && (
+          <button type="button" className="danger" onClick={onCancel}>
+            Cancel run
+          </button>
+        )}
+      </div>
+      <dl className="facts">
+        <div><dt>Task</dt><dd>{run.task}</dd></div>
+        <div><dt>Method</dt><dd>{run.method}</dd></div>
+        <div><dt>Seed</dt><dd>{run.seed}</dd></div>
+        <div><dt>Env steps</dt><dd data-testid="detail-env-steps">{formatNumber(run.env_steps)}</dd></div>
+        <div><dt>FPS</dt><dd>{formatNumber(run.fps)}</dd></div>
+        <div><dt>Labels</dt><dd>{formatNumber(run.labels)}</dd></div>
+        <div><dt>Started</dt><dd>{formatTime(run.started_at)}</dd></div>
+        <div><dt>Duration</dt><dd>{formatDuration(runDuration(run, now))}</dd></div>
+        <div><dt>Scheduler</dt><dd>{run.scheduler}{run.scheduler_id ? ` (${run.scheduler_id})` : ""}</dd></div>
+        <div><dt>LLM</dt><dd>{run.llm_model ?? "—"} @ {run.llm_url ?? "—"}</dd></div>
+        {run.exit_reason && <div><dt>Exit</dt><dd>{run.exit_reason}{run.exit_code !== null ? ` (code ${run.exit_code})` : ""}</dd></div>}
+      </dl>
+    </div>
+  );
+}
+
+function Curves({ keys, series, error }: { keys: string[] | null; series: Record<string, MetricSeries>; error: string | null }) {
+  const { shown, missing } = useMemo(() => resolvePanels(keys ?? Object.keys(series)), [keys, series]);
+  if (error) return <ErrorBanner message={`Could not load curves — ${error}`} />;
+  if (keys === null) return <Loading what="curves" />;
+  return (
+    <div className="panel">
+      <h3>Curves</h3>
+      {shown.length === 0 && <p className="muted">No metrics reported yet — the curves appear as the trainer reports.</p>}
+      <div className="plot-grid">
+        {shown.map((panel, i) => {
+          const s = series[panel.key];
+          return (
+            <div className="plot-cell" key={panel.id} data-testid={`panel-${panel.id}`}>
+              <div className="plot-title">
+                <strong>{panel.title}</strong> <code className="small muted">{panel.key}</code>
+                {s && <span className="small muted points-shown">{pointsShownText(s.shown, s.stored)}</span>}
+              </div>
+              {s ? <SeriesPlot series={s} color={colorAt(i)} testId={`plot-${panel.id}`} /> : <Loading what={panel.key} />}
+            </div>
+          );
+        })}
+      </div>
+      {missing.length > 0 && <p className="small muted">Not reported by this run: {missing.join(", ")}.</p>}
+    </div>
+  );
+}
+
+function SeriesPlot({ series, color, testId }: { series: MetricSeries; color: string; testId: string }) {
+  const traces = useMemo(() => seriesTraces(series, color), [series, color]);
+  return <Plot traces={traces} xTitle="env steps" height={200} testId={testId} />;
+}
+
+/** No metric key carries the LLM's latency: it comes from the run's stored labels (latency_ms). */
+function LatencyPanel({ runId, active }: { runId: number; active: boolean }) {
+  const [traces, setTraces] = useState<Trace[] | null>(null);
+  const [count, setCount] = useState(0);
+  const [error, setError] = useState<string | null>(null);
+  usePoll(active, 3 * POLL_MS, () => {
+    fetchCaptions({ run_id: runId, limit: 500 }).then(
+      (page) => {
+        const labels = page.items
+          .flatMap((c) => c.labels)
+          .filter((l) => l.run_id === runId && l.latency_ms !== null)
+          .sort((a, b) => parseTime(a.created_at) - parseTime(b.created_at));
+        setCount(labels.length);
+        setTraces([{
+          x: labels.map((l) => new Date(parseTime(l.created_at)).toISOString()),
+          y: labels.map((l) => l.latency_ms), type: "scatter", mode: "markers", name: "latency",
+        }]);
+        setError(null);
+      },
+      (err: unknown) => setError(errorMessage(err)),
+    );
+  });
+  return (
+    <div className="panel" data-testid="panel-latency">
+      <div className="plot-title">
+        <strong>LLM latency (ms)</strong>
+        <span className="small muted">from the run's stored labels (latency_ms) — {count} labels, newest 500 captions</span>
+      </div>
+      <ErrorBanner message={error && `Could not load labels — ${error}`} />
+      {traces === null && !error && <Loading what="labels" />}
+      {traces && count === 0 && <p className="small muted">No labels with a latency yet.</p>}
+      {traces && count > 0 && <Plot traces={traces} xTitle="time" height={180} />}
+    </div>
+  );
+}
+
+function EventList({ events }: { events: RunEvent[] }) {
+  if (events.length === 0) return <p className="small muted">No events.</p>;
+  return (
+    <ul className="events" data-testid="events">
+      {events.map((e) => (
+        <li key={e.id}>
+          <span className="small muted">{formatTime(e.created_at)}</span> <strong>{e.kind}</strong> {e.message}
+        </li>
+      ))}
+    </ul>
+  );
+}
+
+function LogTailPanel({ runId, active }: { runId: number; active: boolean }) {
+  const [lines, setLines] = useState<string[] | null>(null);
+  const [truncated, setTruncated] = useState(false);
+  const [error, setError] = useState<string | null>(null);
+  usePoll(active, POLL_MS, () => {
+    fetchRunLog(runId, 200).then(
+      (tail) => {
+        setLines(tail.lines);
+        setTruncated(tail.truncated);
+        setError(null);
+      },
+      (err: unknown) => setError(errorMessage(err)),
+    );
+  });
+  return (
+    <div className="panel">
+      <h3>Log tail {truncated && <span className="small muted">(last 200 lines)</span>}</h3>
+      <ErrorBanner message={error && `Could not load the log — ${error}`} />
+      {lines === null && !error && <Loading what="log" />}
+      {lines && lines.length === 0 && <p className="small muted">No log yet.</p>}
+      {lines && lines.length > 0 && <pre className="code small log" data-testid="log-tail">{lines.join("\n")}</pre>}
+    </div>
+  );
 }

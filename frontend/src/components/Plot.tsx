@@ -1,0 +1,65 @@
+import { useEffect, useRef, useState } from "react";
+import type { Layout, Trace } from "plotly.js-dist-min";
+
+interface Props {
+  traces: Trace[];
+  xTitle?: string;
+  yTitle?: string;
+  height?: number;
+  testId?: string;
+}
+
+type PlotlyModule = typeof import("plotly.js-dist-min");
+let plotly: Promise<PlotlyModule> | null = null;
+
+// Plotly is ~1 MB: loaded once, on the first page that draws a curve.
+function loadPlotly(): Promise<PlotlyModule> {
+  plotly ??= import("plotly.js-dist-min");
+  return plotly;
+}
+
+/** A Plotly chart redrawn in place (Plotly.react) whenever its traces change. */
+export default function Plot({ traces, xTitle, yTitle, height = 240, testId }: Props) {
+  const ref = useRef<HTMLDivElement>(null);
+  const [error, setError] = useState<string | null>(null);
+
+  useEffect(() => {
+    const root = ref.current;
+    if (!root) return;
+    let cancelled = false;
+    const layout: Layout = {
+      height,
+      margin: { l: 55, r: 10, t: 10, b: 40 },
+      xaxis: { title: { text: xTitle ?? "" }, automargin: true },
+      yaxis: { title: { text: yTitle ?? "" }, automargin: true },
+      showlegend: traces.some((t) => t.showlegend !== false) && traces.length > 1,
+      legend: { orientation: "h", y: -0.25 },
+      uirevision: "keep", // zoom and pan survive live redraws
+    };
+    loadPlotly()
+      .then((mod) => {
+        if (!cancelled) return (mod.default ?? mod).react(root, traces, layout, { displaylogo: false, responsive: true });
+      })
+      .then(
+        () => !cancelled && setError(null),
+        (err: unknown) => !cancelled && setError(err instanceof Error ? err.message : String(err)),
+      );
+    return () => {
+      cancelled = true;
+    };
+  }, [traces, xTitle, yTitle, height]);
+
+  useEffect(() => {
+    const root = ref.current;
+    return () => {
+      if (root) void loadPlotly().then((mod) => (mod.default ?? mod).purge(root), () => undefined);
+    };
+  }, []);
+
+  return (
+    <div className="plot" data-testid={testId} data-points={traces.reduce((n, t) => n + t.x.length, 0)}>
+      {error && <p className="error-text small">Plot failed: {error}</p>}
+      <div ref={ref} />
+    </div>
+  );
+}

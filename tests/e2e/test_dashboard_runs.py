@@ -1,0 +1,124 @@
+"""The dashboard in a real browser (Debian's Chromium driven by playwright-core) against a real
+`oni serve`: launch a run from the form and watch its curves grow live, cancel it; compare two seed
+groups with their confidence bands. The flows are Node scripts in frontend/e2e/; they save a
+screenshot of each page to docs/screenshots/.
+"""
+
+import math
+import os
+import random
+import shutil
+import subprocess
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.backend_process import BackendProcess
+from tests.conftest import free_port
+from trainer.llm_server import ServerProcess
+
+REPO = Path(__file__).resolve().parents[2]
+E2E = REPO / "frontend" / "e2e"
+SCREENSHOTS = REPO / "docs" / "screenshots"
+CHROMIUM = Path("/usr/bin/chromium")
+FLOW_TIMEOUT_S = 300
+
+
+@pytest.fixture(autouse=True)
+def _browser_ready() -> None:
+    # Fail, not skip: `make test` builds the dashboard and installs Chromium (make system-deps).
+    missing = [
+        what
+        for what, ok in (
+            (
+                "frontend/dist (npm run build)",
+                (REPO / "frontend" / "dist" / "index.html").is_file(),
+            ),
+            ("node", shutil.which("node") is not None),
+            ("playwright-core (npm ci)", (REPO / "frontend/node_modules/playwright-core").is_dir()),
+            (f"{CHROMIUM} (make system-deps)", CHROMIUM.is_file()),
+        )
+        if not ok
+    ]
+    if missing:
+        pytest.fail(f"browser tests need: {', '.join(missing)}")
+
+
+def _flow(name: str, backend: BackendProcess, tmp_path: Path, *args: str, token: str = "") -> str:
+    """Run frontend/e2e/<name>.mjs under a timeout; its output (the steps it logged)."""
+    env = {**os.environ, "ONI_ADMIN_TOKEN": token, "ONI_ARTIFACT_DIR": str(tmp_path)}
+    try:
+        done = subprocess.run(
+            ["node", str(E2E / f"{name}.mjs"), backend.url, *args],
+            env=env, capture_output=True, text=True, timeout=FLOW_TIMEOUT_S, cwd=REPO,
+        )  # fmt: skip
+    except subprocess.TimeoutExpired as err:
+        pytest.fail(f"{name} ran past {FLOW_TIMEOUT_S} s:\n{err.stdout}\n{err.stderr}")
+    output = f"{done.stdout}\n{done.stderr}"
+    assert done.returncode == 0, f"{name} failed:\n{output}\n--- serve.log ---\n{backend.log()}"
+    return output
+
+
+def _secret(headers: dict[str, str]) -> str:
+    return headers["Authorization"].removeprefix("Bearer ")
+
+
+def test_launch_a_run_from_the_form_and_watch_it_live(
+    tmp_path: Path, llm_server: ServerProcess
+) -> None:
+    backend = BackendProcess(tmp_path, free_port(), "--no-demo", ONI_LLM_URL=llm_server.url)
+    with backend:
+        admin = backend.token("admin")
+        output = _flow("launch_run", backend, tmp_path, token=_secret(admin))
+        assert "β refused at its field" in output
+        assert "FPS curve grew live" in output
+        run_id = int(output.split("RUN_ID=")[1].split()[0])
+        run = httpx.get(f"{backend.url}/api/runs/{run_id}", timeout=10).json()
+        # The form sent what was typed, and the paper's β for retrieval on Score.
+        assert run["config"]["steps"] == 20000 and run["config"]["preset"] == "small"
+        assert run["config"]["beta"] == 0.1 and run["config"]["llm_mode"] == "score"
+        assert run["status"] == "cancelled"
+        assert run["env_steps"] > 0
+    for page in ("launch", "run-detail", "runs"):
+        assert (SCREENSHOTS / f"{page}.png").stat().st_size > 10_000, page
+
+
+def _curve(run_id: int, offset: float, seed: int) -> list[dict[str, float | int | str]]:
+    """A rising return curve with per-seed noise: 300 points over 1M env steps."""
+    rng = random.Random(seed)
+    points: list[dict[str, float | int | str]] = []
+    for i in range(300):
+        step = (i + 1) * 3333
+        value = offset + 5 * math.log1p(step / 1e5) + rng.gauss(0, 0.8)
+        points.append({"key": "reward", "env_step": step, "wall_time": 10.0 + i, "value": value})
+    return points
+
+
+def test_compare_two_seed_groups(tmp_path: Path) -> None:
+    # The supervisor is off: the runs are rows whose metrics the test reports itself.
+    backend = BackendProcess(tmp_path, free_port(), "--no-demo", ONI_SUPERVISE="false")
+    with backend:
+        admin = backend.token("admin")
+        groups = []
+        for method, offset in (("retrieval", 5.0), ("none", 0.0)):
+            body = {"task": "score", "method": method, "seeds": [0, 1, 2], "label_source": "none"}
+            launched = httpx.post(f"{backend.url}/api/runs", json=body, headers=admin, timeout=10)
+            assert launched.status_code == 201, launched.text
+            groups.append(launched.json()["group"]["id"])
+            for run in launched.json()["runs"]:
+                batch = {
+                    "batch_id": f"seed-{run['id']}",
+                    "metrics": _curve(run["id"], offset, run["seed"]),
+                }
+                ingested = httpx.post(
+                    f"{backend.url}/api/runs/{run['id']}/ingest",
+                    json=batch,
+                    headers=admin,
+                    timeout=30,
+                )
+                assert ingested.status_code == 200, ingested.text
+        output = _flow("compare_groups", backend, tmp_path, *map(str, groups))
+        assert "SERIES=2" in output
+        assert "smooth=0.6" in output
+    assert (SCREENSHOTS / "compare.png").stat().st_size > 10_000
