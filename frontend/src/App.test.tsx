@@ -61,6 +61,7 @@ describe("App", () => {
       },
       "/api/goals": () => jsonResponse([]),
     });
+    window.location.hash = "#/prompts";
     render(<App />);
     expect(await screen.findByText("backend unreachable")).toBeTruthy();
     expect((await screen.findByRole("alert")).textContent).toContain("Failed to fetch");

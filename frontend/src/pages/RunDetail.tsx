@@ -207,7 +207,7 @@ function RunHeader({ run, onCancel, streamState }: { run: RunDetail; onCancel: (
         <div><dt>Started</dt><dd>{formatTime(run.started_at)}</dd></div>
         <div><dt>Duration</dt><dd>{formatDuration(runDuration(run, now))}</dd></div>
         <div><dt>Scheduler</dt><dd>{run.scheduler}{run.scheduler_id ? ` (${run.scheduler_id})` : ""}</dd></div>
-        <div><dt>LLM</dt><dd>{run.llm_model ?? "—"} @ {run.llm_url ?? "—"}</dd></div>
+        <div className="fact-wide"><dt>LLM</dt><dd>{run.llm_model ?? "—"} @ {run.llm_url ?? "—"}</dd></div>
         {run.exit_reason && <div><dt>Exit</dt><dd>{run.exit_reason}{run.exit_code !== null ? ` (code ${run.exit_code})` : ""}</dd></div>}
       </dl>
     </div>

@@ -90,7 +90,7 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
   if (typeof seeds === "string") errors.seeds = seeds;
   const steps = number(form.steps, "steps", errors);
   if (steps === undefined) errors.steps = "required";
-  else if (!Number.isInteger(steps)) errors.steps = "a whole number of env steps";
+  else if (!errors.steps && !Number.isInteger(steps)) errors.steps = "a whole number of env steps";
   const body: RunCreate = {
     task: form.task, method: form.method, goal: form.goal, preset: form.preset,
     scheduler: form.scheduler as RunCreate["scheduler"], llm_mode: form.llmMode as RunCreate["llm_mode"],

@@ -1,0 +1,56 @@
+import { describe, expect, it } from "vitest";
+import type { Defaults } from "../types";
+import { initialForm, parseSeeds, toRequest, updateForm } from "./launchForm";
+
+const defaults: Defaults = {
+  tasks: ["score", "oracle"], methods: ["none", "retrieval", "classification", "ranking"],
+  presets: ["cdgpt5", "small"], schedulers: ["local", "slurm"], llm_modes: ["generate", "score"],
+  paper_beta: {
+    none: { score: 0, oracle: 0 }, retrieval: { score: 0.1, oracle: 0.5 },
+    classification: { score: 0.1, oracle: 0.4 }, ranking: { score: 0.05, oracle: 0.05 },
+  },
+  eta: 0.5, nu_quantile: 0.5, steps: 1_000_000, seeds: [0], task: "score", method: "retrieval",
+  preset: "small", goal: "default",
+};
+
+describe("the launch form's paper defaults", () => {
+  it("starts from the paper's β for the default method and task", () => {
+    const form = initialForm(defaults);
+    expect([form.method, form.task, form.beta, form.eta, form.nuQuantile]).toEqual(["retrieval", "score", "0.1", "0.5", "0.5"]);
+  });
+
+  it("follows task and method until β is edited, then keeps the edit", () => {
+    let form = updateForm(defaults, initialForm(defaults), { task: "oracle" });
+    expect(form.beta).toBe("0.5");
+    form = updateForm(defaults, form, { method: "classification" });
+    expect(form.beta).toBe("0.4");
+    form = updateForm(defaults, form, { beta: "0.3" });
+    form = updateForm(defaults, form, { task: "score" });
+    expect(form.beta).toBe("0.3");
+  });
+
+  it("forgets a pinned prompt version when the method changes (pair vs label prompts)", () => {
+    const form = updateForm(defaults, { ...initialForm(defaults), promptVersionId: "4" }, { method: "ranking" });
+    expect(form.promptVersionId).toBe("");
+  });
+});
+
+describe("toRequest", () => {
+  it("sends what the method reads and leaves blanks to the backend", () => {
+    const { body, errors } = toRequest({ ...initialForm(defaults), seeds: "0, 1 2", steps: "20000" });
+    expect(errors).toEqual({});
+    expect(body).toEqual({
+      task: "score", method: "retrieval", goal: "default", preset: "small", scheduler: "local",
+      llm_mode: "generate", warm_start: false, seeds: [0, 1, 2], steps: 20000, beta: 0.1,
+    });
+    const ranking = toRequest(updateForm(defaults, initialForm(defaults), { method: "ranking", nuQuantile: "0.7" }));
+    expect(ranking.body.nu_quantile).toBe(0.7);
+    expect(ranking.body.eta).toBeUndefined();
+  });
+
+  it("names the field at fault with the API's field names", () => {
+    const { errors } = toRequest({ ...initialForm(defaults), seeds: "0, x", steps: "1e3.5", beta: "abc" });
+    expect(errors).toEqual({ seeds: "not a seed: x", steps: "not a number", beta: "not a number" });
+    expect(parseSeeds(" ")).toBe("give at least one seed");
+  });
+});
