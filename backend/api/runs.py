@@ -19,7 +19,7 @@ from backend.schemas.runs import (
     RunStatus,
 )
 from backend.services.groups import group_out
-from backend.services.runs import cancel_run, create_runs
+from backend.services.runs import cancel_run, create_runs, resume_run
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 
@@ -79,6 +79,15 @@ def get_run(run_id: int, session: SessionDep) -> RunDetail:
 def cancel(run_id: int, request: Request, session: SessionDep, _token: AutomationToken) -> RunOut:
     run = get_or_404(session, run_id)
     cancel_run(session, run, request.app.state.schedulers)
+    session.commit()
+    return run_outs(session, [run])[0]
+
+
+@router.post("/{run_id}/resume", response_model=RunOut)
+def resume(run_id: int, session: SessionDep, _token: AutomationToken) -> RunOut:
+    """Queue a failed or cancelled run again: same directory, from its last checkpoint."""
+    run = get_or_404(session, run_id)
+    resume_run(session, run)
     session.commit()
     return run_outs(session, [run])[0]
 

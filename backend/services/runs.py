@@ -20,6 +20,9 @@ NEXT_STATUSES = {
     "queued": {"starting", "cancelled", "failed"},
     "starting": {"running", "succeeded", "failed", "cancelled", "queued"},
     "running": {"succeeded", "failed", "cancelled", "queued"},  # queued: requeued by Slurm
+    # Resumed (POST /runs/{id}/resume): the same run directory, from its last checkpoint.
+    "failed": {"queued"},
+    "cancelled": {"queued"},
 }
 
 
@@ -142,6 +145,17 @@ def cancel_run(session: Session, run: Run, schedulers: Mapping[str, Scheduler]) 
         except SchedulerError as err:
             raise RunRequestError("run_id", f"the scheduler refused: {err}", 502) from err
     transition(session, run, "cancelled", "cancelled by request")
+
+
+def resume_run(session: Session, run: Run) -> None:
+    """Queue a failed or cancelled run again; it continues from its last checkpoint."""
+    if run.status not in ("failed", "cancelled"):
+        raise RunRequestError("run_id", f"run {run.id} is {run.status}; only a failed or "
+                              "cancelled run can be resumed", 409)  # fmt: skip
+    previous = {"exit_code": run.exit_code, "exit_reason": run.exit_reason}
+    run.scheduler_id = None
+    run.exit_code = run.exit_reason = run.finished_at = None
+    transition(session, run, "queued", "resumed: continues from its last checkpoint", **previous)
 
 
 def available_schedulers(settings: Settings) -> set[str]:

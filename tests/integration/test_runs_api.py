@@ -100,3 +100,16 @@ def test_list_filters_and_log(client: TestClient) -> None:
     assert client.get("/api/runs", params={"limit": 0}).status_code == 422
     log = client.get(f"/api/runs/{running[0]['id']}/log").json()
     assert log["lines"] == [] and log["path"] is None
+
+
+def test_resume_a_failed_or_cancelled_run(client: TestClient) -> None:
+    headers = _issue_token(client, "automation")
+    run = client.post("/api/runs", json=LAUNCH, headers=headers).json()["runs"][0]
+    assert client.post(f"/api/runs/{run['id']}/resume", headers=headers).status_code == 409
+    client.post(f"/api/runs/{run['id']}/cancel", headers=headers)
+    resumed = client.post(f"/api/runs/{run['id']}/resume", headers=headers)
+    assert resumed.status_code == 200, resumed.text
+    assert resumed.json()["status"] == "queued" and resumed.json()["finished_at"] is None
+    events = client.get(f"/api/runs/{run['id']}/events").json()
+    assert events[-1]["payload"]["status"] == "queued"
+    assert client.post(f"/api/runs/{run['id']}/resume").status_code == 401
