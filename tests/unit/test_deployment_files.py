@@ -115,7 +115,7 @@ def parse_dockerfile(text: str) -> dict[str, Stage]:
             stages[name] = stage
             continue
         if stage is None:
-            if instruction not in ("ARG",):
+            if instruction != "ARG":
                 raise ValueError(f"{instruction} before the first FROM")
             continue
         if instruction == "ENV":
@@ -131,12 +131,12 @@ def parse_dockerfile(text: str) -> dict[str, Stage]:
         elif instruction == "ENTRYPOINT":
             raise ValueError("the image has no ENTRYPOINT: compose commands start with `oni`")
         elif instruction == "HEALTHCHECK":
-            options, _, command = args.partition("CMD ")
+            _options, _, command = args.partition("CMD ")
             stage.healthcheck = _exec_form(command, "HEALTHCHECK CMD")
         elif instruction == "COPY":
-            words = [w for w in shlex.split(args) if not w.startswith("--")]
-            if not any(w.startswith("--from=") for w in shlex.split(args)):
-                stage.copy_sources += words[:-1]
+            words = shlex.split(args)
+            if not any(w.startswith("--from=") for w in words):  # from another stage: no repo path
+                stage.copy_sources += [w for w in words if not w.startswith("--")][:-1]
         elif instruction == "RUN":
             stage.runs.append(args)
     return stages
