@@ -241,8 +241,8 @@ class Deployment:
         prefix = "ONI_"
         values = {k[len(prefix) :].lower(): v for k, v in env.items() if k.startswith(prefix)}
         known = {k: v for k, v in values.items() if k in self.settings_cls.model_fields}
-        try:
-            return self.settings_cls(**known)
+        try:  # model_validate, not the constructor: the test's own environment must not count
+            return self.settings_cls.model_validate(known)
         except ValidationError as err:
             self.fail(f"backend environment is refused by Settings: {err}")
             return None
