@@ -1,5 +1,6 @@
 import { describe, expect, it } from "vitest";
-import { ApiError, fetchGoals, fetchHealth, fetchPromptVersions, getJson } from "./api";
+import { ApiError, fetchGoals, fetchHealth, fetchPromptVersions, fieldErrors, getJson, launchRuns, queryString } from "./api";
+import { setAdminToken } from "./auth";
 import { goals, health, promptVersion } from "./fixtures";
 import { jsonResponse, mockFetch } from "./testUtils";
 
@@ -64,5 +65,30 @@ describe("api client", () => {
       },
     });
     await expect(fetchHealth()).rejects.toThrow("Failed to fetch");
+  });
+
+  it("maps a 422's validation errors to the body fields they name", async () => {
+    const detail = [
+      { loc: ["body", "beta"], msg: "Input should be greater than or equal to 0", type: "greater_than_equal" },
+      { loc: ["body"], msg: "Value error, ranking needs generate", type: "value_error" },
+    ];
+    setAdminToken("secret");
+    const fetchMock = mockFetch({ "/api/runs": () => jsonResponse({ detail }, 422, "Unprocessable Entity") });
+    const err = await launchRuns({ beta: -1 }).catch((e: unknown) => e);
+    expect(fieldErrors(err)).toEqual({
+      beta: "Input should be greater than or equal to 0",
+      "": "Value error, ranking needs generate",
+    });
+    const [, init] = fetchMock.mock.calls[0] as unknown as [string, RequestInit];
+    expect((init.headers as Record<string, string>).Authorization).toBe("Bearer secret");
+    expect(init.body).toBe('{"beta":-1}');
+    setAdminToken(null);
+  });
+
+  it("builds queries with repeated keys and without blanks", () => {
+    expect(queryString({ key: ["reward", "fps"], max_points: 500, q: "", run: undefined })).toBe(
+      "?key=reward&key=fps&max_points=500",
+    );
+    expect(queryString({})).toBe("");
   });
 });
