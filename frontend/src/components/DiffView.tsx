@@ -1,5 +1,6 @@
 // A unified diff (difflib.unified_diff lines, as GET /api/prompt-versions/{id}/diff sends them)
 // as rows: hunk headers, removed, added and context lines with their old/new line numbers.
+import "./DiffView.css";
 
 export type DiffRowKind = "hunk" | "remove" | "add" | "context";
 
