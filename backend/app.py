@@ -21,6 +21,7 @@ from backend.api import (
     metrics,
     overrides,
     prompt_versions,
+    run_labels,
     runs,
     stream,
     tokens,
@@ -90,7 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (
         health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
-        overrides, defaults,
+        overrides, defaults, run_labels,
     ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 

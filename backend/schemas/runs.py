@@ -47,6 +47,10 @@ class RunCreate(BaseModel):
     warm_start: bool = False
     scheduler: SchedulerName = "local"
     max_episode_steps: int | None = Field(default=None, ge=10, le=1_000_000)
+    save_every_sec: int = Field(
+        default=120, ge=5, le=86_400,
+        description="Seconds between checkpoints: a resumed run continues from the last one.",
+    )  # fmt: skip
 
     @field_validator("seeds")
     @classmethod

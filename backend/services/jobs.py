@@ -73,6 +73,7 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         "--beta": c.get("beta"),
         "--workers": c.get("workers"),
         "--max-episode-steps": c.get("max_episode_steps"),
+        "--save-every-sec": c.get("save_every_sec"),  # absent from runs made before the field
         "--llm-url": llm_url,
     }
     for flag, value in optional.items():

@@ -3,8 +3,10 @@
 The learner calls ``offer`` and ``poll`` on every batch; both only touch multiprocessing queues
 and return at once. The child process runs the asyncio ``Annotator``; it exits when told to, or
 when its parent (the learner process) is gone, so a killed trainer leaves nothing behind.
-When the run reports to a backend, the child also brings warm-start labels and human overrides
-from it (trainer/reporter/follow.py) and publishes them like the LLM's labels.
+When the run reports to a backend, the child first takes the run's own labels back from SQL
+(``SqlReload``: every answer the backend acknowledged, whatever became of the run dir's files),
+then brings warm-start labels and human overrides from it (trainer/reporter/follow.py), and
+publishes them all like the LLM's labels.
 """
 
 import asyncio
@@ -17,8 +19,9 @@ from typing import Any
 
 from trainer.annotator.annotator import Annotator, AnnotatorConfig, say
 from trainer.annotator.sink import JsonlLabelSink, Record
+from trainer.reporter.client import BackendClient, BackendLink
 from trainer.reporter.events import append_event
-from trainer.reporter.follow import BackendFollower
+from trainer.reporter.follow import HTTP_TIMEOUT_S, WARM_START_CHUNK, BackendFollower, Failure
 
 STATS_EVERY_S = 1.0
 
@@ -90,6 +93,8 @@ async def _serve(
 ) -> None:
     annotator = Annotator(config, JsonlLabelSink(sink_path), lambda r: outbox.put(_message(r)))
     annotator.resume()
+    reload = SqlReload(config.backend, annotator) if config.backend else None
+    reloading = asyncio.create_task(reload.run()) if reload else None
     follower = BackendFollower(config.backend, annotator) if config.backend else None
     # With warm start, the LLM is asked nothing until the first attempt is over (the labels of
     # earlier runs are the point); if that attempt fails, the follower retries in the background.
@@ -107,29 +112,78 @@ async def _serve(
         if _drain(inbox, annotator) or os.getppid() != parent_pid:
             annotator.stop()
             break
-        if task is None and (warm is None or warm.done()):
+        if task is None and all(t is None or t.done() for t in (reloading, warm)):
             task = asyncio.create_task(annotator.run())
             if follower is not None:
                 following = asyncio.create_task(follower.run())
         if loop.time() >= next_stats:
-            outbox.put(("stats", annotator.snapshot()))
+            outbox.put(("stats", _stats(annotator, reload)))
             breaker.check()
             next_stats = loop.time() + STATS_EVERY_S
         await asyncio.sleep(0.02)
     if follower is not None:
         follower.stopping.set()
-        for pending in (warm, following):
+        for pending in (reloading, warm, following):
             if pending is not None:
                 pending.cancel()
                 await asyncio.gather(pending, return_exceptions=True)
     if task is not None:
         await task
-    stats = annotator.snapshot()
+    stats = _stats(annotator, reload)
     outbox.put(("stats", stats))
     say(
         f"stopped: {stats['labelled']} labelled, {stats['parse_failures']} parse failures, "
         f"{stats['failed_batches']} failed batches, {stats['queue_size']} captions left queued"
     )
+
+
+class SqlReload:
+    """The run's own labels from SQL (``GET /api/runs/{id}/labels/own``), adopted before the LLM
+    is asked anything: a caption the backend acknowledged is never asked about again.
+
+    One attempt: with the backend down the run goes on with its ``labels.jsonl`` (which holds
+    every answer SQL has, unless it was lost). ``count`` is what SQL brought back, also the labels
+    the file already had; it is reported apart from the warm start's labels of earlier runs.
+    """
+
+    def __init__(self, link: BackendLink, annotator: Annotator) -> None:
+        self.link = link
+        self.annotator = annotator
+        self.count = 0
+
+    async def run(self) -> None:
+        loop = asyncio.get_running_loop()
+        client = BackendClient(self.link, timeout_s=HTTP_TIMEOUT_S)
+        try:
+            await asyncio.to_thread(self._stream, client, loop)
+        except Failure as error:
+            say(f"own labels from SQL: backend {self.link.url} did not answer ({error})")
+            return
+        finally:
+            client.close()
+        say(f"own labels from SQL: {self.count} labels of this run from {self.link.url}")
+
+    def _stream(self, client: BackendClient, loop: asyncio.AbstractEventLoop) -> None:
+        chunk: dict[str, float] = {}
+        for caption, value in client.own_labels():
+            chunk[caption] = value
+            if len(chunk) >= WARM_START_CHUNK:
+                loop.call_soon_threadsafe(self._adopt, chunk)
+                chunk = {}
+        if chunk:
+            loop.call_soon_threadsafe(self._adopt, chunk)
+
+    def _adopt(self, labels: dict[str, float]) -> None:
+        # adopt's "warm_start" path keeps this run's answers already on file and publishes the
+        # rest; it counts them as earlier runs' labels, which these are not.
+        counted = self.annotator.stats.warm_start_labels
+        self.annotator.adopt(labels, "warm_start")
+        self.annotator.stats.warm_start_labels = counted
+        self.count += len(labels)
+
+
+def _stats(annotator: Annotator, reload: SqlReload | None) -> dict[str, float]:
+    return {**annotator.snapshot(), "sql_reloaded": reload.count if reload else 0}
 
 
 class BreakerEvents:

@@ -75,8 +75,15 @@ class BackendClient:
 
     def warm_start(self) -> Iterator[tuple[str, float]]:
         """(caption, value) lines of the warm-start stream, as they arrive."""
+        return self._label_stream("/warm-start")
+
+    def own_labels(self) -> Iterator[tuple[str, float]]:
+        """(caption, value) of every ok label this run stored in SQL, as they arrive."""
+        return self._label_stream("/labels/own")
+
+    def _label_stream(self, path: str) -> Iterator[tuple[str, float]]:
         try:
-            with self.http.stream("GET", "/warm-start") as response:
+            with self.http.stream("GET", path) as response:
                 self._check(response)
                 for line in response.iter_lines():
                     if line:
