@@ -228,6 +228,11 @@ export function cancelRun(id: number): Promise<Run> {
   return postJson<Run>(`/api/runs/${id}/cancel`, undefined);
 }
 
+/** Queue a failed or cancelled run again; it continues from its checkpoint. */
+export function resumeRun(id: number): Promise<Run> {
+  return postJson<Run>(`/api/runs/${id}/resume`, undefined);
+}
+
 export function fetchRunEvents(id: number, after = 0, signal?: AbortSignal): Promise<RunEvent[]> {
   return getJson<RunEvent[]>(`/api/runs/${id}/events${queryString({ after })}`, opts(signal));
 }

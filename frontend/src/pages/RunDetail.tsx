@@ -2,7 +2,7 @@ import { useEffect, useMemo, useRef, useState } from "react";
 import type { Trace } from "plotly.js-dist-min";
 import {
   cancelRun, errorMessage, fetchCaptions, fetchMetricKeys, fetchRun, fetchRunEvents, fetchRunLog,
-  fetchRunMetrics, openRunStream,
+  fetchRunMetrics, openRunStream, resumeRun,
 } from "../api";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
@@ -109,14 +109,14 @@ export default function RunDetailPage({ runId }: { runId: number }) {
     if (Object.values(series).some((s) => s.shown > 2 * MAX_POINTS)) setRefetch((n) => n + 1);
   }, [series]);
 
-  const onCancel = async () => {
+  const act = async (what: string, call: (id: number) => Promise<Partial<RunDetail>>) => {
     if (!run) return;
     setActionError(null);
     try {
-      const updated = await cancelRun(run.id);
+      const updated = await call(run.id);
       setRun({ ...run, ...updated });
     } catch (err) {
-      setActionError(`Could not cancel — ${errorMessage(err)}`);
+      setActionError(`Could not ${what} — ${errorMessage(err)}`);
     }
   };
 
@@ -125,7 +125,12 @@ export default function RunDetailPage({ runId }: { runId: number }) {
 
   return (
     <section className="run-detail">
-      <RunHeader run={run} onCancel={() => void onCancel()} streamState={streamState} />
+      <RunHeader
+        run={run}
+        onCancel={() => void act("cancel", cancelRun)}
+        onResume={() => void act("resume", resumeRun).then(() => window.location.reload())}
+        streamState={streamState}
+      />
       <ErrorBanner message={actionError} />
       <Curves keys={keys} series={series} error={curveError} />
       <LatencyPanel runId={run.id} active={active} />
@@ -167,7 +172,14 @@ function mergeEvents(current: RunEvent[], fresh: RunEvent[]): RunEvent[] {
   return [...current, ...fresh.filter((e) => !seen.has(e.id))];
 }
 
-function RunHeader({ run, onCancel, streamState }: { run: RunDetail; onCancel: () => void; streamState: string }) {
+interface HeaderProps {
+  run: RunDetail;
+  onCancel: () => void;
+  onResume: () => void;
+  streamState: string;
+}
+
+function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
   const [now, setNow] = useState(() => Date.now());
   const running = run.status === "running";
   useEffect(() => {
@@ -194,6 +206,11 @@ function RunHeader({ run, onCancel, streamState }: { run: RunDetail; onCancel: (
         {!FINAL_STATUSES.has(run.status) && (
           <button type="button" className="danger" onClick={onCancel}>
             Cancel run
+          </button>
+        )}
+        {(run.status === "failed" || run.status === "cancelled") && (
+          <button type="button" onClick={onResume} title="Queue it again; it continues from its checkpoint">
+            Resume
           </button>
         )}
       </div>
