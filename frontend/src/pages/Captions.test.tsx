@@ -1,6 +1,6 @@
 import { afterEach, describe, expect, it, vi } from "vitest";
 import { cleanup, fireEvent, render, screen, within } from "@testing-library/react";
-import CaptionsPage, { captionQuery } from "./Captions";
+import CaptionsPage, { captionQuery, filtersFromParams } from "./Captions";
 import { setAdminToken } from "../auth";
 import { promptVersion } from "../fixtures";
 import { jsonResponse } from "../testUtils";
@@ -45,6 +45,15 @@ describe("captionQuery", () => {
       parse_status: "parse_failure", sort: "text", limit: 50, cursor: "c1",
     });
     expect(captionQuery({ ...filters, runId: "" }).run_id).toBeUndefined();
+  });
+});
+
+describe("filtersFromParams", () => {
+  it("reads a link's filters and ignores values the API would refuse", () => {
+    const filters = filtersFromParams(new URLSearchParams("run_id=4&label=helpful&q=newt&sort=text"));
+    expect(captionQuery(filters)).toMatchObject({ run_id: 4, label: "helpful", q: "newt", sort: "text" });
+    const bad = filtersFromParams(new URLSearchParams("run_id=x&label=nope&prompt_version_id=-1&sort=z"));
+    expect(captionQuery(bad)).toEqual(captionQuery(filtersFromParams(new URLSearchParams())));
   });
 });
 

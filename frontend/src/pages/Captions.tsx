@@ -3,6 +3,7 @@
 import { useEffect, useState, type FormEvent } from "react";
 import { errorMessage, fetchCaptions } from "../api";
 import ErrorBanner from "../components/ErrorBanner";
+import { useRoute } from "../components/route";
 import type { Caption, CaptionQuery, CaptionSort, LabelClass, ParseStatus, PromptVersion } from "../types";
 import { useApi } from "../useApi";
 import CaptionDetail from "./CaptionsDetail";
@@ -25,6 +26,25 @@ export interface CaptionFilters {
 const NO_FILTERS: CaptionFilters = {
   q: "", promptVersionId: null, model: "", runId: "", label: "", parseStatus: "", sort: "seen",
 };
+
+const LABELS: readonly string[] = ["helpful", "unhelpful", "unlabelled"];
+
+/** Filters from a link such as `#/captions?run_id=4&label=helpful` (unknown values ignored). */
+export function filtersFromParams(params: URLSearchParams): CaptionFilters {
+  const version = Number(params.get("prompt_version_id"));
+  const label = params.get("label") ?? "";
+  const parseStatus = params.get("parse_status") ?? "";
+  return {
+    ...NO_FILTERS,
+    q: params.get("q") ?? "",
+    promptVersionId: Number.isInteger(version) && version > 0 ? version : null,
+    model: params.get("model") ?? "",
+    runId: (params.get("run_id") ?? "").replace(/\D/g, ""),
+    label: LABELS.includes(label) ? (label as LabelClass) : "",
+    parseStatus: parseStatus === "ok" || parseStatus === "parse_failure" ? parseStatus : "",
+    sort: params.get("sort") === "text" ? "text" : "seen",
+  };
+}
 
 /** The API query of the filters; blank fields are left out (queryString drops them). */
 export function captionQuery(filters: CaptionFilters, cursor?: string): CaptionQuery {
@@ -50,8 +70,9 @@ interface Listing {
 }
 
 export default function CaptionsPage() {
-  const [filters, setFilters] = useState<CaptionFilters>(NO_FILTERS);
-  const [search, setSearch] = useState("");
+  const route = useRoute();
+  const [filters, setFilters] = useState<CaptionFilters>(() => filtersFromParams(route.params));
+  const [search, setSearch] = useState(filters.q);
   const [listing, setListing] = useState<Listing>({ items: [], nextCursor: null, loading: true, error: null });
   const [selectedId, setSelectedId] = useState<number | null>(null);
   const versions = useApi("all-prompt-versions", fetchAllPromptVersions);
