@@ -412,11 +412,17 @@ def compare(
     """Per selection: its runs' curves of ``key`` on a common grid, their mean and 95% CI. Runs
     without a point of ``key`` are left out (``n`` counts the runs that made the band)."""
     cache: dict[int, Series] = {}
+    # Each run's curve only feeds an interpolation at ``grid`` points: 4 buckets per grid step
+    # (800 at least, so that runs of up to RAW_FACTOR x 800 points stay exact) keep its shape
+    # and read a quarter of the rollup rows that a full-resolution curve would.
+    max_points = min(DEFAULT_MAX_POINTS, max(4 * grid, 800))
     bands = []
     for selection in selections:
         for run_id in selection.run_ids:
             if run_id not in cache:
-                cache[run_id] = downsample(session, run_id, key, with_wall_time=axis == "wall_time")
+                cache[run_id] = downsample(
+                    session, run_id, key, max_points, with_wall_time=axis == "wall_time"
+                )
         used = [cache[run_id] for run_id in selection.run_ids if cache[run_id].stored]
         curves = [_curve(series, axis, smooth) for series in used]
         x = common_grid(curves, grid)
