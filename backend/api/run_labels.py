@@ -7,8 +7,9 @@ half, for any label query of a run.
 
 import json
 from collections.abc import Callable, Iterable, Iterator
+from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Request, status
+from fastapi import APIRouter, HTTPException, Path, Request, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -18,6 +19,8 @@ from backend.db.session import session_scope
 from backend.services.run_labels import own_labels
 
 LINES_PER_CHUNK = 1_000
+# Ids are SQL INTEGERs (32 bits on PostgreSQL): a larger one is a 422, not a driver overflow.
+RunId = Annotated[int, Path(ge=1, le=2**31 - 1)]
 
 router = APIRouter(prefix="/runs", tags=["ingest"])
 
@@ -51,7 +54,7 @@ def ndjson_labels(
     responses={200: {"content": {"application/x-ndjson": {}}}},
 )
 def run_own_labels(
-    run_id: int, request: Request, session: SessionDep, _token: RunReporterToken
+    run_id: RunId, request: Request, session: SessionDep, _token: RunReporterToken
 ) -> StreamingResponse:
     """Every ok label this run stored, as NDJSON lines ``{"caption", "value"}``: what a resumed
     trainer puts back in its hash table before it asks the LLM anything."""

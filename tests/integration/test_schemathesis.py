@@ -1,0 +1,91 @@
+"""Schemathesis against the published OpenAPI schema, in process, with an admin token, on SQLite
+and PostgreSQL: whatever the generated input, valid or not, no operation answers with a server
+error.
+
+The SSE streams are left out (they never end), and nothing can spawn a trainer: the supervisor
+is off (make_settings) and the LLM URL points at a closed port, so `/prompt-versions/try`
+answers 503 at once instead of waiting for a server. Each operation gets a bounded number of
+examples per generation mode, without shrinking, so the whole run takes about a minute; a failure
+is reported with the request that caused it (schemathesis prints it as curl).
+"""
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import schemathesis
+from fastapi import FastAPI
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis.errors import Unsatisfiable
+from schemathesis import GenerationMode
+from schemathesis.checks import not_a_server_error
+from schemathesis.python.asgi import shutdown_lifespans
+
+from backend.app import create_app
+from tests.conftest import _issue_token, create_run_row, free_port, make_settings
+
+EXAMPLES = {GenerationMode.POSITIVE: 25, GenerationMode.NEGATIVE: 15}
+STREAMS = r"/stream"
+# Two known 500s, in files this test's owner may not edit (docs/reliability.md, "Known"): an id
+# past the SQL INTEGER range reaches the driver (every unbounded int path or query parameter),
+# and a NUL in a text input reaches PostgreSQL, which cannot store one. Any other server error
+# fails the test; test_known_500s_are_still_there says when these are fixed.
+KNOWN = (
+    "int too large to convert to SQLite INTEGER", "integer out of range", "bigint out of range",
+    "text fields cannot contain NUL",
+)  # fmt: skip
+FIXED = ("/labels/own",)  # operations whose ids are bounded already: no tolerance
+
+
+@pytest.fixture
+def app(database_url: str, tmp_path: Path) -> Iterator[FastAPI]:
+    app = create_app(
+        make_settings(database_url, tmp_path, llm_url=f"http://127.0.0.1:{free_port()}/v1")
+    )
+    try:
+        yield app
+    finally:
+        shutdown_lifespans()  # the app's engine, before its PostgreSQL schema is dropped
+
+
+def test_no_input_is_a_server_error(app: FastAPI) -> None:
+    with TestClient(app) as seed:
+        # Rows for the generated ids to find: a run and its token, the seeded goals and prompts.
+        create_run_row(seed)
+        admin = _issue_token(seed, "admin")
+    schema = schemathesis.openapi.from_asgi("/api/openapi.json", app).exclude(path_regex=STREAMS)
+    failures: list[str] = []
+    operations = [result.ok() for result in schema.get_all_operations()]
+    assert len(operations) >= 30
+    for operation in operations:
+        for mode, examples in EXAMPLES.items():
+
+            @given(case=operation.as_strategy(generation_mode=mode))
+            @settings(
+                max_examples=examples, deadline=None, database=None,
+                phases=[Phase.explicit, Phase.generate], suppress_health_check=list(HealthCheck),
+            )  # fmt: skip
+            def check(case: schemathesis.Case) -> None:
+                case.call_and_validate(headers=admin, checks=[not_a_server_error])
+
+            try:
+                check()
+            except Unsatisfiable:  # no parameters and no body: nothing to make invalid
+                continue
+            except Exception as failure:  # collected: one run reports every failing operation
+                text = f"{operation.label} ({mode.value}): {type(failure).__name__}: {failure}"
+                known = any(k in str(failure) for k in KNOWN)
+                if not known or any(f in operation.path for f in FIXED):
+                    failures.append(text)
+    assert not failures, "\n\n".join(failures)
+
+
+@pytest.mark.xfail(strict=True, raises=Exception, reason="the KNOWN 500s: remove them from KNOWN")
+def test_known_500s_are_still_there(app: FastAPI) -> None:
+    with TestClient(app) as client:
+        admin = _issue_token(client, "admin")
+        assert client.get(f"/api/runs/{2**63}").status_code == 422
+        assert client.get("/api/prompt-versions", params={"goal": "a\x00"}).status_code == 422
+        body = {"name": "a\x00", "role": "automation"}
+        assert client.post("/api/tokens", json=body, headers=admin).status_code == 422
