@@ -376,7 +376,7 @@ def measure_metric_ingest(client: TestClient, info: dict[str, Any], batches: int
 
 
 @contextmanager
-def fresh_database(kind: str, work: Path) -> Iterator[str]:
+def fresh_database(kind: str, work: Path, keep: bool) -> Iterator[str]:
     if kind == "sqlite":
         yield f"sqlite:///{work / 'oni.db'}"
         return
@@ -387,8 +387,11 @@ def fresh_database(kind: str, work: Path) -> Iterator[str]:
     try:
         yield f"{POSTGRES_URL}?options=-csearch_path%3D{schema}"
     finally:
-        with admin.begin() as conn:
-            conn.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
+        if keep:
+            print(f"[{kind}] kept schema {schema} (DROP SCHEMA {schema} CASCADE when done)")
+        else:
+            with admin.begin() as conn:
+                conn.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
         admin.dispose()
 
 
@@ -396,7 +399,7 @@ def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
     work = Path(tempfile.mkdtemp(prefix=f"oni-bench-{kind}-", dir="/tmp"))
     rows: list[tuple] = []
     try:
-        with fresh_database(kind, work) as url:
+        with fresh_database(kind, work, args.keep) as url:
             # API only: the supervisor would try to start (or fail) the bench's process-less runs.
             settings = Settings(
                 database_url=url, data_dir=work, frontend_dist=work / "none", supervise=False
@@ -433,7 +436,10 @@ def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
                     rows.append((kind, f"ingest metric points/s ({points['points']:,} points)",
                                  points["points_s"], "", ""))  # fmt: skip
     finally:
-        shutil.rmtree(work, ignore_errors=True)
+        if args.keep and kind == "sqlite":
+            print(f"[{kind}] kept {work / 'oni.db'} (rm -r {work} when done)")
+        else:
+            shutil.rmtree(work, ignore_errors=True)
     return rows
 
 
@@ -459,6 +465,9 @@ def main() -> None:
     parser.add_argument("--metric-points", type=int, default=10_000_000)
     parser.add_argument("--ingest-batches", type=int, default=20, help="of 1,000 labels each")
     parser.add_argument("--repeats", type=int, default=5, help="timed requests per curve case")
+    parser.add_argument(
+        "--keep", action="store_true", help="keep the database (file or schema) for inspection"
+    )
     args = parser.parse_args()
     if args.labels < 1000 or args.metric_points < RUNS * len(KEYS) * 10:
         parser.error("--labels >= 1000 and --metric-points >= 2000")

@@ -38,11 +38,20 @@ def current_revision(database_url: str) -> str | None:
         engine.dispose()
 
 
+# SQLite's FTS5 caption index (migration 0005) and its shadow tables: no model describes them.
+SQLITE_SEARCH_TABLES = frozenset(
+    f"caption_search{suffix}" for suffix in ("", "_data", "_idx", "_docsize", "_config")
+)
+
+
 def comparison_filter(dialect: str) -> Callable[..., bool]:
     """Alembic's ``include_object`` for ``dialect``: autogenerate ignores ``ddl_if(dialect=...)``,
-    so without this a PostgreSQL-only index would look missing on SQLite."""
+    so without this a PostgreSQL-only index would look missing on SQLite, and it knows nothing
+    of virtual tables, so SQLite's FTS5 index would look like a table to drop."""
 
-    def include(obj: Any, _name: str | None, type_: str, _reflected: bool, _other: Any) -> bool:
+    def include(obj: Any, name: str | None, type_: str, reflected: bool, _other: Any) -> bool:
+        if type_ == "table" and reflected and dialect == "sqlite":
+            return name not in SQLITE_SEARCH_TABLES
         condition = getattr(obj, "_ddl_if", None) if type_ == "index" else None
         return condition is None or condition.dialect in (None, dialect)
 

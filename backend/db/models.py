@@ -185,8 +185,10 @@ class MetricRollup(Base):
 class Caption(Base):
     __tablename__ = "captions"
     __table_args__ = (
-        # Keyset pages of the caption browser, by frequency or alphabetically.
-        Index("ix_captions_seen_id", "seen", "id"),
+        # Keyset pages of the caption browser, by frequency or alphabetically. Both hold the text
+        # (migration 0005), so a search walking either tests LIKE on index entries instead of
+        # visiting the table for every caption.
+        Index("ix_captions_seen_id_text", "seen", "id", "text"),
         Index("ix_captions_text_id", "text", "id"),
         # Substring search (ILIKE '%q%') over a million captions; PostgreSQL only (pg_trgm).
         Index(

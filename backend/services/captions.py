@@ -4,11 +4,32 @@ and the captions whose labels flipped between two prompt versions.
 Every filter is an EXISTS on an index (labels (caption_id, prompt_version_id, model), label
 overrides (caption_id, prompt_version_id), caption_stats (run_id, caption_id)), so a page walks
 captions in sort order and stops after ``limit`` matches; nothing aggregates per request.
+
+Text search picks one of two plans. A term that few captions contain would make that walk visit
+every caption, so its matches come from the text index instead (SQLite: the FTS5 trigram table
+of migration 0005; PostgreSQL: the pg_trgm GIN index) and only they are filtered and sorted. A
+term that many captions contain is dense in any order, so the walk finds a page quickly and the
+index would only add work. A probe of at most ``CANDIDATE_CAP + 1`` matches from the text index
+decides. The literal LIKE is the exact check in both plans.
 """
 
 from collections.abc import Sequence
+from typing import Any
 
-from sqlalchemy import ColumnElement, Select, and_, case, exists, or_, select, tuple_
+from sqlalchemy import (
+    ColumnElement,
+    Select,
+    and_,
+    case,
+    column,
+    exists,
+    func,
+    literal_column,
+    or_,
+    select,
+    table,
+    tuple_,
+)
 from sqlalchemy.orm import Session, aliased
 
 from backend.db.models import Caption, CaptionStat, Label, LabelOverride
@@ -29,6 +50,14 @@ from backend.schemas.captions import (
 
 # A label value at or above this is "helpful" (FOO); soft labels in score mode are P(FOO).
 HELPFUL = 0.5
+# How many captions ahead in sort order a search looks for a page of matches of its term.
+DENSE_WINDOW = 5000
+# Up to this many text matches, fetching them all and sorting beats walking the sort index.
+CANDIDATE_CAP = 5000
+# Trigram indexes cannot look up shorter terms.
+MIN_INDEXED_CHARS = 3
+# SQLite's FTS5 trigram index of captions.text (migration 0005); rowid is the caption id.
+_caption_search = table("caption_search", column("rowid"))
 
 
 def label_class(value: ColumnElement[float | None]) -> ColumnElement[int]:
@@ -42,11 +71,13 @@ def contains_pattern(text: str) -> str:
     return f"%{escaped}%"
 
 
+def fts_phrase(term: str) -> str:
+    """An FTS5 query matching ``text`` as one phrase: with the trigram tokenizer, a substring."""
+    return '"' + term.replace('"', '""') + '"'
+
+
 def search_captions(session: Session, query: CaptionQuery) -> CaptionPage:
     stmt = select(Caption)
-    if query.q is not None:
-        # ILIKE on PostgreSQL; lower() LIKE lower() on SQLite (case-insensitive for ASCII).
-        stmt = stmt.where(Caption.text.ilike(contains_pattern(query.q), escape="\\"))
     if query.run_id is not None:
         stmt = stmt.where(_seen_or_labelled_by(query.run_id))
     scope = _label_scope(query.prompt_version_id, query.model)
@@ -59,7 +90,10 @@ def search_captions(session: Session, query: CaptionQuery) -> CaptionPage:
         stmt = stmt.where(exists().where(of_caption, *scope))
     if query.label is not None:
         stmt = stmt.where(_label_filter(query.label, scope, query.prompt_version_id))
-    captions, next_cursor = _page(session, stmt, query)
+    if query.q is None:
+        captions, next_cursor = _page(session, stmt, query)
+    else:
+        captions, next_cursor = _search_page(session, stmt, query, query.q)
     labels = _labels_of(session, [c.id for c in captions], scope)
     overrides = _newest_overrides(session, [c.id for c in captions], query.prompt_version_id)
     return CaptionPage(
@@ -122,6 +156,54 @@ def changed_labels(
     )
 
 
+def _contains(dialect: str, caption_text: ColumnElement[str], q: str) -> ColumnElement[bool]:
+    """The exact search: ILIKE on PostgreSQL; LIKE on SQLite, which folds ASCII case as the
+    ``lower() LIKE lower()`` that SQLAlchemy's ilike writes there does, at half the cost."""
+    pattern = contains_pattern(q)
+    if dialect == "sqlite":
+        return caption_text.like(pattern, escape="\\")
+    return caption_text.ilike(pattern, escape="\\")
+
+
+def _search_page(
+    session: Session, stmt: Select[tuple[Caption]], page: Page, q: str
+) -> tuple[Sequence[Caption], str | None]:
+    dialect = session.get_bind().dialect.name
+    stmt = stmt.where(_contains(dialect, Caption.text, q))
+    if len(q) < MIN_INDEXED_CHARS or _dense(session, dialect, page, q):
+        return _page(session, stmt, page)
+    ids = _text_matches(session, dialect, q, CANDIDATE_CAP + 1)
+    if len(ids) > CANDIDATE_CAP:
+        # Common, but not near the cursor (sort=text clusters), or estimated wrong: the walk
+        # is still bounded by the table, the candidates only by the match count.
+        return _page(session, stmt, page)
+    return _page(session, stmt.where(Caption.id.in_(ids)), page)
+
+
+def _dense(session: Session, dialect: str, page: Page, q: str) -> bool:
+    """Whether a page of captions containing ``q`` lies within the next ``DENSE_WINDOW`` in sort
+    order: then walking the sort index finds it at once and the text index is not worth asking.
+    Both sort indexes hold the text, so this reads index entries only."""
+    order, after = _order_and_after(page)
+    window = select(Caption.text).where(*after).order_by(*order).limit(DENSE_WINDOW).subquery()
+    found = session.scalar(
+        select(func.count()).where(_contains(dialect, window.c.text, q)).select_from(window)
+    )
+    return bool(found and found > page.limit)
+
+
+def _text_matches(session: Session, dialect: str, q: str, limit: int) -> Sequence[int]:
+    """Up to ``limit`` ids of captions that may contain ``q``, from the text index: a superset
+    of the exact matches (FTS5 folds non-ASCII case too), never missing one."""
+    if dialect == "sqlite":
+        matches = select(_caption_search.c.rowid).where(
+            literal_column("caption_search").op("MATCH")(fts_phrase(q))
+        )
+    else:
+        matches = select(Caption.id).where(_contains(dialect, Caption.text, q))
+    return session.scalars(matches.limit(limit)).all()
+
+
 def _label_scope(prompt_version_id: int | None, model: str | None) -> list[ColumnElement[bool]]:
     """The labels that ``label`` and ``parse_status`` look at, and that a page shows."""
     scope = []
@@ -175,23 +257,36 @@ def _label_filter(
     )
 
 
+def _order_and_after(
+    page: Page,
+) -> tuple[tuple[ColumnElement[Any], ColumnElement[Any]], list[ColumnElement[bool]]]:
+    """The sort order of ``page`` and the condition for rows after its cursor."""
+    sort: CaptionSort = page.sort
+    key = Caption.seen if sort == "seen" else Caption.text
+    # Most seen first; the id breaks ties in the same direction so one index scan serves both.
+    order = (key.desc(), Caption.id.desc()) if sort == "seen" else (key, Caption.id)
+    if page.cursor is None:
+        return order, []
+    position, start = tuple_(key, Caption.id), tuple_(*decode_cursor(page.cursor, sort))
+    return order, [position < start if sort == "seen" else position > start]
+
+
 def _page(
     session: Session, stmt: Select[tuple[Caption]], page: Page
 ) -> tuple[Sequence[Caption], str | None]:
     """Keyset pagination on (sort key, id): each page starts where the index scan left off."""
-    sort: CaptionSort = page.sort
-    key = Caption.seen if sort == "seen" else Caption.text
-    position = tuple_(key, Caption.id)
-    if page.cursor is not None:
-        after = tuple_(*decode_cursor(page.cursor, sort))
-        stmt = stmt.where(position < after if sort == "seen" else position > after)
-    # Most seen first; the id breaks ties in the same direction so one index scan serves both.
-    order = (key.desc(), Caption.id.desc()) if sort == "seen" else (key, Caption.id)
-    rows = session.scalars(stmt.order_by(*order).limit(page.limit + 1)).all()
+    order, after = _order_and_after(page)
+    # The ids first, the rows after: the walk then needs only the sort index's entries (an
+    # index-only scan on PostgreSQL, where an index scan would visit the heap for every row).
+    ids = session.scalars(
+        stmt.with_only_columns(Caption.id).where(*after).order_by(*order).limit(page.limit + 1)
+    ).all()
+    found = {c.id: c for c in session.scalars(select(Caption).where(Caption.id.in_(ids)))}
+    rows = [found[i] for i in ids]
     if len(rows) <= page.limit:
         return rows, None
     last = rows[page.limit - 1]
-    return rows[: page.limit], encode_cursor(sort, getattr(last, sort), last.id)
+    return rows[: page.limit], encode_cursor(page.sort, getattr(last, page.sort), last.id)
 
 
 def _labels_of(

@@ -24,6 +24,8 @@ TABLES = {
     "ingest_batches",
     "metric_rollups",
 }
+# SQLite only: the FTS5 caption index of migration 0005 and its shadow tables.
+SQLITE_TABLES = TABLES | migrate.SQLITE_SEARCH_TABLES
 
 
 def _tables(url: str) -> set[str]:
@@ -34,9 +36,13 @@ def _tables(url: str) -> set[str]:
         engine.dispose()
 
 
+def _expected_tables(url: str) -> set[str]:
+    return SQLITE_TABLES if url.startswith("sqlite") else TABLES
+
+
 def test_upgrade_downgrade_upgrade(database_url: str) -> None:
     migrate.upgrade(database_url)
-    assert _tables(database_url) == TABLES
+    assert _tables(database_url) == _expected_tables(database_url)
     assert migrate.current_revision(database_url) is not None
 
     migrate.downgrade(database_url, "base")
@@ -44,7 +50,7 @@ def test_upgrade_downgrade_upgrade(database_url: str) -> None:
     assert migrate.current_revision(database_url) is None
 
     migrate.upgrade(database_url)
-    assert _tables(database_url) == TABLES
+    assert _tables(database_url) == _expected_tables(database_url)
 
 
 def test_migrations_match_models(database_url: str) -> None:
