@@ -229,3 +229,131 @@ def test_get_one_caption(client: TestClient) -> None:
     scoped = client.get(f"/api/captions/{caption_id}", params={"prompt_version_id": v_gold})
     assert [lab["value"] for lab in scoped.json()["labels"]] == [1.0]
     assert client.get("/api/captions/999999").status_code == 404
+
+
+# --- text search plans: the text index (FTS5 / pg_trgm) and the LIKE walk agree -------------
+
+# How search_captions is made to take each plan (module constants, read at call time).
+PLANS = {
+    # LIKE alone, walking the sort index: the reference.
+    "walk": {"MIN_INDEXED_CHARS": 10_000},
+    # Candidates from the text index, then LIKE, filters and sort on them.
+    "text index": {"DENSE_WINDOW": 0, "CANDIDATE_CAP": 10**9},
+    # The dense-window check says walk (a page of 2 is within any window here).
+    "dense walk": {"DENSE_WINDOW": 10**9},
+    # The text index has more matches than the cap: walk after asking it.
+    "over the cap": {"DENSE_WINDOW": 0, "CANDIDATE_CAP": 0},
+}
+
+SEARCH_SHAPES = {
+    **SEARCHABLE,
+    "NEWT soup": 2,
+    "a newt-like thing": 3,
+    "newtnewt": 1,
+    "AND OR NOT near": 1,
+    "a*b (paren) col:umn ^caret x - y": 1,
+    "Über naïve café": 1,
+    "    spaced   out  ": 1,
+}
+SEARCH_TERMS = [
+    "newt", "NEWT", "ewt", "ne", "e", " ", "tnewt", '"hi"', 'say "', "0%", "%", "_", "a_b",
+    "k\\s", "'s a", "a*b", "(paren)", "col:", "^caret", "x - y", "AND", "OR NOT", "NEAR",
+    "über", "ÜBER", "naïve café", "   ", "zzz", "<script>", "newt!",
+]  # fmt: skip
+
+
+def _search_sequence(client: TestClient, **params: object) -> list[int]:
+    """Every caption id of the search, page by page (2 a page), in order."""
+    ids: list[int] = []
+    cursor = None
+    for _ in range(50):
+        page = client.get(
+            "/api/captions", params={"limit": 2, **params, **({"cursor": cursor} if cursor else {})}
+        )
+        assert page.status_code == 200, page.text
+        ids += [item["id"] for item in page.json()["items"]]
+        cursor = page.json()["next_cursor"]
+        if cursor is None:
+            return ids
+    raise AssertionError("more pages than captions")
+
+
+@pytest.mark.parametrize("sort", ["seen", "text"])
+def test_every_search_plan_gives_the_same_pages(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch, sort: str
+) -> None:
+    from backend.services import captions
+
+    v1 = label_version(client)
+    ids = add_captions(client, SEARCH_SHAPES)
+    for i, caption_id in enumerate(ids.values()):
+        add_label(client, caption_id, v1, 1.0 if i % 2 else 0.0)
+    text_of = {caption_id: text for text, caption_id in ids.items()}
+    filters: list[dict[str, object]] = [{}, {"label": "helpful"}, {"label": "unlabelled"}]
+
+    results: dict[str, dict[tuple[str, int], list[int]]] = {}
+    for plan, constants in PLANS.items():
+        with monkeypatch.context() as patch:
+            for name, value in constants.items():
+                patch.setattr(captions, name, value)
+            results[plan] = {
+                (q, n): _search_sequence(client, q=q, sort=sort, **extra)
+                for q in SEARCH_TERMS
+                for n, extra in enumerate(filters)
+            }
+    for plan, found in results.items():
+        assert found == results["walk"], plan
+    # And the reference is the literal substring (ASCII case folded on both databases).
+    for q in SEARCH_TERMS:
+        if q.isascii():
+            expected = {i for i, text in text_of.items() if q.lower() in text.lower()}
+            assert set(results["walk"][(q, 0)]) == expected, q
+    assert len(results["walk"][("newt", 0)]) == 4
+
+
+def test_the_text_index_follows_caption_updates_and_deletes(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from sqlalchemy import delete, update
+
+    from backend.db.models import Caption
+    from backend.db.session import make_session_factory
+    from backend.services import captions
+
+    for name, value in PLANS["text index"].items():
+        monkeypatch.setattr(captions, name, value)
+    ids = add_captions(client, {"You see a fountain.": 2, "You kill the jackal!": 1})
+    with make_session_factory(client.app.state.engine)() as session:
+        session.execute(
+            update(Caption)
+            .where(Caption.id == ids["You see a fountain."])
+            .values(text="You see a sink.")
+        )
+        session.execute(delete(Caption).where(Caption.id == ids["You kill the jackal!"]))
+        session.commit()
+    add_captions(client, {"Another jackal.": 1})
+    assert _texts(client, q="sink") == ["You see a sink."]
+    assert _texts(client, q="fountain") == []
+    assert _texts(client, q="jackal") == ["Another jackal."]
+
+
+def test_captions_stored_before_the_search_migration_are_found(sqlite_url: str) -> None:
+    """Migration 0005 fills the FTS5 table from the captions already stored."""
+    from sqlalchemy import text
+
+    from backend.db import migrate
+    from backend.db.session import make_engine
+
+    migrate.upgrade(sqlite_url, "0004")
+    engine = make_engine(sqlite_url)
+    try:
+        with engine.begin() as conn:
+            conn.execute(
+                text("INSERT INTO captions (text, hash, seen) VALUES ('An old newt.', 'h1', 1)")
+            )
+        migrate.upgrade(sqlite_url)
+        with engine.connect() as conn:
+            match = "SELECT rowid FROM caption_search WHERE caption_search MATCH '\"NEWT\"'"
+            assert conn.execute(text(match)).scalars().all() == [1]
+    finally:
+        engine.dispose()
