@@ -28,6 +28,7 @@ from sqlalchemy import (
     or_,
     select,
     table,
+    text,
     tuple_,
 )
 from sqlalchemy.orm import Session, aliased
@@ -77,6 +78,12 @@ def fts_phrase(term: str) -> str:
 
 
 def search_captions(session: Session, query: CaptionQuery) -> CaptionPage:
+    if session.get_bind().dialect.name == "postgresql":
+        # A page is a LIMIT walk: parallel workers each run ahead of their Gather Merge and
+        # together scan far more than one walk needs (q=door&label=unlabelled over 1M captions:
+        # 26,670 label probes instead of ~1,600, 700-970 ms instead of 36-58 ms). SET LOCAL
+        # ends with the request's transaction.
+        session.execute(text("SET LOCAL max_parallel_workers_per_gather = 0"))
     stmt = select(Caption)
     if query.run_id is not None:
         stmt = stmt.where(_seen_or_labelled_by(query.run_id))
