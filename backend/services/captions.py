@@ -5,12 +5,15 @@ Every filter is an EXISTS on an index (labels (caption_id, prompt_version_id, mo
 overrides (caption_id, prompt_version_id), caption_stats (run_id, caption_id)), so a page walks
 captions in sort order and stops after ``limit`` matches; nothing aggregates per request.
 
-Text search picks one of two plans. A term that few captions contain would make that walk visit
-every caption, so its matches come from the text index instead (SQLite: the FTS5 trigram table
-of migration 0005; PostgreSQL: the pg_trgm GIN index) and only they are filtered and sorted. A
-term that many captions contain is dense in any order, so the walk finds a page quickly and the
-index would only add work. A probe of at most ``CANDIDATE_CAP + 1`` matches from the text index
-decides. The literal LIKE is the exact check in both plans.
+Text search (a literal, case-insensitive substring) picks one of two plans per page. Both sort
+indexes hold the text, so a walk tests LIKE on index entries. If a page of matches lies within
+the next ``DENSE_WINDOW`` captions in sort order, the term is common there and the walk finds the
+page at once. Otherwise the text index (SQLite: the FTS5 trigram table of migration 0005;
+PostgreSQL: the pg_trgm GIN index) is asked for up to ``CANDIDATE_CAP + 1`` matches: if that
+many are not there, only they are filtered and sorted (a rare term, which a walk would look for
+in every caption); if they are, the walk runs anyway (a common term thinned out by selective
+filters or clustered in text order), since its filters cost only on rows that match the text.
+The literal LIKE is the exact check in every plan; terms shorter than a trigram always walk.
 """
 
 from collections.abc import Sequence
@@ -73,7 +76,7 @@ def contains_pattern(text: str) -> str:
 
 
 def fts_phrase(term: str) -> str:
-    """An FTS5 query matching ``text`` as one phrase: with the trigram tokenizer, a substring."""
+    """An FTS5 query matching ``term`` as one phrase: with the trigram tokenizer, a substring."""
     return '"' + term.replace('"', '""') + '"'
 
 
@@ -181,8 +184,7 @@ def _search_page(
         return _page(session, stmt, page)
     ids = _text_matches(session, dialect, q, CANDIDATE_CAP + 1)
     if len(ids) > CANDIDATE_CAP:
-        # Common, but not near the cursor (sort=text clusters), or estimated wrong: the walk
-        # is still bounded by the table, the candidates only by the match count.
+        # Common but not near the cursor: clustered in text order, or thinned out by filters.
         return _page(session, stmt, page)
     return _page(session, stmt.where(Caption.id.in_(ids)), page)
 
@@ -289,11 +291,12 @@ def _page(
         stmt.with_only_columns(Caption.id).where(*after).order_by(*order).limit(page.limit + 1)
     ).all()
     found = {c.id: c for c in session.scalars(select(Caption).where(Caption.id.in_(ids)))}
-    rows = [found[i] for i in ids]
-    if len(rows) <= page.limit:
+    # A caption deleted between the two statements (PostgreSQL, read committed) is left out.
+    rows = [found[i] for i in ids[: page.limit] if i in found]
+    if len(ids) <= page.limit or not rows:
         return rows, None
-    last = rows[page.limit - 1]
-    return rows[: page.limit], encode_cursor(page.sort, getattr(last, page.sort), last.id)
+    last = rows[-1]
+    return rows, encode_cursor(page.sort, getattr(last, page.sort), last.id)
 
 
 def _labels_of(
