@@ -26,6 +26,7 @@ from backend.api import (
     stream,
     tokens,
 )
+from backend.api.text_guard import RejectNul
 from backend.db import migrate
 from backend.db.session import make_engine, make_session_factory, session_scope
 from backend.scheduler import make_schedulers
@@ -75,6 +76,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_url="/api/openapi.json",
     )
     app.state.settings = settings
+    app.add_middleware(RejectNul)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, err: RequestValidationError) -> JSONResponse:

@@ -6,6 +6,7 @@ from fastapi import APIRouter, HTTPException, Query, status
 
 from backend.api.deps import SessionDep
 from backend.schemas.captions import CaptionOut, CaptionPage, CaptionQuery
+from backend.schemas.common import Id
 from backend.services.captions import get_caption, search_captions
 
 router = APIRouter(prefix="/captions", tags=["captions"])
@@ -18,9 +19,9 @@ def search(query: Annotated[CaptionQuery, Query()], session: SessionDep) -> Capt
 
 @router.get("/{caption_id}", response_model=CaptionOut)
 def get(
-    caption_id: int,
+    caption_id: Id,
     session: SessionDep,
-    prompt_version_id: Annotated[int | None, Query(ge=1)] = None,
+    prompt_version_id: Annotated[Id | None, Query()] = None,
 ) -> CaptionOut:
     caption = get_caption(session, caption_id, prompt_version_id)
     if caption is None:

@@ -13,6 +13,7 @@ from sqlalchemy.orm import Session
 
 from backend.db.models import Token
 from backend.db.session import session_scope
+from backend.schemas.common import Id
 from backend.services.tokens import find_token
 
 
@@ -56,7 +57,7 @@ def require_role(role: str) -> Callable[..., Token]:
 
 
 def require_run_reporter(
-    session: SessionDep, credentials: Credentials, run_id: Annotated[int, Path()]
+    session: SessionDep, credentials: Credentials, run_id: Annotated[Id, Path()]
 ) -> Token:
     """The run's own token (or an admin's) for the trainer endpoints under /runs/{run_id}."""
     token = _token(session, credentials)

@@ -9,6 +9,7 @@ from sqlalchemy.orm import Session
 
 from backend.api.deps import SessionDep
 from backend.db.models import Run
+from backend.schemas.common import Id
 from backend.schemas.metrics import Compare, CompareSeries, MetricKey, MetricSeries, RunMetrics
 from backend.services import metrics
 from backend.services.metrics import Axis
@@ -16,7 +17,6 @@ from backend.services.metrics import Axis
 router = APIRouter(tags=["metrics"])
 
 Key = Annotated[str, Field(min_length=1, max_length=128)]
-Id = Annotated[int, Field(ge=1)]
 
 
 def _json(values: np.ndarray) -> list[float | None]:
@@ -25,7 +25,7 @@ def _json(values: np.ndarray) -> list[float | None]:
     return [v if np.isfinite(v) else None for v in values.tolist()]
 
 
-def _run(session: Session, run_id: int) -> Run:
+def _run(session: Session, run_id: Id) -> Run:
     run = session.get(Run, run_id)
     if run is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
@@ -34,7 +34,7 @@ def _run(session: Session, run_id: int) -> Run:
 
 @router.get("/runs/{run_id}/metrics", response_model=RunMetrics)
 def run_metrics(
-    run_id: int,
+    run_id: Id,
     session: SessionDep,
     key: Annotated[list[Key], Query(min_length=1, max_length=metrics.MAX_KEYS)],
     max_points: Annotated[int, Query(ge=2, le=metrics.MAX_MAX_POINTS)] = metrics.DEFAULT_MAX_POINTS,
@@ -58,7 +58,7 @@ def run_metrics(
 
 
 @router.get("/runs/{run_id}/metric-keys", response_model=list[MetricKey])
-def run_metric_keys(run_id: int, session: SessionDep) -> list[MetricKey]:
+def run_metric_keys(run_id: Id, session: SessionDep) -> list[MetricKey]:
     _run(session, run_id)
     return [MetricKey(key=k, count=n) for k, n in metrics.metric_keys(session, run_id)]
 

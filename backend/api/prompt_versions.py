@@ -10,7 +10,7 @@ from backend.api.deps import AdminToken, SessionDep
 from backend.api.errors import field_error
 from backend.db.models import Goal, PromptVersion
 from backend.schemas.captions import ChangedLabelsPage, ChangedLabelsQuery
-from backend.schemas.common import PromptKind
+from backend.schemas.common import Id, PromptKind
 from backend.schemas.prompt_diff import PromptDiff
 from backend.schemas.prompts import (
     PromptTrialIn,
@@ -41,7 +41,7 @@ def list_versions(
 
 
 @router.get("/{version_id}", response_model=PromptVersionOut)
-def get_version(version_id: int, session: SessionDep) -> PromptVersion:
+def get_version(version_id: Id, session: SessionDep) -> PromptVersion:
     version = session.get(PromptVersion, version_id)
     if version is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"prompt version {version_id} not found")
@@ -57,7 +57,7 @@ def _against(session: SessionDep, against: int) -> PromptVersion:
 
 @router.get("/{version_id}/diff", response_model=PromptDiff)
 def diff(
-    version_id: int,
+    version_id: Id,
     session: SessionDep,
     against: Annotated[int | None, Query(ge=1, description="default: the parent")] = None,
 ) -> PromptDiff:
@@ -73,7 +73,7 @@ def diff(
 
 @router.get("/{version_id}/changed-labels", response_model=ChangedLabelsPage)
 def changed(
-    version_id: int, query: Annotated[ChangedLabelsQuery, Query()], session: SessionDep
+    version_id: Id, query: Annotated[ChangedLabelsQuery, Query()], session: SessionDep
 ) -> ChangedLabelsPage:
     """Captions whose label under this version differs (helpful, not, or no label) from their
     label under ``against`` by the same model; most seen first."""

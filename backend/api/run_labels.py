@@ -16,6 +16,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from backend.api.deps import RunReporterToken, SessionDep
 from backend.db.models import Run
 from backend.db.session import session_scope
+from backend.schemas.common import Id
 from backend.services.run_labels import own_labels
 
 LINES_PER_CHUNK = 1_000
@@ -27,7 +28,7 @@ router = APIRouter(prefix="/runs", tags=["ingest"])
 
 def ndjson_labels(
     factory: sessionmaker[Session],
-    run_id: int,
+    run_id: Id,
     labels: Callable[[Session, Run], Iterable[tuple[str, float]]],
 ) -> StreamingResponse:
     """``labels(session, run)`` as NDJSON ``{"caption", "value"}`` lines, a chunk at a time."""

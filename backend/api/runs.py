@@ -9,6 +9,7 @@ from sqlalchemy import func, select
 
 from backend.api.deps import AutomationToken, SessionDep
 from backend.db.models import Event, Label, Metric, Run
+from backend.schemas.common import Id, Offset
 from backend.schemas.runs import (
     EventOut,
     LogTail,
@@ -46,13 +47,13 @@ def launch(
 def list_runs(
     session: SessionDep,
     status_: Annotated[list[RunStatus] | None, Query(alias="status")] = None,
-    group_id: Annotated[int | None, Query(ge=1)] = None,
+    group_id: Annotated[Id | None, Query()] = None,
     task: Annotated[str | None, Query(max_length=64)] = None,
     method: Annotated[str | None, Query(max_length=64)] = None,
     sort: Literal["created", "status", "env_steps", "task", "method"] = "created",
     order: Literal["asc", "desc"] = "desc",
     limit: Annotated[int, Query(ge=1, le=1000)] = 200,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[Offset, Query()] = 0,
 ) -> list[RunOut]:
     query = select(Run)
     if status_:
@@ -69,14 +70,14 @@ def list_runs(
 
 
 @router.get("/{run_id}", response_model=RunDetail)
-def get_run(run_id: int, session: SessionDep) -> RunDetail:
+def get_run(run_id: Id, session: SessionDep) -> RunDetail:
     run = get_or_404(session, run_id)
     out = run_outs(session, [run])[0]
     return RunDetail(**out.model_dump(), script=run.script)
 
 
 @router.post("/{run_id}/cancel", response_model=RunOut)
-def cancel(run_id: int, request: Request, session: SessionDep, _token: AutomationToken) -> RunOut:
+def cancel(run_id: Id, request: Request, session: SessionDep, _token: AutomationToken) -> RunOut:
     run = get_or_404(session, run_id)
     cancel_run(session, run, request.app.state.schedulers)
     session.commit()
@@ -84,7 +85,7 @@ def cancel(run_id: int, request: Request, session: SessionDep, _token: Automatio
 
 
 @router.post("/{run_id}/resume", response_model=RunOut)
-def resume(run_id: int, session: SessionDep, _token: AutomationToken) -> RunOut:
+def resume(run_id: Id, session: SessionDep, _token: AutomationToken) -> RunOut:
     """Queue a failed or cancelled run again: same directory, from its last checkpoint."""
     run = get_or_404(session, run_id)
     resume_run(session, run)
@@ -94,9 +95,9 @@ def resume(run_id: int, session: SessionDep, _token: AutomationToken) -> RunOut:
 
 @router.get("/{run_id}/events", response_model=list[EventOut])
 def events(
-    run_id: int,
+    run_id: Id,
     session: SessionDep,
-    after: Annotated[int, Query(ge=0, description="Only events with a larger id.")] = 0,
+    after: Annotated[Offset, Query(description="Only events with a larger id.")] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 200,
 ) -> list[Event]:
     get_or_404(session, run_id)
@@ -111,7 +112,7 @@ def events(
 
 @router.get("/{run_id}/log", response_model=LogTail)
 def log_tail(
-    run_id: int, session: SessionDep, lines: Annotated[int, Query(ge=1, le=5000)] = 200
+    run_id: Id, session: SessionDep, lines: Annotated[int, Query(ge=1, le=5000)] = 200
 ) -> LogTail:
     run = get_or_404(session, run_id)
     path = Path(run.run_dir) / "train.log" if run.run_dir else None
@@ -128,7 +129,7 @@ def log_tail(
     )
 
 
-def get_or_404(session: SessionDep, run_id: int) -> Run:
+def get_or_404(session: SessionDep, run_id: Id) -> Run:
     run = session.get(Run, run_id)
     if run is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")

@@ -19,6 +19,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from backend.api.deps import SessionDep
 from backend.api.runs import get_or_404, run_outs
 from backend.db.models import FINAL_STATUSES, Event, Label, Metric, Run
+from backend.schemas.common import Id
 
 router = APIRouter(tags=["live"])
 
@@ -33,7 +34,7 @@ def _sse(event: str, data: Any) -> str:
 
 
 @router.get("/runs/{run_id}/stream", response_class=StreamingResponse)
-async def run_stream(run_id: int, request: Request, session: SessionDep) -> StreamingResponse:
+async def run_stream(run_id: Id, request: Request, session: SessionDep) -> StreamingResponse:
     """Events ``status`` (the run), ``metrics`` (new points), ``labels`` (new labels) and
     ``events`` (lifecycle); the stream ends after the run's final status."""
     get_or_404(session, run_id)
@@ -86,7 +87,7 @@ def _in_session(
         return updates(session)
 
 
-def _run_cursor(factory: sessionmaker[Session], run_id: int) -> dict[str, Any]:
+def _run_cursor(factory: sessionmaker[Session], run_id: Id) -> dict[str, Any]:
     with factory() as session:
 
         def newest(column: Any, where: Any) -> int:
@@ -100,7 +101,7 @@ def _run_cursor(factory: sessionmaker[Session], run_id: int) -> dict[str, Any]:
         }
 
 
-def _run_updates(session: Session, run_id: int, cursor: dict[str, Any]) -> tuple[list[str], bool]:
+def _run_updates(session: Session, run_id: Id, cursor: dict[str, Any]) -> tuple[list[str], bool]:
     run = session.get(Run, run_id)
     if run is None:
         return [_sse("deleted", {"run_id": run_id})], True

@@ -8,6 +8,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
+from backend.schemas.common import SQL_INT_MAX, InputModel
+
 CaptionSort = Literal["seen", "text"]
 LabelClass = Literal["helpful", "unhelpful", "unlabelled"]
 ParseStatus = Literal["ok", "parse_failure"]
@@ -40,10 +42,8 @@ def decode_cursor(cursor: str, sort: CaptionSort) -> tuple[int | str, int]:
     return decoded[1], decoded[2]
 
 
-class Page(BaseModel):
+class Page(InputModel):
     """Keyset pagination: ``limit`` rows after ``cursor`` (the previous page's next_cursor)."""
-
-    model_config = ConfigDict(extra="forbid")
 
     sort: CaptionSort = "seen"  # before cursor: the cursor's validator reads it
     cursor: str | None = Field(default=None, max_length=MAX_CURSOR_CHARS)
@@ -67,9 +67,9 @@ class CaptionQuery(Page):
     """
 
     q: str | None = Field(default=None, min_length=1, max_length=256)
-    prompt_version_id: int | None = Field(default=None, ge=1)
+    prompt_version_id: int | None = Field(default=None, ge=1, le=SQL_INT_MAX)
     model: str | None = Field(default=None, min_length=1, max_length=256)
-    run_id: int | None = Field(default=None, ge=1)
+    run_id: int | None = Field(default=None, ge=1, le=SQL_INT_MAX)
     label: LabelClass | None = None
     parse_status: ParseStatus | None = None
 
@@ -88,11 +88,9 @@ class LabelOut(BaseModel):
     created_at: datetime
 
 
-class OverrideIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-    caption_id: int = Field(ge=1)
-    prompt_version_id: int = Field(ge=1)
+class OverrideIn(InputModel):
+    caption_id: int = Field(ge=1, le=SQL_INT_MAX)
+    prompt_version_id: int = Field(ge=1, le=SQL_INT_MAX)
     value: float = Field(ge=0, le=1)
     note: str = Field(default="", max_length=2000)
 
@@ -109,13 +107,11 @@ class OverrideOut(BaseModel):
     created_at: datetime
 
 
-class OverrideQuery(BaseModel):
+class OverrideQuery(InputModel):
     """``GET /api/overrides``: newest first."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    caption_id: int | None = Field(default=None, ge=1)
-    prompt_version_id: int | None = Field(default=None, ge=1)
+    caption_id: int | None = Field(default=None, ge=1, le=SQL_INT_MAX)
+    prompt_version_id: int | None = Field(default=None, ge=1, le=SQL_INT_MAX)
     limit: int = Field(default=100, ge=1, le=MAX_PAGE)
 
 
@@ -155,5 +151,5 @@ class ChangedLabelsQuery(Page):
     """``GET /api/prompt-versions/{id}/changed-labels``: captions most seen first."""
 
     sort: Literal["seen"] = "seen"
-    against: int = Field(ge=1)
+    against: int = Field(ge=1, le=SQL_INT_MAX)
     model: str | None = Field(default=None, min_length=1, max_length=256)

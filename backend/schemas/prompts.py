@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
 from backend.schemas.annotations import MAX_CAPTION_CHARS
-from backend.schemas.common import Name, PromptKind
+from backend.schemas.common import Id, InputModel, Name, PromptKind
 
 
 class GoalOut(BaseModel):
@@ -18,9 +18,7 @@ class GoalOut(BaseModel):
     created_at: datetime
 
 
-class GoalCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
+class GoalCreate(InputModel):
     name: str = Name
     description: str = Field(min_length=1, max_length=2000)
 
@@ -41,15 +39,13 @@ class PromptVersionOut(BaseModel):
     created_at: datetime
 
 
-class PromptVersionCreate(BaseModel):
+class PromptVersionCreate(InputModel):
     """A new version: either an edit of ``parent_id`` or the first version of (goal, kind).
 
     Fields left out of an edit are inherited from the parent.
     """
 
-    model_config = ConfigDict(extra="forbid")
-
-    parent_id: int | None = None
+    parent_id: Id | None = None
     goal: str | None = None
     kind: PromptKind | None = None
     template: str | None = Field(default=None, min_length=1, max_length=20000)
@@ -71,13 +67,11 @@ MAX_TRIAL_CAPTIONS = 20
 TrialCaption = Annotated[str, StringConstraints(min_length=1, max_length=MAX_CAPTION_CHARS)]
 
 
-class PromptTrialIn(BaseModel):
+class PromptTrialIn(InputModel):
     """``POST /api/prompt-versions/try``: a draft asked about captions; nothing is saved.
 
     The captions are ``captions`` when given, else the ``sample`` most seen ones in SQL.
     """
-
-    model_config = ConfigDict(extra="forbid")
 
     goal: str = Name
     kind: Literal["label"] = "label"  # pair drafts need caption pairs; not offered yet

@@ -5,7 +5,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, HttpUrl, field_validator, model_validator
 
-from backend.schemas.common import NAME_PATTERN
+from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel
 from trainer.envs.tasks import TASKS
 from trainer.methods import METHODS
 from trainer.policy.presets import PRESETS
@@ -17,20 +17,18 @@ RunStatus = Literal["queued", "starting", "running", "succeeded", "failed", "can
 SchedulerName = Literal["local", "slurm"]
 
 
-class RunCreate(BaseModel):
+class RunCreate(InputModel):
     """One config trained once per seed: the runs form one group (a seed sweep).
 
     Left out, β is the paper's for the method and task; the prompt version is the goal's newest of
     the kind the method needs (pair prompts for ranking, single-caption prompts otherwise).
     """
 
-    model_config = ConfigDict(extra="forbid")
-
     name: str = Field(default="", max_length=100, description="Default: task-method.")
     task: TaskName = "score"
     method: MethodName = "retrieval"
     goal: str = Field(default="default", min_length=1, max_length=64, pattern=NAME_PATTERN)
-    prompt_version_id: int | None = Field(default=None, ge=1)
+    prompt_version_id: int | None = Field(default=None, ge=1, le=SQL_INT_MAX)
     seeds: list[int] = Field(default=[0], min_length=1, max_length=32)
     steps: int = Field(default=1_000_000, ge=1_000, le=10_000_000_000)
     preset: PresetName = "small"

@@ -1,13 +1,11 @@
 """API tokens."""
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
-from backend.schemas.common import Role
+from backend.schemas.common import InputModel, Role
 
 
-class TokenCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
+class TokenCreate(InputModel):
     name: str = Field(min_length=1, max_length=128)
     role: Role
 

@@ -27,17 +27,6 @@ from tests.conftest import _issue_token, create_run_row, free_port, make_setting
 
 EXAMPLES = {GenerationMode.POSITIVE: 25, GenerationMode.NEGATIVE: 15}
 STREAMS = r"/stream"
-# Two known 500s, in files this test's owner may not edit (docs/reliability.md, "Known"): an id
-# past the SQL INTEGER range reaches the driver (every unbounded int path or query parameter),
-# and a NUL in a text input reaches PostgreSQL, which cannot store one. Any other server error
-# fails the test; test_known_500s_are_still_there says when these are fixed.
-KNOWN = (
-    "int too large to convert to SQLite INTEGER", "integer out of range", "bigint out of range",
-    "text fields cannot contain NUL",
-)  # fmt: skip
-FIXED = ("/labels/own",)  # operations whose ids are bounded already: no tolerance
-
-
 @pytest.fixture
 def app(database_url: str, tmp_path: Path) -> Iterator[FastAPI]:
     app = create_app(
@@ -74,15 +63,15 @@ def test_no_input_is_a_server_error(app: FastAPI) -> None:
             except Unsatisfiable:  # no parameters and no body: nothing to make invalid
                 continue
             except Exception as failure:  # collected: one run reports every failing operation
-                text = f"{operation.label} ({mode.value}): {type(failure).__name__}: {failure}"
-                known = any(k in str(failure) for k in KNOWN)
-                if not known or any(f in operation.path for f in FIXED):
-                    failures.append(text)
+                failures.append(
+                    f"{operation.label} ({mode.value}): {type(failure).__name__}: {failure}"
+                )
     assert not failures, "\n\n".join(failures)
 
 
-@pytest.mark.xfail(strict=True, raises=Exception, reason="the KNOWN 500s: remove them from KNOWN")
-def test_known_500s_are_still_there(app: FastAPI) -> None:
+def test_ids_past_the_sql_range_and_nul_characters_are_422s(app: FastAPI) -> None:
+    """The two server errors schemathesis found first: an id past the SQL INTEGER range reached
+    the driver, and a NUL reached PostgreSQL, which cannot store one."""
     with TestClient(app) as client:
         admin = _issue_token(client, "admin")
         assert client.get(f"/api/runs/{2**63}").status_code == 422

@@ -79,11 +79,6 @@ def test_sql_metacharacters_in_search_match_literally(
     assert _count(client, Caption) == 4
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="q takes a NUL: SQLite's LIKE stops at it and matches every caption, PostgreSQL "
-    "refuses it (a 500); CaptionQuery.q needs pattern=r'^[^\\x00]*$' (docs/reliability.md)",
-)
 def test_a_nul_in_search_is_a_422_naming_q(client: TestClient) -> None:
     add_captions(client, {"plain": 1})
     assert _field(client.get("/api/captions", params={"q": "a\x00"})) == "q"
