@@ -9,6 +9,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.exc import OperationalError
 
 from backend import __version__
 from backend.api import (
@@ -84,6 +85,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # would make the answer itself unserialisable (a 500).
         errors = [{k: v for k, v in e.items() if k != "input"} for e in err.errors()]
         return JSONResponse(status_code=422, content={"detail": jsonable_encoder(errors)})
+
+    @app.exception_handler(OperationalError)
+    async def _database_down(_request: Request, err: OperationalError) -> JSONResponse:
+        # A restarting or unreachable database is the server's state, not the request's fault:
+        # 503 tells clients (the trainer's reporter) to retry; nothing was written.
+        log.warning("database unavailable: %s", err.orig)
+        return JSONResponse(
+            status_code=503,
+            content={"detail": "the database is unavailable; retry shortly"},
+            headers={"Retry-After": "2"},
+        )
 
     @app.exception_handler(PromptError)
     @app.exception_handler(FieldError)

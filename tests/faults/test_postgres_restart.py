@@ -148,6 +148,7 @@ def test_postgres_restarted_under_ingest_load_loses_and_doubles_nothing(
     print(
         f"\nPostgreSQL restarted at {restarted:.1f} s under load ({sent_before} batches before); "
         f"{reporter.batches_sent} batches, {sum(stored.values())} metric points and "
-        f"{stored_labels} labels in SQL, as written; server errors logged meanwhile: "
-        f"{log.count(' 500 ')}"
+        f"{stored_labels} labels in SQL, as written; 503 answers meanwhile: {log.count(' 503 ')}"
     )
+    # The outage is the server's state: a 503 to retry, never a 500.
+    assert " 500 " not in log

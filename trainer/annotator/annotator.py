@@ -125,9 +125,12 @@ class Annotator:
         self.answered.update(previous)
         self._publish_values({c: v for c, v in previous.items() if v is not None})
 
-    def adopt(self, labels: dict[str, float], source: Literal["warm_start", "override"]) -> None:
-        """Labels from SQL: earlier runs' LLM answers (``warm_start``; this run's own answers
-        stay) or human ``override``s (they replace any label)."""
+    def adopt(
+        self, labels: dict[str, float], source: Literal["warm_start", "own", "override"]
+    ) -> None:
+        """Labels from SQL: earlier runs' LLM answers (``warm_start``), this run's own answers
+        acknowledged by the backend (``own``, after a restart; answers already on file stay), or
+        human ``override``s (they replace any label)."""
         if self.config.annotate != "labels":
             return
         if source == "override":
@@ -135,7 +138,8 @@ class Annotator:
             self.stats.overrides += len(labels)
         else:
             labels = {c: v for c, v in labels.items() if c not in self.answered}
-            self.stats.warm_start_labels += len(labels)
+            if source == "warm_start":
+                self.stats.warm_start_labels += len(labels)
         captions = list(labels)
         self.queue.mark_answered(captions)
         # Not asked again even if a request about it is in flight: its answer is recorded, and

@@ -174,11 +174,7 @@ class SqlReload:
             loop.call_soon_threadsafe(self._adopt, chunk)
 
     def _adopt(self, labels: dict[str, float]) -> None:
-        # adopt's "warm_start" path keeps this run's answers already on file and publishes the
-        # rest; it counts them as earlier runs' labels, which these are not.
-        counted = self.annotator.stats.warm_start_labels
-        self.annotator.adopt(labels, "warm_start")
-        self.annotator.stats.warm_start_labels = counted
+        self.annotator.adopt(labels, "own")
         self.count += len(labels)
 
 
