@@ -1,7 +1,10 @@
 """The trainer's endpoints: ingest batches, poll label overrides, stream warm-start labels.
 
 All of them take the run's own token (or an admin's). The ingest body is bounded before it is
-read: a declared length past ``MAX_BODY_BYTES`` is a 413, a POST that declares none a 411.
+read: a declared length past ``MAX_BODY_BYTES`` is a 413, a POST that declares none a 411. A
+valid body is validated by pydantic straight from its bytes (``model_validate_json``): FastAPI's
+own path (``json.loads`` into dicts, then validating the dicts) took three times as long for a
+batch of 1,000 labels, up to a fifth of the request (DESIGN §8: >= 10k label rows/s).
 """
 
 import json
@@ -11,6 +14,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
 from fastapi.responses import JSONResponse, StreamingResponse
 from fastapi.routing import APIRoute
+from pydantic import ValidationError
 
 from backend.api.deps import RunReporterToken, SessionDep
 from backend.db.models import Run
@@ -19,8 +23,22 @@ from backend.schemas.ingest import MAX_BODY_BYTES, IngestBatchIn, IngestResult, 
 from backend.services.ingest import IngestError, ingest, overrides_after, warm_start_labels
 
 
+class _BatchRequest(Request):
+    """A request whose JSON body FastAPI gets as an ``IngestBatchIn`` validated from the bytes:
+    its body parameter takes a model instance as it is (pydantic does not revalidate one)."""
+
+    async def json(self) -> Any:
+        try:
+            return IngestBatchIn.model_validate_json(await self.body())
+        except ValidationError:
+            # FastAPI's own path then words the 422 (loc "body", ...) as for any endpoint, and
+            # reports it after the token check, as before.
+            return await super().json()
+
+
 class _BoundedBodyRoute(APIRoute):
-    """Refuses bodies over MAX_BODY_BYTES before FastAPI reads them into memory."""
+    """Refuses bodies over MAX_BODY_BYTES before FastAPI reads them into memory; hands the
+    ingest POST to FastAPI as a ``_BatchRequest``."""
 
     def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
         handler = super().get_route_handler()
@@ -34,6 +52,8 @@ class _BoundedBodyRoute(APIRoute):
                     status.HTTP_413_CONTENT_TOO_LARGE,
                     f"an ingest body is at most {MAX_BODY_BYTES} bytes; send smaller batches",
                 )
+            if request.method == "POST":
+                request = _BatchRequest(request.scope, request.receive)
             return await handler(request)
 
         return bounded

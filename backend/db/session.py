@@ -8,6 +8,8 @@ from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
+SQLITE_CACHE_KIB = 64 * 1024  # per connection, grown only as pages are used
+
 
 def make_engine(url: str) -> Engine:
     parsed = make_url(url)
@@ -25,6 +27,14 @@ def make_engine(url: str) -> Engine:
         cursor.execute("PRAGMA journal_mode=WAL")
         cursor.execute("PRAGMA foreign_keys=ON")
         cursor.execute("PRAGMA busy_timeout=5000")
+        # Safe in WAL mode: a commit no longer waits for an fsync of the WAL (only checkpoints
+        # do), and the database stays consistent whatever happens; a process crash loses
+        # nothing, only a power cut or OS crash can lose the last commits. That fsync was a
+        # fifth to a quarter of an ingest request (DESIGN §8: >= 10k label rows/s).
+        cursor.execute("PRAGMA synchronous=NORMAL")
+        # A million captions' indexes are far past the default 2 MiB page cache: each ingest
+        # batch inserts into random pages of the caption hash index.
+        cursor.execute(f"PRAGMA cache_size=-{SQLITE_CACHE_KIB}")
         cursor.close()
 
     return engine

@@ -3,7 +3,8 @@
 A batch is applied in one transaction, exactly once per (run, batch id): its ``ingest_batches``
 row is inserted first with ON CONFLICT DO NOTHING, so a replay (or a concurrent duplicate, which
 PostgreSQL makes wait on the unique index) writes nothing. Every table is written with one bulk
-statement per batch, never a row at a time (DESIGN §8: >= 10k label rows/s). Rows are sorted by
+statement per batch, never a row at a time (DESIGN §8: >= 10k label rows/s), from one list per
+column built straight from the records. Rows are sorted by
 their unique key before upserts so that two runs ingesting the same captions on PostgreSQL take
 their row locks in the same order and cannot deadlock.
 """
@@ -11,6 +12,7 @@ their row locks in the same order and cannot deadlock.
 import hashlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from itertools import repeat
 from typing import Any
 
 from sqlalchemy import Table, bindparam, func, select
@@ -40,6 +42,8 @@ from backend.services.runs import note_progress
 # Bound parameters per IN (...) list: under SQLite's and psycopg's limits, whatever the batch.
 _CHUNK = 5_000
 _WARM_START_FETCH = 2_000
+# Rows to insert: column name -> one value per row, every list as long.
+Columns = dict[str, list[Any]]
 
 
 @dataclass
@@ -145,7 +149,7 @@ def _insert(session: Session, table: Table) -> Any:
 def _insert_rows(
     session: Session,
     table: Table,
-    rows: list[dict[str, Any]],
+    columns: Columns,
     on_conflict: Callable[[Any], Any] | None = None,
     returning: tuple[str, ...] = (),
 ) -> list[Any]:
@@ -154,33 +158,51 @@ def _insert_rows(
 
     On PostgreSQL the rows travel as one array per column, unnested into the INSERT: one short
     statement whatever the row count (psycopg would otherwise run, or parse, a statement per
-    row, and 10k labels took over a second). SQLite's executemany is fast as it is.
+    row, and 10k labels took over a second). On SQLite they go to the driver's executemany as
+    tuples: SQLAlchemy's own executemany spent more time building and converting 1,000
+    parameter dicts than SQLite spent inserting them.
     """
-    if not rows:
+    if not next(iter(columns.values()), None):
         return []
     insert = _insert(session, table)
-    if session.get_bind().dialect.name != "postgresql":
-        statement = on_conflict(insert) if on_conflict else insert
-        if returning:
-            statement = statement.returning(*(table.c[c] for c in returning))
-            return list(session.execute(statement, rows))
-        session.execute(statement, rows)
-        return []
-    columns = list(rows[0])
-    arrays = select(
-        *(
-            func.unnest(
-                bindparam(f"rows_{c}", [r[c] for r in rows], type_=ARRAY(table.c[c].type))
-            ).label(c)
-            for c in columns
+    if session.get_bind().dialect.name == "postgresql":
+        arrays = select(
+            *(
+                func.unnest(bindparam(f"rows_{c}", values, type_=ARRAY(table.c[c].type))).label(c)
+                for c, values in columns.items()
+            )
         )
-    )
-    statement = insert.from_select(columns, arrays)
-    statement = on_conflict(statement) if on_conflict else statement
-    if returning:
-        return list(session.execute(statement.returning(*(table.c[c] for c in returning))))
-    session.execute(statement)
+        statement = insert.from_select(list(columns), arrays)
+        statement = on_conflict(statement) if on_conflict else statement
+        if returning:
+            return list(session.execute(statement.returning(*(table.c[c] for c in returning))))
+        session.execute(statement)
+        return []
+    statement = on_conflict(insert) if on_conflict else insert
+    if returning:  # the driver's executemany returns no rows: SQLAlchemy's multi-row VALUES
+        rows = [dict(zip(columns, row, strict=True)) for row in zip(*columns.values(), strict=True)]
+        return list(session.execute(statement.returning(*(table.c[c] for c in returning)), rows))
+    _executemany(session, table, statement, columns)
     return []
+
+
+def _executemany(session: Session, table: Table, statement: Any, columns: Columns) -> None:
+    """``statement`` run once per row by the DBAPI cursor, each value converted as SQLAlchemy
+    would (its bind processor: datetimes become SQLite's text timestamps)."""
+    dialect = session.get_bind().dialect
+    compiled = statement.compile(dialect=dialect, column_keys=list(columns))
+    count = len(next(iter(columns.values())))
+    arrays = []
+    for name in compiled.positiontup:
+        if name in columns:
+            process = table.c[name].type.dialect_impl(dialect).bind_processor(dialect)
+            values = columns[name]
+            arrays.append(list(map(process, values)) if process else values)
+        elif name in table.c:  # a column default this path cannot evaluate
+            raise ValueError(f"{table.name}.{name} needs a value in every row")
+        else:  # a literal of the ON CONFLICT clause
+            arrays.append(repeat(compiled.params[name], count))
+    session.connection().exec_driver_sql(compiled.string, list(zip(*arrays, strict=True)))
 
 
 def _chunks(items: Sequence[Any]) -> Iterator[Sequence[Any]]:
@@ -195,11 +217,12 @@ def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -
     if not by_hash:
         return {}
     hashes = sorted(by_hash)
+    texts = [by_hash[h] for h in hashes]
     table = Caption.__table__
     written = _insert_rows(
         session,
         table,
-        [{"text": by_hash[h], "hash": h, "seen": seen.get(by_hash[h], 0)} for h in hashes],
+        {"text": texts, "hash": hashes, "seen": [seen.get(t, 0) for t in texts]},
         lambda insert: insert.on_conflict_do_update(
             index_elements=["hash"],
             set_={"seen": table.c.seen + insert.excluded.seen},
@@ -223,14 +246,13 @@ def _insert_metrics(session: Session, run: Run, batch: IngestBatchIn) -> None:
     statement each, in the batch's transaction, so the rollups always equal the points."""
     if not batch.metrics:
         return
+    points = batch.metrics
     _insert_rows(
         session,
         Metric.__table__,
-        [
-            {"run_id": run.id, "key": p.key, "env_step": p.env_step,
-             "wall_time": p.wall_time, "value": p.value}
-            for p in batch.metrics
-        ],
+        {"run_id": [run.id] * len(points), "key": [p.key for p in points],
+         "env_step": [p.env_step for p in points], "wall_time": [p.wall_time for p in points],
+         "value": [p.value for p in points]},
     )  # fmt: skip
     table = MetricRollup.__table__
     postgres = session.get_bind().dialect.name == "postgresql"
@@ -248,8 +270,8 @@ def _insert_metrics(session: Session, run: Run, batch: IngestBatchIn) -> None:
             },
         )
 
-    points = [(p.key, p.env_step, p.wall_time, p.value) for p in batch.metrics]
-    _insert_rows(session, table, rollup_rows(run.id, points), merge)
+    rollups = rollup_rows(run.id, [(p.key, p.env_step, p.wall_time, p.value) for p in points])
+    _insert_rows(session, table, {c: [r[c] for r in rollups] for c in rollups[0]}, merge)
 
 
 def _upsert_labels(
@@ -280,17 +302,24 @@ def _upsert_labels(
             where=(table.c.parse_status == "parse_failure") & (excluded.parse_status == "ok"),
         )
 
+    keys, records = zip(*sorted(best.items()), strict=True)
     _insert_rows(
         session,
         table,
-        [
-            {"caption_id": caption_id, "prompt_version_id": prompt_version, "model": model,
-             "value": r.value, "raw_response": r.raw, "parse_status": r.status,
-             "latency_ms": r.latency_s * 1000, "run_id": run.id, "created_at": r.created_at}
-            for (caption_id, model), r in sorted(best.items())
-        ],
+        {"caption_id": [caption_id for caption_id, _ in keys],
+         "prompt_version_id": [prompt_version] * len(keys), "model": [m for _, m in keys],
+         **_answer_columns(run, records), "value": [r.value for r in records]},
         upgrade,
     )  # fmt: skip
+
+
+def _answer_columns(run: Run, records: Sequence[LabelRecord | PairLabelRecord]) -> Columns:
+    """The columns labels and pair labels share."""
+    return {
+        "raw_response": [r.raw for r in records], "parse_status": [r.status for r in records],
+        "latency_ms": [r.latency_s * 1000 for r in records], "run_id": [run.id] * len(records),
+        "created_at": [r.created_at for r in records],
+    }  # fmt: skip
 
 
 def _insert_pairs(
@@ -304,13 +333,10 @@ def _insert_pairs(
         _insert_rows(
             session,
             PairLabel.__table__,
-            [
-                {"caption_a_id": caption_ids[r.caption_a], "caption_b_id": caption_ids[r.caption_b],
-                 "prompt_version_id": prompt_version, "model": r.model,
-                 "preference": r.preference, "raw_response": r.raw, "parse_status": r.status,
-                 "latency_ms": r.latency_s * 1000, "run_id": run.id, "created_at": r.created_at}
-                for r in pairs
-            ],
+            {"caption_a_id": [caption_ids[r.caption_a] for r in pairs],
+             "caption_b_id": [caption_ids[r.caption_b] for r in pairs],
+             "prompt_version_id": [prompt_version] * len(pairs), "model": [r.model for r in pairs],
+             "preference": [r.preference for r in pairs], **_answer_columns(run, pairs)},
         )  # fmt: skip
 
 
@@ -324,7 +350,11 @@ def _add_counts(
     _insert_rows(
         session,
         stats,
-        [{"run_id": run.id, "caption_id": caption_id, "count": n} for caption_id, n in deltas],
+        {
+            "run_id": [run.id] * len(deltas),
+            "caption_id": [caption_id for caption_id, _ in deltas],
+            "count": [n for _, n in deltas],
+        },
         lambda insert: insert.on_conflict_do_update(
             index_elements=["run_id", "caption_id"],
             set_={"count": stats.c.count + insert.excluded["count"]},
