@@ -6,7 +6,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
-from sqlalchemy import func, select
+from sqlalchemy import func, select, text
 
 from backend.api import ingest as ingest_api
 from backend.db.models import (
@@ -283,3 +283,45 @@ def test_overrides_after_cursor(client: TestClient) -> None:
     everything = client.get(f"/api/runs/{warm}/overrides", headers=warm_headers).json()
     assert len(everything) == 3
     assert client.get(f"/api/runs/{run_id}/overrides?after=-1", headers=headers).status_code == 422
+
+
+def test_label_and_pair_columns_are_stored_as_sent(client: TestClient) -> None:
+    run_id, headers = create_run_row(client)
+    sent = datetime(2026, 12, 1, 10, 8, 0, 123458, tzinfo=UTC)
+    records = [label(f"c{i}", v, created_at=sent.isoformat(), latency_s=0.125 * i)
+               for i, v in enumerate((1.0, 0.0, 0.25, None))]  # fmt: skip
+    assert post(client, run_id, headers, "l:0-4", labels=records).json()["applied"]
+    stored = rows(
+        client,
+        select(Caption.text, Label.value, Label.parse_status, Label.latency_ms, Label.created_at)
+        .join(Caption)
+        .order_by(Caption.text),
+    )
+    # SQLite keeps no time zone: the UTC wall time comes back naive.
+    assert [(t, v, s, ms, at.replace(tzinfo=None)) for t, v, s, ms, at in stored] == [
+        ("c0", 1.0, "ok", 0.0, sent.replace(tzinfo=None)),
+        ("c1", 0.0, "ok", 125.0, sent.replace(tzinfo=None)),
+        ("c2", 0.25, "ok", 250.0, sent.replace(tzinfo=None)),
+        ("c3", None, "parse_failure", 375.0, sent.replace(tzinfo=None)),
+    ]
+    if client.app.state.engine.dialect.name == "sqlite":
+        # The text SQLAlchemy writes everywhere else: SQLite compares timestamps as text.
+        raw = rows(client, select(text("created_at")).select_from(Label).limit(1))
+        assert raw[0][0] == "2026-12-01 10:08:00.123458"
+    pair_run, pair_headers = create_run_row(
+        client, prompt_version_id=prompt_version(client, "default", "pair")
+    )
+    pairs = [pair("c0", "c1", 2, created_at=sent.isoformat()), pair("c2", "c3", 0)]
+    assert post(client, pair_run, pair_headers, "p:0-2", pair_labels=pairs).json()["rows"] == 2
+    a, b = Caption.__table__.alias("a"), Caption.__table__.alias("b")
+    stored_pairs = rows(
+        client,
+        select(a.c.text, b.c.text, PairLabel.preference, PairLabel.run_id)
+        .join(a, a.c.id == PairLabel.caption_a_id)
+        .join(b, b.c.id == PairLabel.caption_b_id)
+        .order_by(a.c.text),
+    )
+    assert [tuple(r) for r in stored_pairs] == [
+        ("c0", "c1", 2, pair_run),
+        ("c2", "c3", 0, pair_run),
+    ]
