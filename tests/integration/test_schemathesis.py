@@ -27,6 +27,8 @@ from tests.conftest import _issue_token, create_run_row, free_port, make_setting
 
 EXAMPLES = {GenerationMode.POSITIVE: 25, GenerationMode.NEGATIVE: 15}
 STREAMS = r"/stream"
+
+
 @pytest.fixture
 def app(database_url: str, tmp_path: Path) -> Iterator[FastAPI]:
     app = create_app(
