@@ -11,7 +11,7 @@ from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
-from backend.db.models import Token
+from backend.db.models import Run, Token
 from backend.db.session import session_scope
 from backend.schemas.common import Id
 from backend.services.tokens import find_token
@@ -69,6 +69,13 @@ def require_run_reporter(
         if token.role == "run"
         else f"reporting needs run {run_id}'s own token, not the {token.role} role",
     )
+
+
+def get_run_or_404(session: Session, run_id: int) -> Run:
+    run = session.get(Run, run_id)
+    if run is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
+    return run
 
 
 AdminToken = Annotated[Token, Depends(require_role("admin"))]

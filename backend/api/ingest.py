@@ -7,8 +7,7 @@ own path (``json.loads`` into dicts, then validating the dicts) took three times
 batch of 1,000 labels, up to a fifth of the request (DESIGN §8: >= 10k label rows/s).
 """
 
-import json
-from collections.abc import Callable, Coroutine, Iterator
+from collections.abc import Callable, Coroutine
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
@@ -16,9 +15,9 @@ from fastapi.responses import JSONResponse, StreamingResponse
 from fastapi.routing import APIRoute
 from pydantic import ValidationError
 
-from backend.api.deps import RunReporterToken, SessionDep
-from backend.db.models import Run
-from backend.db.session import session_scope
+from backend.api.deps import RunReporterToken, SessionDep, get_run_or_404
+from backend.api.run_labels import ndjson_labels
+from backend.schemas.common import Offset
 from backend.schemas.ingest import MAX_BODY_BYTES, IngestBatchIn, IngestResult, OverrideOut
 from backend.services.ingest import IngestError, ingest, overrides_after, warm_start_labels
 
@@ -66,20 +65,13 @@ def _refuse(code: int, detail: str) -> JSONResponse:
 router = APIRouter(prefix="/runs", tags=["ingest"], route_class=_BoundedBodyRoute)
 
 
-def _run(session: SessionDep, run_id: int) -> Run:
-    run = session.get(Run, run_id)
-    if run is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
-    return run
-
-
 @router.post("/{run_id}/ingest", response_model=IngestResult)
 def ingest_batch(
     run_id: int, batch: IngestBatchIn, session: SessionDep, _token: RunReporterToken
 ) -> IngestResult:
     """Apply one batch of the trainer's metrics, labels, pair labels, caption counts and events,
     all or nothing. A batch id seen before for this run writes nothing (``applied: false``)."""
-    run = _run(session, run_id)
+    run = get_run_or_404(session, run_id)
     try:
         result = ingest(session, run, batch)
     except IngestError as error:
@@ -96,11 +88,11 @@ def overrides(
     run_id: int,
     session: SessionDep,
     _token: RunReporterToken,
-    after: Annotated[int, Query(ge=0, description="the last override id already seen")] = 0,
+    after: Annotated[Offset, Query(description="the last override id already seen")] = 0,
     limit: Annotated[int, Query(ge=1, le=10_000)] = 1_000,
 ) -> list[dict[str, Any]]:
     """Human label overrides of the run's prompt version with id > ``after``, oldest first."""
-    return overrides_after(session, _run(session, run_id), after, limit)
+    return overrides_after(session, get_run_or_404(session, run_id), after, limit)
 
 
 @router.get(
@@ -113,21 +105,5 @@ def warm_start(
 ) -> StreamingResponse:
     """Every ok label of the run's prompt version and LLM model, as NDJSON lines
     ``{"caption", "value"}`` (the newest human override of a caption replaces its value)."""
-    run_id = _run(session, run_id).id
-    factory = request.app.state.session_factory
-
-    def lines() -> Iterator[bytes]:
-        # Its own session: the request's is closed once the endpoint has returned.
-        for stream_session in session_scope(factory):
-            run = stream_session.get(Run, run_id)
-            assert run is not None
-            buffer: list[str] = []
-            for caption, value in warm_start_labels(stream_session, run):
-                buffer.append(json.dumps({"caption": caption, "value": value}) + "\n")
-                if len(buffer) >= 1_000:
-                    yield "".join(buffer).encode()
-                    buffer.clear()
-            if buffer:
-                yield "".join(buffer).encode()
-
-    return StreamingResponse(lines(), media_type="application/x-ndjson")
+    get_run_or_404(session, run_id)
+    return ndjson_labels(request.app.state.session_factory, run_id, warm_start_labels)

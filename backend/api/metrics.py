@@ -5,10 +5,8 @@ from typing import Annotated
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, status
 from pydantic import Field
-from sqlalchemy.orm import Session
 
-from backend.api.deps import SessionDep
-from backend.db.models import Run
+from backend.api.deps import SessionDep, get_run_or_404
 from backend.schemas.common import Id
 from backend.schemas.metrics import Compare, CompareSeries, MetricKey, MetricSeries, RunMetrics
 from backend.services import metrics
@@ -25,13 +23,6 @@ def _json(values: np.ndarray) -> list[float | None]:
     return [v if np.isfinite(v) else None for v in values.tolist()]
 
 
-def _run(session: Session, run_id: Id) -> Run:
-    run = session.get(Run, run_id)
-    if run is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
-    return run
-
-
 @router.get("/runs/{run_id}/metrics", response_model=RunMetrics)
 def run_metrics(
     run_id: Id,
@@ -39,7 +30,7 @@ def run_metrics(
     key: Annotated[list[Key], Query(min_length=1, max_length=metrics.MAX_KEYS)],
     max_points: Annotated[int, Query(ge=2, le=metrics.MAX_MAX_POINTS)] = metrics.DEFAULT_MAX_POINTS,
 ) -> RunMetrics:
-    _run(session, run_id)
+    get_run_or_404(session, run_id)
     series = []
     for name in dict.fromkeys(key):  # a key asked twice is sent once, in the order asked
         s = metrics.downsample(session, run_id, name, max_points)
@@ -59,7 +50,7 @@ def run_metrics(
 
 @router.get("/runs/{run_id}/metric-keys", response_model=list[MetricKey])
 def run_metric_keys(run_id: Id, session: SessionDep) -> list[MetricKey]:
-    _run(session, run_id)
+    get_run_or_404(session, run_id)
     return [MetricKey(key=k, count=n) for k, n in metrics.metric_keys(session, run_id)]
 
 

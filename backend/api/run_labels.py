@@ -7,21 +7,18 @@ half, for any label query of a run.
 
 import json
 from collections.abc import Callable, Iterable, Iterator
-from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Path, Request, status
+from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.api.deps import RunReporterToken, SessionDep
+from backend.api.deps import RunReporterToken, SessionDep, get_run_or_404
 from backend.db.models import Run
 from backend.db.session import session_scope
 from backend.schemas.common import Id
 from backend.services.run_labels import own_labels
 
 LINES_PER_CHUNK = 1_000
-# Ids are SQL INTEGERs (32 bits on PostgreSQL): a larger one is a 422, not a driver overflow.
-RunId = Annotated[int, Path(ge=1, le=2**31 - 1)]
 
 router = APIRouter(prefix="/runs", tags=["ingest"])
 
@@ -55,10 +52,9 @@ def ndjson_labels(
     responses={200: {"content": {"application/x-ndjson": {}}}},
 )
 def run_own_labels(
-    run_id: RunId, request: Request, session: SessionDep, _token: RunReporterToken
+    run_id: Id, request: Request, session: SessionDep, _token: RunReporterToken
 ) -> StreamingResponse:
     """Every ok label this run stored, as NDJSON lines ``{"caption", "value"}``: what a resumed
     trainer puts back in its hash table before it asks the LLM anything."""
-    if session.get(Run, run_id) is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
+    get_run_or_404(session, run_id)
     return ndjson_labels(request.app.state.session_factory, run_id, own_labels)

@@ -4,10 +4,10 @@ from collections import deque
 from pathlib import Path
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query, Request, status
+from fastapi import APIRouter, Query, Request, status
 from sqlalchemy import func, select
 
-from backend.api.deps import AutomationToken, SessionDep
+from backend.api.deps import AutomationToken, SessionDep, get_run_or_404
 from backend.db.models import Event, Label, Metric, Run
 from backend.schemas.common import Id, Offset
 from backend.schemas.runs import (
@@ -71,14 +71,14 @@ def list_runs(
 
 @router.get("/{run_id}", response_model=RunDetail)
 def get_run(run_id: Id, session: SessionDep) -> RunDetail:
-    run = get_or_404(session, run_id)
+    run = get_run_or_404(session, run_id)
     out = run_outs(session, [run])[0]
     return RunDetail(**out.model_dump(), script=run.script)
 
 
 @router.post("/{run_id}/cancel", response_model=RunOut)
 def cancel(run_id: Id, request: Request, session: SessionDep, _token: AutomationToken) -> RunOut:
-    run = get_or_404(session, run_id)
+    run = get_run_or_404(session, run_id)
     cancel_run(session, run, request.app.state.schedulers)
     session.commit()
     return run_outs(session, [run])[0]
@@ -87,7 +87,7 @@ def cancel(run_id: Id, request: Request, session: SessionDep, _token: Automation
 @router.post("/{run_id}/resume", response_model=RunOut)
 def resume(run_id: Id, session: SessionDep, _token: AutomationToken) -> RunOut:
     """Queue a failed or cancelled run again: same directory, from its last checkpoint."""
-    run = get_or_404(session, run_id)
+    run = get_run_or_404(session, run_id)
     resume_run(session, run)
     session.commit()
     return run_outs(session, [run])[0]
@@ -100,7 +100,7 @@ def events(
     after: Annotated[Offset, Query(description="Only events with a larger id.")] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 200,
 ) -> list[Event]:
-    get_or_404(session, run_id)
+    get_run_or_404(session, run_id)
     query = (
         select(Event)
         .where(Event.run_id == run_id, Event.id > after)
@@ -114,7 +114,7 @@ def events(
 def log_tail(
     run_id: Id, session: SessionDep, lines: Annotated[int, Query(ge=1, le=5000)] = 200
 ) -> LogTail:
-    run = get_or_404(session, run_id)
+    run = get_run_or_404(session, run_id)
     path = Path(run.run_dir) / "train.log" if run.run_dir else None
     if path is None or not path.is_file():
         return LogTail(run_id=run_id, path=None, lines=[], truncated=False)
@@ -127,13 +127,6 @@ def log_tail(
         lines=[line.rstrip("\n") for line in list(tail)[-lines:]],
         truncated=truncated,
     )
-
-
-def get_or_404(session: SessionDep, run_id: Id) -> Run:
-    run = session.get(Run, run_id)
-    if run is None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, f"run {run_id} not found")
-    return run
 
 
 def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:

@@ -16,8 +16,8 @@ from fastapi.responses import StreamingResponse
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.api.deps import SessionDep
-from backend.api.runs import get_or_404, run_outs
+from backend.api.deps import SessionDep, get_run_or_404
+from backend.api.runs import run_outs
 from backend.db.models import FINAL_STATUSES, Event, Label, Metric, Run
 from backend.schemas.common import Id
 
@@ -37,7 +37,7 @@ def _sse(event: str, data: Any) -> str:
 async def run_stream(run_id: Id, request: Request, session: SessionDep) -> StreamingResponse:
     """Events ``status`` (the run), ``metrics`` (new points), ``labels`` (new labels) and
     ``events`` (lifecycle); the stream ends after the run's final status."""
-    get_or_404(session, run_id)
+    get_run_or_404(session, run_id)
     factory = request.app.state.session_factory
     cursor = await asyncio.to_thread(_run_cursor, factory, run_id)
     return StreamingResponse(
