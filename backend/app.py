@@ -32,7 +32,7 @@ from backend.db import migrate
 from backend.db.session import make_engine, make_session_factory, session_scope
 from backend.scheduler import make_schedulers
 from backend.services.errors import FieldError
-from backend.services.prompts import PromptError, seed_defaults
+from backend.services.prompts import seed_defaults
 from backend.services.runs import queue_demo_run
 from backend.services.supervisor import RunSupervisor
 from backend.settings import Settings, get_settings
@@ -97,9 +97,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             headers={"Retry-After": "2"},
         )
 
-    @app.exception_handler(PromptError)
     @app.exception_handler(FieldError)
-    async def _field_error(_request: Request, err: PromptError | FieldError) -> JSONResponse:
+    async def _field_error(_request: Request, err: FieldError) -> JSONResponse:
         detail = [{"loc": ["body", err.field], "msg": str(err), "type": "value_error"}]
         return JSONResponse(status_code=err.status, content={"detail": detail})
 

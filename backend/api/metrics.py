@@ -7,6 +7,7 @@ from fastapi import APIRouter, HTTPException, Query, status
 from pydantic import Field
 
 from backend.api.deps import SessionDep, get_run_or_404
+from backend.api.errors import field_error
 from backend.schemas.common import Id
 from backend.schemas.metrics import Compare, CompareSeries, MetricKey, MetricSeries, RunMetrics
 from backend.services import metrics
@@ -65,9 +66,7 @@ def compare(
     smooth: Annotated[float, Query(ge=0, lt=1)] = 0.0,
 ) -> Compare:
     if not run and not group:
-        detail = [{"loc": ["query", "run"], "msg": "give at least one run or group",
-                   "type": "missing"}]  # fmt: skip
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
+        raise field_error(422, "query", "run", "give at least one run or group")
     try:
         selections = metrics.resolve(session, run, group)
     except metrics.NotFoundError as err:

@@ -9,19 +9,15 @@ from backend.db.models import PROMPT_KINDS, Goal, PromptVersion
 from backend.prompts import shipped
 from backend.schemas.prompt_diff import PromptDiff
 from backend.schemas.prompts import PromptVersionCreate, PromptVersionOut
+from backend.services.errors import FieldError
 from backend.services.templates import validate_template
 
 SEED_GOALS = ("default", "combat", "gold")
 SEED_AUTHOR = "seed"
 
 
-class PromptError(ValueError):
+class PromptError(FieldError):
     """Bad prompt input; ``field`` names the request field at fault."""
-
-    def __init__(self, field: str, message: str, status: int = 422) -> None:
-        super().__init__(message)
-        self.field = field
-        self.status = status
 
 
 def seed_defaults(session: Session) -> None:
