@@ -130,18 +130,13 @@ def automation_headers(sqlite_client: TestClient) -> dict[str, str]:
 def create_run_row(test_client: TestClient, **fields: object) -> tuple[int, dict[str, str]]:
     """A run row (no process behind it) and the headers of its own run token, for tests of the
     trainer-facing endpoints. The run pins goal default's newest label prompt unless told."""
-    from sqlalchemy import select
 
-    from backend.db.models import Goal, PromptVersion, Run
+    from backend.db.models import Run
+    from backend.services.prompts import newest_version
 
     with make_session_factory(test_client.app.state.engine)() as session:
         if "prompt_version_id" not in fields:
-            fields["prompt_version_id"] = session.scalar(
-                select(PromptVersion.id)
-                .join(Goal)
-                .where(Goal.name == "default", PromptVersion.kind == "label")
-                .order_by(PromptVersion.version.desc())
-            )
+            fields["prompt_version_id"] = newest_version(session, "default", "label").id
         defaults: dict[str, object] = {
             "name": "test-run", "task": "score", "method": "retrieval", "status": "starting",
             "llm_model": "test-model",

@@ -12,10 +12,11 @@ import time
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.db.models import Caption, Goal, Label, PromptVersion
+from backend.db.models import Caption, Goal, Label
 from backend.schemas.prompts import PromptTrialIn, PromptTrialOut, PromptTrialResult
 from backend.services.errors import FieldError
 from backend.services.ingest import caption_hash
+from backend.services.prompts import newest_version
 from backend.services.templates import validate_template
 from backend.settings import Settings
 from trainer.annotator.annotator import Annotator, AnnotatorConfig
@@ -83,7 +84,8 @@ def try_prompt(session: Session, spec: PromptTrialIn, settings: Settings) -> Pro
     unique = list(dict.fromkeys(captions))
     records, timed_out = asyncio.run(_ask(config, unique, spec.timeout_s))
 
-    current = _newest_version_id(session, goal.id, spec.kind)
+    newest = newest_version(session, spec.goal, spec.kind)
+    current = newest.id if newest is not None else None
     known = _known_captions(session, unique, current, settings.llm_model)
     return PromptTrialOut(
         llm_url=settings.llm_url,
@@ -131,15 +133,6 @@ def _most_seen(session: Session, n: int) -> list[str]:
         session.scalars(
             select(Caption.text).order_by(Caption.seen.desc(), Caption.id.desc()).limit(n)
         )
-    )
-
-
-def _newest_version_id(session: Session, goal_id: int, kind: str) -> int | None:
-    return session.scalar(
-        select(PromptVersion.id)
-        .where(PromptVersion.goal_id == goal_id, PromptVersion.kind == kind)
-        .order_by(PromptVersion.version.desc())
-        .limit(1)
     )
 
 

@@ -51,6 +51,17 @@ def seed_defaults(session: Session) -> None:
     session.commit()
 
 
+def newest_version(session: Session, goal: str, kind: str) -> PromptVersion | None:
+    """The goal's newest prompt of ``kind``: what a run pins when it names no version."""
+    return session.scalar(
+        select(PromptVersion)
+        .join(Goal)
+        .where(Goal.name == goal, PromptVersion.kind == kind)
+        .order_by(PromptVersion.version.desc())
+        .limit(1)
+    )
+
+
 def create_version(session: Session, spec: PromptVersionCreate, author: str) -> PromptVersion:
     """Add a new immutable version (commit is the caller's)."""
     if spec.parent_id is not None:

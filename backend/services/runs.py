@@ -10,10 +10,11 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.db.models import FINAL_STATUSES, Event, Goal, PromptVersion, Run, RunGroup, utcnow
+from backend.db.models import FINAL_STATUSES, Event, PromptVersion, Run, RunGroup, utcnow
 from backend.scheduler.base import Scheduler, SchedulerError
 from backend.schemas.runs import RunCreate
 from backend.services.errors import FieldError
+from backend.services.prompts import newest_version
 from backend.settings import Settings
 
 NEXT_STATUSES = {
@@ -124,12 +125,7 @@ def _prompt_version(session: Session, spec: RunCreate) -> PromptVersion:
                 f"{version.kind} prompt",
             )
         return version
-    version = session.scalar(
-        select(PromptVersion)
-        .join(Goal)
-        .where(Goal.name == spec.goal, PromptVersion.kind == kind)
-        .order_by(PromptVersion.version.desc())
-    )
+    version = newest_version(session, spec.goal, kind)
     if version is None:
         raise RunRequestError("goal", f"goal {spec.goal!r} has no {kind} prompt", 404)
     return version

@@ -3,10 +3,10 @@
 import hashlib
 
 from fastapi.testclient import TestClient
-from sqlalchemy import select
 
-from backend.db.models import Caption, Goal, Label, LabelOverride, PromptVersion
+from backend.db.models import Caption, Label, LabelOverride
 from backend.db.session import make_session_factory
+from backend.services.prompts import newest_version
 
 
 def add_captions(client: TestClient, seen_by_text: dict[str, int]) -> dict[str, int]:
@@ -62,9 +62,4 @@ def add_override(client: TestClient, caption_id: int, prompt_version_id: int, va
 def label_version(client: TestClient, goal: str = "default", kind: str = "label") -> int:
     """The newest seeded version of (goal, kind)."""
     with make_session_factory(client.app.state.engine)() as session:
-        return session.scalar(
-            select(PromptVersion.id)
-            .join(Goal)
-            .where(Goal.name == goal, PromptVersion.kind == kind)
-            .order_by(PromptVersion.version.desc())
-        )
+        return newest_version(session, goal, kind).id

@@ -13,16 +13,15 @@ from backend.db.models import (
     Caption,
     CaptionStat,
     Event,
-    Goal,
     IngestBatch,
     Label,
     LabelOverride,
     Metric,
     PairLabel,
-    PromptVersion,
     Run,
 )
 from backend.db.session import make_session_factory
+from backend.services.prompts import newest_version
 from tests.conftest import _issue_token, create_run_row
 
 GOLD, WALL = "You find 5 gold pieces.", "It's a wall."
@@ -65,12 +64,7 @@ def rows(client: TestClient, query: Any) -> list[Any]:
 
 def prompt_version(client: TestClient, goal: str, kind: str = "label") -> int:
     with make_session_factory(client.app.state.engine)() as session:
-        return session.scalar(
-            select(PromptVersion.id)
-            .join(Goal)
-            .where(Goal.name == goal, PromptVersion.kind == kind)
-            .order_by(PromptVersion.version.desc())
-        )
+        return newest_version(session, goal, kind).id
 
 
 def test_a_batch_posted_twice_lands_once_and_moves_the_run_to_running(client: TestClient) -> None:
