@@ -1,86 +1,158 @@
 """Training throughput of every reward method against `none` (scripted labels), in one run.
 
-    OMP_NUM_THREADS=1 .venv/bin/python bench/throughput.py --steps 20000 --preset small
+    OMP_NUM_THREADS=1 .venv/bin/python bench/throughput.py --steps 40000 --repeats 3
 
-Each configuration trains from scratch in its own directory for the same number of env steps;
-FPS is the trainer's own measure (env steps / wall time after start-up, from metrics.jsonl).
+Each configuration trains from scratch in its own directory for the same number of env steps.
+Configurations run interleaved, ``--repeats`` times, and the table gives medians, so that a drift
+of the machine's load hits every row alike. env steps/s is the steady-state rate: env steps per
+second between the trainer's train records after the first ``--warmup`` fraction of the run
+(start-up and the first batches are not what a long run sees).
+
+Labels are scripted (a caption matching gold|kill|welcome is 1; pairs prefer the matching
+caption), so new labels arrive with every batch: the reward model's busiest case. "rm steps / 1k"
+(reward-model gradient steps per 1,000 env steps) shows what the reward model got in return; a
+ratio near 1 from a starved reward model would mean nothing. "reward ms" is the learner's time in
+the intrinsic reward per batch (DESIGN §8: at most 2% of the learner's time).
+
+Offline Motif rewards with a model trained beforehand: the bench fits one to scripted pairs of
+the caption corpus first (quality is beside the point; the model's size is what costs).
 The two presets can be compared the same way with ``--compare-presets``.
 """
 
 import argparse
 import json
 import os
+import re
+import statistics
 import subprocess
 import sys
 import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from trainer.methods import METHODS
+from trainer.rewards.thread_priority import PRIORITIES
+
+CAPTIONS_TSV = Path(__file__).resolve().parents[1] / "data" / "nethack_captions.tsv"
+RULE = re.compile(r"gold|kill|welcome")
+RM_METHODS = ("classification", "ranking")
 
 
-def run(
-    out: Path,
-    steps: int,
-    preset: str,
-    method: str,
-    workers: int,
-    timeout: float,
-    share: float,
-    device: str,
-) -> float:
+@dataclass(frozen=True)
+class Config:
+    preset: str
+    method: str
+    priority: str = "idle"
+    extra: tuple[str, ...] = ()
+
+
+@dataclass
+class Result:
+    fps: list[float] = field(default_factory=list)
+    rm_steps_per_1k: list[float] = field(default_factory=list)
+    reward_ms: list[float] = field(default_factory=list)
+
+
+def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, float, float]:
+    """(steady-state env steps/s, reward-model steps per 1k env steps, reward ms per batch)."""
     cmd = [
-        sys.executable, "-m", "backend.cli", "train", "--out", str(out), "--steps", str(steps),
-        "--preset", preset, "--method", method, "--workers", str(workers), "--beta", "0.5",
-        "--label-source", "scripted", "--rm-cpu-share", str(share), "--device", device,
-        "--save-every-sec", "3600",
+        sys.executable, "-m", "backend.cli", "train", "--out", str(out),
+        "--steps", str(args.steps), "--preset", cfg.preset, "--method", cfg.method,
+        "--workers", str(args.workers), "--beta", "0.5", "--label-source", "scripted",
+        "--rm-cpu-share", str(args.rm_cpu_share), "--rm-priority", cfg.priority,
+        "--device", args.device, "--save-every-sec", "3600", *cfg.extra,
     ]  # fmt: skip
+    if args.continuous_after is not None:
+        cmd += ["--continuous-after", str(args.continuous_after)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    subprocess.run(cmd, env=env, check=True, timeout=timeout, capture_output=True)
-    lines = (out / "metrics.jsonl").read_text().splitlines()
-    (summary,) = [r for r in map(json.loads, lines) if r["kind"] == "summary"]
-    return summary["fps"]
+    done = subprocess.run(cmd, env=env, timeout=args.timeout, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"{cfg} failed ({done.returncode}):\n{done.stderr[-3000:]}")
+    records = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    trains = [r for r in records if r["kind"] == "train"]
+    steady = [r for r in trains if r["env_step"] >= args.warmup * args.steps]
+    if len(steady) < 2:
+        sys.exit(f"{cfg}: fewer than two train records after the warm-up; raise --steps")
+    first, last = steady[0], steady[-1]
+    fps = (last["env_step"] - first["env_step"]) / (last["wall_time"] - first["wall_time"])
+    rm_steps = last.get("oni_rm_updates", 0.0) / last["env_step"] * 1000
+    reward_ms = statistics.mean(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000
+    return fps, rm_steps, reward_ms
+
+
+def fit_motif_model(path: Path) -> None:
+    """A Motif model fitted for a few steps to scripted pairs of the caption corpus."""
+    from trainer.rewards.motif import save_motif_model, train_motif_model
+
+    lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:2001]
+    captions = [line.split("\t", 1)[1] for line in lines]
+    pairs = [
+        (a, b, 0 if bool(RULE.search(a)) == bool(RULE.search(b)) else 1 if RULE.search(a) else 2)
+        for a, b in zip(captions[::2], captions[1::2], strict=True)
+    ]
+    state, stats, metrics = train_motif_model(pairs, steps=20, batch_size=64)
+    save_motif_model(path, state, stats, metrics, {"models": [], "prompt_sha256": [], "goals": []})
+
+
+def configs(args: argparse.Namespace, motif_model: Path) -> list[Config]:
+    if args.compare_presets:
+        return [Config("small", "none"), Config("cdgpt5", "none")]
+    rows = [Config(args.preset, "none")]
+    for method in (m for m in args.methods if m != "none"):
+        if method in RM_METHODS:
+            rows += [Config(args.preset, method, p) for p in args.rm_priorities]
+        elif method == "motif":
+            rows.append(Config(args.preset, method, extra=("--motif-model", str(motif_model))))
+        else:
+            rows.append(Config(args.preset, method))
+    return rows
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--steps", type=int, default=40_000)
+    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--warmup", type=float, default=0.25, help="fraction of steps skipped")
     parser.add_argument("--preset", default="small")
     parser.add_argument("--workers", type=int, default=2)
-    # Offline Motif needs a reward model trained beforehand (`oni motif train`): not benched here.
-    online = [m for m in METHODS if m != "motif"]
-    parser.add_argument("--methods", nargs="+", default=online, choices=online)
+    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    parser.add_argument("--rm-priorities", nargs="+", default=["idle"], choices=PRIORITIES)
+    parser.add_argument("--rm-cpu-share", type=float, default=1.0)
+    parser.add_argument("--continuous-after", type=int, help="the trainer's, for the 25k rule")
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
-    parser.add_argument("--rm-cpu-share", type=float, default=1.0)
     parser.add_argument("--device", default="cpu", choices=["cpu", "gpu"])
     args = parser.parse_args()
 
-    configs = (
-        [("small", "none"), ("cdgpt5", "none")]
-        if args.compare_presets
-        else [(args.preset, m) for m in ["none", *(m for m in args.methods if m != "none")]]
-    )
-    results = []
+    results: dict[Config, Result] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for preset, method in configs:
-            print(f"training {preset}/{method} for {args.steps} steps ...", file=sys.stderr)
-            fps = run(
-                Path(tmp) / f"{preset}-{method}",
-                args.steps,
-                preset,
-                method,
-                args.workers,
-                args.timeout,
-                args.rm_cpu_share,
-                args.device,
-            )
-            results.append((preset, method, fps))
+        motif_model = Path(tmp) / "motif.pt"
+        rows = configs(args, motif_model)
+        if any(c.method == "motif" for c in rows):
+            fit_motif_model(motif_model)
+        for repeat in range(args.repeats):
+            for i, cfg in enumerate(rows):
+                print(f"[{repeat + 1}/{args.repeats}] {cfg} ...", file=sys.stderr, flush=True)
+                fps, rm_steps, reward_ms = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
+                result = results.setdefault(cfg, Result())
+                result.fps.append(fps)
+                result.rm_steps_per_1k.append(rm_steps)
+                result.reward_ms.append(reward_ms)
+                print(f"    {fps:,.0f} steps/s", file=sys.stderr, flush=True)
 
-    base = results[0][2]
-    print(f"\n| preset | method | env steps/s | ratio to {results[0][0]}/{results[0][1]} |")
-    print("|---|---|---|---|")
-    for preset, method, fps in results:
-        print(f"| {preset} | {method} | {fps:,.0f} | {fps / base:.2f} |")
+    base = statistics.median(results[rows[0]].fps)
+    print(f"\n{args.repeats} run(s) each, medians; {args.steps:,} steps, {args.workers} workers")
+    columns = ["preset", "method", "rm priority", "env steps/s", "ratio to none", "rm steps / 1k"]
+    print(f"\n| {' | '.join(columns)} | reward ms |\n|{'---|' * (len(columns) + 1)}")
+    for cfg in rows:
+        result = results[cfg]
+        fps = statistics.median(result.fps)
+        priority = cfg.priority if cfg.method in RM_METHODS else ""
+        print(
+            f"| {cfg.preset} | {cfg.method} | {priority} | {fps:,.0f} | {fps / base:.2f} "
+            f"| {statistics.median(result.rm_steps_per_1k):.2f} "
+            f"| {statistics.median(result.reward_ms):.1f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -106,7 +106,6 @@ class OniLearner(Learner):
 
     def train(self, batch: TensorDict) -> dict | None:
         stats = super().train(batch)
-        self.method.after_training_step()
         if stats is not None and TRAIN_STATS in stats:
             stats[TRAIN_STATS].update(self.oni_stats)
             stats[TRAIN_STATS].update(self.method.stats())

@@ -13,6 +13,7 @@ from trainer.options import Option
 from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
 from trainer.rewards.retrieval import RetrievalReward
+from trainer.rewards.thread_priority import PRIORITIES
 
 
 def _classification(cfg: Any) -> IntrinsicReward:
@@ -23,6 +24,7 @@ def _classification(cfg: Any) -> IntrinsicReward:
         threshold=cfg.oni_threshold,
         continuous_after=cfg.oni_continuous_after,
         cpu_share=cfg.oni_rm_cpu_share,
+        priority=cfg.oni_rm_priority,
     )
 
 
@@ -33,6 +35,7 @@ def _ranking(cfg: Any) -> IntrinsicReward:
         nu_quantile=cfg.oni_nu_quantile,
         continuous_after=cfg.oni_continuous_after,
         cpu_share=cfg.oni_rm_cpu_share,
+        priority=cfg.oni_rm_priority,
     )
 
 
@@ -116,10 +119,12 @@ REWARD_OPTIONS = (
            "quantile (0.5: nu = 0)"),
     Option("motif_model", Path, None, "motif: the reward model written by `oni motif train` "
            "(required for --method motif)", metavar="MODEL.pt"),
-    Option("continuous_after", int, 25_000, "labels after which the reward model trains in the "
-           "learner thread (paper §3.1)"),
+    Option("continuous_after", int, 25_000, "labels after which the reward model trains "
+           "continuously rather than on arrivals (paper §3.1)"),
     Option("rm_cpu_share", float, 1.0, "most of one core the reward-model feedback thread may "
-           "use (1: the paper's cadence)"),
+           "use (1: no rest between its sessions)"),
+    Option("rm_priority", str, "idle", "scheduling of the reward-model feedback thread: idle "
+           "(only spare cycles), low (nice 19), normal", PRIORITIES),
     Option("label_subsample", float, 1.0, "fraction of LLM labels kept (the paper's 0.1 / 0.01 "
            "ablation)"),
 )  # fmt: skip

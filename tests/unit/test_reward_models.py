@@ -1,8 +1,9 @@
 """ONI-classification and ONI-ranking: the char-CNN, the reward equations against hand values,
-Bradley-Terry fitting, generalisation to unseen captions, the 25k rule, the lock-free weight swap
-and checkpoint round trips."""
+Bradley-Terry fitting, generalisation to unseen captions, the 25k rule, the feedback thread's
+scheduling, the lock-free weight swap and checkpoint round trips."""
 
 import math
+import os
 import re
 import threading
 import time
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 
+from trainer.rewards import reward_model
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.classification import ClassificationReward, classification_reward
 from trainer.rewards.ranking import RankingReward, RunningMeanStd, ranking_reward
@@ -131,7 +133,7 @@ def test_bradley_terry_recovers_a_hidden_order() -> None:
         for b in captions[i + 1 :]
     ]
     assert not any(is_held_out(a, b) for a, b, _ in pairs)  # every comparison is trained on
-    model = RankingReward(lr=1e-3, continuous_after=0)
+    model = RankingReward(lr=1e-3, background=False)
     model.add_pairs(pairs)
     model.update(100)
     model.close()
@@ -174,7 +176,7 @@ def test_classifier_generalises_to_unseen_captions_where_retrieval_cannot() -> N
     truth = np.array([1.0] * len(unseen_positive) + [0.0] * len(unseen_negative))
 
     # A higher learning rate and batch 128 than the paper's, so that this fits in ~10 s of CPU.
-    classifier = ClassificationReward(lr=2e-3, batch_size=128, continuous_after=0)
+    classifier = ClassificationReward(lr=2e-3, batch_size=128, background=False)
     classifier.add_labels(labels)
     classifier.update(120)
     classifier.close()
@@ -208,23 +210,55 @@ def test_a_later_label_replaces_the_earlier_one() -> None:
     assert targets.tolist() == [0.0]
 
 
-def test_feedback_thread_trains_on_arrival_then_the_learner_takes_over() -> None:
+def test_feedback_thread_trains_on_arrival_then_continuously() -> None:
     method = ClassificationReward(continuous_after=20, updates_per_arrival=3)
     try:
         method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
         _wait_for(lambda: method.inference_model is not None)  # published after the 3 steps
-        assert method.updates == 3
-        method.after_training_step()  # below continuous_after: the learner does not train
+        time.sleep(0.3)  # below continuous_after: no arrival, no training
         assert method.updates == 3
         method.add_labels({f"It's a wall {i}.": 0.0 for i in range(10)})  # 20 labels now
-        method.after_training_step()
-        method.after_training_step()
-        time.sleep(0.2)  # the feedback thread, woken by the arrival, must not train any more
-        assert method.updates == 5
+        # One arrival, then sessions of 3 steps back to back without any further label.
+        _wait_for(lambda: method.updates >= 12)
     finally:
         method.close()
     assert method._thread is None
     assert method.wants_annotation("new caption") and not method.wants_annotation("It's a wall 3.")
+
+
+def test_a_resumed_run_past_continuous_after_trains_without_new_labels() -> None:
+    method = ClassificationReward(background=False)
+    method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(30)})
+    method.update(1)
+    resumed = ClassificationReward(continuous_after=20, updates_per_arrival=2)
+    try:
+        resumed.load_state_dict(method.state_dict())
+        _wait_for(lambda: resumed.updates >= 5)
+    finally:
+        resumed.close()
+
+
+@pytest.mark.parametrize(
+    ("priority", "policy", "nice"),
+    [("idle", os.SCHED_IDLE, 0), ("low", os.SCHED_OTHER, 19), ("normal", os.SCHED_OTHER, 0)],
+)
+def test_the_feedback_thread_runs_at_its_scheduling_priority(
+    priority: str, policy: int, nice: int
+) -> None:
+    method = ClassificationReward(priority=priority, updates_per_arrival=1, cpu_share=0.001)
+    try:
+        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
+        _wait_for(lambda: method.inference_model is not None)  # resting now, the thread alive
+        tid = method._thread.native_id
+        assert os.sched_getscheduler(tid) == policy
+        assert os.getpriority(os.PRIO_PROCESS, tid) == nice
+        # The learner's own thread is never touched.
+        assert os.sched_getscheduler(threading.get_native_id()) == os.SCHED_OTHER
+        assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == 0
+    finally:
+        method.close()
+    with pytest.raises(ValueError, match="priority"):
+        ClassificationReward(priority="realtime")
 
 
 def test_a_resting_feedback_thread_skips_arrivals_and_stops_at_once() -> None:
@@ -245,9 +279,9 @@ def test_a_resting_feedback_thread_skips_arrivals_and_stops_at_once() -> None:
 
 
 def test_ranking_counts_pairs_and_offers_every_caption() -> None:
-    method = RankingReward(continuous_after=2)
+    method = RankingReward(background=False)
     method.add_pairs([("a", "b", 1), ("b", "c", 0), ("a", "c", 2)])
-    method.after_training_step()
+    method.update(1)
     method.close()
     assert method.dataset_size() == 3 and method.updates == 1
     assert method.wants_annotation("a")
@@ -269,8 +303,26 @@ def test_score_cache_scores_each_caption_once_per_model() -> None:
     assert cache.get(second, ["It's a wall."]).item() != 42.0  # a new model starts afresh
 
 
+def test_a_warmed_cache_serves_the_new_model_without_a_forward_pass(monkeypatch) -> None:
+    cache = ScoreCache()
+    first, second = CharCNN().eval(), CharCNN().eval()
+    captions = ["It's a wall.", "You kill the newt!"]
+    cache.get(first, captions)
+    cache.warm(second)  # the feedback thread, before publishing ``second``
+    scored: list[int] = []
+    real = reward_model.score_captions
+    monkeypatch.setattr(
+        reward_model, "score_captions", lambda m, x: scored.append(len(x)) or real(m, x)
+    )
+    scores = cache.get(second, [*captions, "A new caption."])
+    assert scored == [1]  # only the caption the previous model had not been asked about
+    expected = score_captions(second, encode_captions([*captions, "A new caption."]))
+    assert torch.allclose(scores, expected, atol=1e-6)
+    assert cache.get(first, captions) is not None and scored == [1, 2]  # warmed for second only
+
+
 def test_rewards_never_see_a_mix_of_weights() -> None:
-    method = ClassificationReward(threshold=False, lr=1e-3, continuous_after=0)
+    method = ClassificationReward(threshold=False, lr=1e-3, background=False)
     method.add_labels({f"You kill the newt {i}!": float(i % 2) for i in range(16)})
     method.update(1)
     probes = ["You kill the newt 3!", "It's a wall.", "$ - 7 gold pieces.", ""]
@@ -317,10 +369,10 @@ def _assert_same_models(a: torch.nn.Module, b: torch.nn.Module) -> None:
 
 
 def test_classification_state_dict_round_trip() -> None:
-    method = ClassificationReward(continuous_after=0, batch_size=32)
+    method = ClassificationReward(background=False, batch_size=32)
     method.add_labels({f"You kill the newt {i}!": float(i % 3 == 0) for i in range(40)})
     method.update(3)
-    resumed = ClassificationReward(continuous_after=0, batch_size=32, seed=1)
+    resumed = ClassificationReward(background=False, batch_size=32, seed=1)
     resumed.load_state_dict(method.state_dict())
     captions = ["You kill the newt 5!", "unseen"]
     assert resumed.updates == 3 and resumed.table == method.table
@@ -334,11 +386,11 @@ def test_classification_state_dict_round_trip() -> None:
 
 
 def test_ranking_state_dict_round_trip() -> None:
-    method = RankingReward(continuous_after=0, batch_size=8)
+    method = RankingReward(background=False, batch_size=8)
     method.add_pairs([(f"c{i}", f"c{i + 1}", i % 3) for i in range(30)])
     method.update(2)
     method.rewards(["c1", "c2", "c3"])
-    resumed = RankingReward(continuous_after=0, batch_size=8, seed=1)
+    resumed = RankingReward(background=False, batch_size=8, seed=1)
     resumed.load_state_dict(method.state_dict())
     assert resumed.dataset_size() == 30 and resumed.running == method.running
     np.testing.assert_array_equal(resumed.rewards(["c4", "c9"]), method.rewards(["c4", "c9"]))

@@ -24,10 +24,6 @@ class IntrinsicReward(Protocol):
         """New preference labels (caption_a, caption_b, 0 tie / 1 a / 2 b); ranking uses them."""
         ...
 
-    def after_training_step(self) -> None:
-        """Called by the learner after each APPO update (the continuous phase of the 25k rule)."""
-        ...
-
     def stats(self) -> dict[str, float]:
         """Method-specific scalars for the learner's train stats (``oni_...`` keys)."""
         ...

@@ -40,7 +40,7 @@ from trainer.rewards.ranking import (
     bradley_terry_logits,
     ranking_reward,
 )
-from trainer.rewards.reward_model import held_out_metrics, score_captions
+from trainer.rewards.reward_model import ScoreCache, held_out_metrics, score_captions
 from trainer.rewards.table import LabelTable
 
 FORMAT = "oni-motif-1"
@@ -276,12 +276,13 @@ class MotifReward(LabelTable):
         self.normalisation = saved.stats
         self.nu = NormalDist().inv_cdf(nu_quantile)
         self._last_sparsity = 0.0
+        self._scores = ScoreCache()  # the model never changes: a caption is scored once
 
     def wants_annotation(self, caption: str) -> bool:
         return False
 
     def rewards(self, captions: list[str]) -> np.ndarray:
-        scores = score_captions(self.model, encode_captions(captions)).double().numpy()
+        scores = self._scores.get(self.model, captions).double().numpy()
         r = ranking_reward(scores, self.normalisation, self.nu)
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r

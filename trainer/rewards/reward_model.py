@@ -8,18 +8,25 @@ with s = f(c), t = y(c) for classification and s = r(a) - r(b), t = P(a > b) for
 Adam, batch 256 (paper, appendix A.2); a batch is drawn uniformly with replacement.
 
 The 25k rule (paper §3.1): while the dataset holds fewer than ``continuous_after`` examples, the
-method's feedback thread runs ``updates_per_arrival`` gradient steps each time new examples arrive
-(arrivals during a session are coalesced into the next one); from then on the learner's training
-thread runs one step per APPO update (``after_training_step``) and the feedback thread idles.
+feedback thread runs a session of ``updates_per_arrival`` gradient steps each time new examples
+arrive (arrivals during a session are coalesced into the next one); from then on it runs sessions
+back to back. The paper moves the continuous phase to the learner's training thread; here the
+reward model lives on the CPU, where one step of batch 256 takes 180-360 ms, and the learner
+thread would wait for it after every APPO update (docs/benchmarks.md measures both). The feedback
+thread runs in the kernel's idle scheduling class (``priority``, default "idle"): it trains on the
+cycles the rollout workers, the inference worker and the learner leave, instead of taking them.
 add_labels / add_pairs append to the dataset themselves (a few array writes), so a checkpoint
 taken right after them already holds every example received.
 
-Weights reach ``rewards()`` by reference swap: after training, a copy of the training model is made
-under the model lock and bound to ``inference_model`` in one assignment. A published model is never
-written to again, so ``rewards()`` reads the reference once, takes no lock, and every reward batch
-is computed by one set of weights. Until the first update has finished nothing is published and
-``rewards()`` returns zeros: a randomly initialised model would otherwise hand out arbitrary
-intrinsic rewards from step 0 (the reference code's defect #8).
+Weights reach ``rewards()`` by reference swap: after a session, a copy of the training model is
+made under the model lock and bound to ``inference_model`` in one assignment. A published model is
+never written to again, so ``rewards()`` reads the reference once, takes no lock, and every reward
+batch is computed by one set of weights. Before publishing, the feedback thread scores the
+captions the learner asked about under the previous model (``ScoreCache.warm``): the learner's
+first batches under the new model are then cache hits rather than CNN forward passes. Until the
+first update has finished nothing is published and ``rewards()`` returns zeros: a randomly
+initialised model would otherwise hand out arbitrary intrinsic rewards from step 0 (the reference
+code's defect #8).
 
 Every 10th example, by a stable hash of its caption(s), is held out for validation, so an
 example stays in the same split across restarts. Validation runs every ``val_every`` updates on at
@@ -38,6 +45,7 @@ import torch.nn.functional as F
 
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.table import LabelTable
+from trainer.rewards.thread_priority import PRIORITIES, lower_this_threads_priority
 
 HELD_OUT_EVERY = 10
 # Bounds the activation memory of one rewards() forward pass (about 64 MB per chunk).
@@ -58,21 +66,43 @@ def score_captions(model: CharCNN, x: torch.Tensor) -> torch.Tensor:
 class ScoreCache:
     """f(c) per caption for the current inference model, so a caption the agent keeps seeing is
     scored once per published model rather than once per batch (a learner-time budget: DESIGN
-    §8 allows the intrinsic reward 2% of it). Used from the learner thread only."""
+    §8 allows the intrinsic reward 2% of it).
 
-    def __init__(self, max_size: int = 100_000) -> None:
+    ``get`` runs in the learner thread; ``warm`` in the feedback thread, which scores the captions
+    of the current cache under a model it is about to publish. The lock guards only dict swaps and
+    copies (microseconds), never a forward pass: the feedback thread may be descheduled at any
+    moment, and the learner must not wait for it."""
+
+    def __init__(self, max_size: int = 100_000, warm_size: int = 20_000) -> None:
         self.max_size = max_size
+        self.warm_size = warm_size
         self.model: CharCNN | None = None
         self.scores: dict[str, float] = {}
+        self._warmed: tuple[CharCNN, dict[str, float]] | None = None
+        self._lock = threading.Lock()
+
+    def warm(self, model: CharCNN) -> None:
+        with self._lock:
+            # The most recently added captions: dicts keep insertion order.
+            recent = list(self.scores)[-self.warm_size :]
+        scores = score_captions(model, encode_captions(recent)).tolist()
+        with self._lock:
+            self._warmed = (model, dict(zip(recent, scores, strict=True)))
 
     def get(self, model: CharCNN, captions: list[str]) -> torch.Tensor:
-        if model is not self.model or len(self.scores) > self.max_size:
-            self.model, self.scores = model, {}
-        missing = [c for c in captions if c not in self.scores]
+        with self._lock:
+            if model is not self.model or len(self.scores) > self.max_size:
+                warmed = self._warmed
+                self.model = model
+                self.scores = warmed[1] if warmed is not None and warmed[0] is model else {}
+                self._warmed = None
+            scores = self.scores
+        missing = [c for c in captions if c not in scores]
         if missing:
             new = score_captions(model, encode_captions(missing))
-            self.scores.update(zip(missing, new.tolist(), strict=True))
-        return torch.tensor([self.scores[c] for c in captions], dtype=torch.float32)
+            with self._lock:
+                scores.update(zip(missing, new.tolist(), strict=True))
+        return torch.tensor([scores[c] for c in captions], dtype=torch.float32)
 
 
 def held_out_metrics(
@@ -126,14 +156,20 @@ class OnlineRewardModel(LabelTable):
         val_size: int = 512,
         seed: int = 0,
         cpu_share: float = 1.0,
+        priority: str = "idle",
+        background: bool = True,
     ) -> None:
+        """cpu_share: the feedback thread rests (1/cpu_share - 1) times as long as each session
+        took. priority: its scheduling class (lower_this_threads_priority). background=False: no
+        feedback thread, the caller runs update() (tests, offline training)."""
         super().__init__()
         if not 0 < cpu_share <= 1:
             raise ValueError(f"cpu_share must be in (0, 1], not {cpu_share}")
-        # The feedback thread rests so that its updates use at most this share of one core. The
-        # paper's cadence (32 steps per arrival) is for a GPU; on a CPU box those steps take the
-        # rollout workers' core (docs/benchmarks.md).
+        if priority not in PRIORITIES:
+            raise ValueError(f"priority must be one of {PRIORITIES}, not {priority!r}")
         self.cpu_share = cpu_share
+        self.priority = priority
+        self.background = background
         self.continuous_after = continuous_after
         self.updates_per_arrival = updates_per_arrival
         self.batch_size = batch_size
@@ -180,6 +216,7 @@ class OnlineRewardModel(LabelTable):
     # -- the IntrinsicReward protocol -----------------------------------------------------------
 
     def rewards(self, captions: list[str]) -> np.ndarray:
+        self._raise_feedback_error()
         model = self.inference_model  # read once: a concurrent publish cannot mix weights
         if model is None or not captions:
             r = np.zeros(len(captions), dtype=np.float32)
@@ -187,11 +224,6 @@ class OnlineRewardModel(LabelTable):
             r = self._reward(self._scores.get(model, captions))
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r
-
-    def after_training_step(self) -> None:
-        self._raise_feedback_error()
-        if self.dataset_size() >= self.continuous_after:
-            self.update(1)
 
     def stats(self) -> dict[str, float]:
         self._raise_feedback_error()
@@ -229,13 +261,15 @@ class OnlineRewardModel(LabelTable):
             self._rng.set_state(state["rng"])
             if self.updates > 0:
                 self._publish()
+        if self.dataset_size() >= self.continuous_after:
+            self._examples_arrived()  # the continuous phase resumes without waiting for labels
 
     # -- training -------------------------------------------------------------------------------
 
-    def update(self, steps: int) -> None:
+    def update(self, steps: int) -> int:
         """Run up to ``steps`` gradient steps (fewer while there is no training data), then publish
-        the weights. Called by the feedback thread, after_training_step, and tests."""
-        trained = False
+        the weights; returns the steps run. Called by the feedback thread, and by tests."""
+        trained = 0
         for _ in range(steps):
             if self._stopping.is_set():
                 break
@@ -255,14 +289,16 @@ class OnlineRewardModel(LabelTable):
                 self._train_losses.append(loss.item())
                 if self.updates % self.val_every == 0:
                     self._validate()
-            trained = True
+            trained += 1
         if trained:
             with self._model_lock:
                 self._publish()
+        return trained
 
     def _publish(self) -> None:
         """Make the current training weights the ones rewards() uses (model lock held)."""
         model = copy.deepcopy(self.train_model).eval()
+        self._scores.warm(model)
         self.inference_model = model
 
     def _validate(self) -> None:
@@ -290,7 +326,7 @@ class OnlineRewardModel(LabelTable):
     def _examples_arrived(self) -> None:
         """Called by add_labels / add_pairs after appending: wake the feedback thread."""
         self._raise_feedback_error()
-        if self._thread is None:
+        if self._thread is None and self.background:
             # Started lazily so that nothing runs before the learner process owns the method.
             self._thread = threading.Thread(
                 target=self._feedback_loop, name=f"oni-{self.name}-feedback", daemon=True
@@ -300,16 +336,19 @@ class OnlineRewardModel(LabelTable):
 
     def _feedback_loop(self) -> None:
         try:
-            while True:
-                self._arrived.wait()
+            lower_this_threads_priority(self.priority)
+            while not self._stopping.is_set():
+                if self.dataset_size() < self.continuous_after:
+                    self._arrived.wait()
                 self._arrived.clear()
                 if self._stopping.is_set():
                     return
-                if self.dataset_size() < self.continuous_after:
-                    start = time.perf_counter()
-                    self.update(self.updates_per_arrival)
-                    busy = time.perf_counter() - start
-                    self._stopping.wait(busy * (1 / self.cpu_share - 1))
+                start = time.perf_counter()
+                if self.update(self.updates_per_arrival) == 0:
+                    self._arrived.wait()  # only held-out examples so far: nothing to train on
+                    continue
+                busy = time.perf_counter() - start
+                self._stopping.wait(busy * (1 / self.cpu_share - 1))
         except BaseException as error:  # surfaced in the learner thread by the next call
             self._error = error
 

@@ -21,9 +21,6 @@ class LabelTable:
     def add_pairs(self, pairs: list[tuple[str, str, int]]) -> None:
         pass
 
-    def after_training_step(self) -> None:
-        pass
-
     def stats(self) -> dict[str, float]:
         return {"oni_labels": float(len(self.table))}
 
