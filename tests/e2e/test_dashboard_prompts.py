@@ -5,9 +5,6 @@ try the draft, save it and see the diff, and the captions whose labels changed.
 The flows are frontend/e2e/*.mjs; they save docs/screenshots/{captions,prompts}*.png at 1280×800.
 """
 
-import os
-import shutil
-import subprocess
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,6 +19,7 @@ from backend.services.ingest import caption_hash
 from backend.settings import REPO_ROOT
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
+from tests.dashboard_flow import require_browser, run_flow
 from trainer.llm_server import ServerProcess
 
 FLOW_TIMEOUT_S = 240
@@ -41,10 +39,7 @@ SEEN = {
 
 @pytest.fixture(scope="module", autouse=True)
 def _browser_ready() -> None:
-    if not (REPO_ROOT / "frontend" / "dist" / "index.html").is_file():
-        pytest.fail("frontend/dist is not built: `make test` builds it (npm run build)")
-    if shutil.which("node") is None or not Path("/usr/bin/chromium").exists():
-        pytest.fail("node and Debian's chromium are needed: `make test` installs chromium")
+    require_browser()
 
 
 @pytest.fixture
@@ -101,23 +96,6 @@ def _seed(backend: BackendProcess, data_dir: Path, model: str, admin: dict[str, 
     return default
 
 
-def _flow(name: str, backend: BackendProcess, token: str, tmp_path: Path, *args: str) -> str:
-    result = subprocess.run(
-        ["node", str(REPO_ROOT / "frontend" / "e2e" / f"{name}.mjs"), backend.url, *args],
-        env={**os.environ, "ONI_ADMIN_TOKEN": token, "ONI_ARTIFACT_DIR": str(tmp_path)},
-        capture_output=True,
-        text=True,
-        timeout=FLOW_TIMEOUT_S,
-        cwd=REPO_ROOT,
-    )
-    output = result.stdout + result.stderr
-    assert result.returncode == 0, (
-        f"{name} failed:\n{output}\n--- backend ---\n{backend.log()[-3000:]}"
-    )
-    assert token not in output
-    return output
-
-
 def test_override_a_caption_and_edit_a_prompt(
     backend: BackendProcess, tmp_path: Path, llm_server: ServerProcess
 ) -> None:
@@ -126,7 +104,9 @@ def test_override_a_caption_and_edit_a_prompt(
     token = admin["Authorization"].removeprefix("Bearer ")
     default_version = _seed(backend, tmp_path, llm_server.model, admin)
 
-    _flow("override_caption", backend, token, tmp_path, NEWT, "newt")
+    run_flow(
+        "override_caption", backend, tmp_path, NEWT, "newt", token=token, timeout_s=FLOW_TIMEOUT_S
+    )
     (override,) = httpx.get(f"{backend.url}/api/overrides").json()
     newt_id = httpx.get(f"{backend.url}/api/captions", params={"q": NEWT}).json()["items"][0]["id"]
     assert (override["caption_id"], override["prompt_version_id"]) == (newt_id, default_version)
@@ -134,7 +114,10 @@ def test_override_a_caption_and_edit_a_prompt(
     assert override["note"] == "e2e: a kill is not progress here"
 
     added = "Be strict: only real progress is helpful."
-    output = _flow("edit_prompt", backend, token, tmp_path, added, "combat", COMBAT_MARKER)
+    output = run_flow(
+        "edit_prompt", backend, tmp_path, added, "combat", COMBAT_MARKER,
+        token=token, timeout_s=FLOW_TIMEOUT_S,
+    )  # fmt: skip
     assert "try it: 2 captions labelled" in output
     versions = httpx.get(
         f"{backend.url}/api/prompt-versions", params={"goal": "default", "kind": "label"}

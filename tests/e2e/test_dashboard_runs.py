@@ -5,10 +5,7 @@ screenshot of each page to docs/screenshots/.
 """
 
 import math
-import os
 import random
-import shutil
-import subprocess
 from pathlib import Path
 
 import httpx
@@ -16,48 +13,15 @@ import pytest
 
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
+from tests.dashboard_flow import REPO, require_browser, run_flow
 from trainer.llm_server import ServerProcess
 
-REPO = Path(__file__).resolve().parents[2]
-E2E = REPO / "frontend" / "e2e"
 SCREENSHOTS = REPO / "docs" / "screenshots"
-CHROMIUM = Path("/usr/bin/chromium")
-FLOW_TIMEOUT_S = 300
 
 
 @pytest.fixture(autouse=True)
 def _browser_ready() -> None:
-    # Fail, not skip: `make test` builds the dashboard and installs Chromium (make system-deps).
-    missing = [
-        what
-        for what, ok in (
-            (
-                "frontend/dist (npm run build)",
-                (REPO / "frontend" / "dist" / "index.html").is_file(),
-            ),
-            ("node", shutil.which("node") is not None),
-            ("playwright-core (npm ci)", (REPO / "frontend/node_modules/playwright-core").is_dir()),
-            (f"{CHROMIUM} (make system-deps)", CHROMIUM.is_file()),
-        )
-        if not ok
-    ]
-    if missing:
-        pytest.fail(f"browser tests need: {', '.join(missing)}")
-
-
-def _flow(name: str, backend: BackendProcess, tmp_path: Path, *args: str, token: str = "") -> str:
-    """Run frontend/e2e/<name>.mjs under a timeout; its output (the steps it logged)."""
-    env = {**os.environ, "ONI_ADMIN_TOKEN": token, "ONI_ARTIFACT_DIR": str(tmp_path)}
-    try:
-        done = subprocess.run(
-            ["node", str(E2E / f"{name}.mjs"), backend.url, *args],
-            env=env, capture_output=True, text=True, timeout=FLOW_TIMEOUT_S, cwd=REPO,
-        )  # fmt: skip
-    except subprocess.TimeoutExpired as err:
-        pytest.fail(f"{name} ran past {FLOW_TIMEOUT_S} s:\n{err.stdout}\n{err.stderr}")
-    output = f"{done.stdout}\n{done.stderr}"
-    assert done.returncode == 0, f"{name} failed:\n{output}\n--- serve.log ---\n{backend.log()}"
-    return output
+    require_browser()
 
 
 def _secret(headers: dict[str, str]) -> str:
@@ -70,7 +34,7 @@ def test_launch_a_run_from_the_form_and_watch_it_live(
     backend = BackendProcess(tmp_path, free_port(), "--no-demo", ONI_LLM_URL=llm_server.url)
     with backend:
         admin = backend.token("admin")
-        output = _flow("launch_run", backend, tmp_path, token=_secret(admin))
+        output = run_flow("launch_run", backend, tmp_path, token=_secret(admin))
         assert "β refused at its field" in output
         assert "FPS curve grew live" in output
         run_id = int(output.split("RUN_ID=")[1].split()[0])
@@ -118,7 +82,7 @@ def test_compare_two_seed_groups(tmp_path: Path) -> None:
                     timeout=30,
                 )
                 assert ingested.status_code == 200, ingested.text
-        output = _flow("compare_groups", backend, tmp_path, *map(str, groups))
+        output = run_flow("compare_groups", backend, tmp_path, *map(str, groups))
         assert "SERIES=2" in output
         assert "smooth=0.6" in output
     assert (SCREENSHOTS / "compare.png").stat().st_size > 10_000

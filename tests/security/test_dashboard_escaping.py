@@ -2,20 +2,16 @@
 answer made of HTML and script show as text on the Captions page, and nothing of them runs
 (frontend/e2e/escape_html.mjs; screenshot docs/screenshots/escaping.png)."""
 
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
-import pytest
 from sqlalchemy import create_engine, select
 
 from backend.db.models import Caption, Goal, Label, PromptVersion
 from backend.db.session import make_session_factory
 from backend.services.ingest import caption_hash
-from backend.settings import REPO_ROOT
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
+from tests.dashboard_flow import require_browser, run_flow
 
 FLOW_TIMEOUT_S = 120
 PAYLOAD = "<img src=x onerror=alert(1)><script>window.__pwned=1</script>"
@@ -44,18 +40,11 @@ def _seed(data_dir: Path) -> None:
 
 
 def test_caption_and_raw_answer_markup_renders_as_text(tmp_path: Path) -> None:
-    if not (REPO_ROOT / "frontend" / "dist" / "index.html").is_file():
-        pytest.fail("frontend/dist is not built: `make test` builds it (npm run build)")
-    if shutil.which("node") is None or not Path("/usr/bin/chromium").exists():
-        pytest.fail("node and Debian's chromium are needed: `make test` installs chromium")
+    require_browser()
     with BackendProcess(tmp_path, free_port(), "--no-demo") as backend:
         token = backend.oni("token", "create", "--role", "admin")
         _seed(tmp_path)
-        result = subprocess.run(
-            ["node", str(REPO_ROOT / "frontend" / "e2e" / "escape_html.mjs"), backend.url, PAYLOAD],
-            env={**os.environ, "ONI_ADMIN_TOKEN": token, "ONI_ARTIFACT_DIR": str(tmp_path)},
-            capture_output=True, text=True, timeout=FLOW_TIMEOUT_S, cwd=REPO_ROOT,
-        )  # fmt: skip
-    output = result.stdout + result.stderr
-    assert result.returncode == 0, f"escape_html failed:\n{output}\n{backend.log()[-3000:]}"
-    assert "no script ran, no dialog" in output and token not in output
+        output = run_flow(
+            "escape_html", backend, tmp_path, PAYLOAD, token=token, timeout_s=FLOW_TIMEOUT_S
+        )
+    assert "no script ran, no dialog" in output
