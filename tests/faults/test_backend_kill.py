@@ -10,7 +10,7 @@ from sqlalchemy import func, select
 from backend.db.models import Event, Label
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
-from tests.faults.harness import (
+from tests.run_harness import (
     expected_metric_counts,
     launch,
     records,

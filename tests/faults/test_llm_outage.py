@@ -14,7 +14,7 @@ from sqlalchemy import select
 from backend.db.models import Event, Metric
 from tests.backend_process import BackendProcess
 from tests.conftest import LLM_READY_TIMEOUT_S, free_port
-from tests.faults.harness import launch, records, run_dir, sqlite_engine, wait_for
+from tests.run_harness import launch, records, run_dir, sqlite_engine, wait_for
 from trainer.llm_server import ServerProcess, start_embedded_server
 
 OUTAGE_S = 60

@@ -24,7 +24,7 @@ from backend.db.models import Goal, Label, PromptVersion, Run
 from backend.services.tokens import create_token
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
-from tests.faults.harness import expected_metric_counts, stored_metric_counts
+from tests.run_harness import expected_metric_counts, stored_metric_counts
 from trainer.reporter.client import BackendLink
 from trainer.reporter.reporter import Reporter
 

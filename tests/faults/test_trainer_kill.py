@@ -12,7 +12,7 @@ import httpx
 
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
-from tests.faults.harness import (
+from tests.run_harness import (
     kill_group,
     launch,
     metric_max,

@@ -1,5 +1,5 @@
-"""What the fault tests share: a run launched through a real `oni serve`, waited on under a
-deadline, and what its run dir and SQL hold afterwards."""
+"""What the fault, end-to-end and security tests share: a run launched through a real `oni serve`,
+waited on under a deadline, and what its run dir and SQL hold afterwards."""
 
 import contextlib
 import json
