@@ -5,12 +5,11 @@ import json
 import os
 import subprocess
 import sys
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
-from backend.schemas.annotations import PairLabelRecord
+from tests.sink_records import pair_line
 
 ONI = [sys.executable, "-m", "backend.cli"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -26,28 +25,13 @@ def write_sink(path: Path, n: int = 400) -> None:
     lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:200]
     captions = [line.split("\t", 1)[1] for line in lines]
     rng = np.random.default_rng(0)
-    common = {
-        "goal": "default",
-        "prompt_sha256": "cd" * 32,
-        "model": "stub-llm",
-        "mode": "generate",
-        "raw": "",
-        "latency_s": 0.1,
-        "llm_calls": 1,
-        "created_at": datetime(2025, 1, 1, tzinfo=UTC),
-    }
     records = []
     for _ in range(n):
         a, b = (str(c) for c in rng.choice(captions, 2))
         good_a, good_b = ("gold" in a or "kill" in a), ("gold" in b or "kill" in b)
         preference = 0 if good_a == good_b else 1 if good_a else 2
-        records.append(
-            PairLabelRecord(
-                caption_a=a, caption_b=b, preference=preference, status="ok", **common
-            ).model_dump_json()
-        )
-    failure = PairLabelRecord(caption_a="a", caption_b="b", status="parse_failure", **common)
-    records.append(failure.model_dump_json())
+        records.append(pair_line(a, b, preference))
+    records.append(pair_line("a", "b", None, status="parse_failure"))
     path.write_text("".join(r + "\n" for r in records) + records[0][:30])
 
 

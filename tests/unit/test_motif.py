@@ -3,14 +3,14 @@ unseen captions, the dataset statistics, the saved model file, and the frozen re
 
 import json
 import math
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from backend.schemas.annotations import LabelRecord, PairLabelRecord
+from backend.schemas.annotations import LabelRecord
+from tests.sink_records import PROMPT_SHA256, SINK_FIELDS, pair_line
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.motif import (
     MotifReward,
@@ -23,23 +23,6 @@ from trainer.rewards.motif import (
 )
 from trainer.rewards.ranking import RunningMeanStd
 
-COMMON = {
-    "goal": "default",
-    "prompt_sha256": "ab" * 32,
-    "model": "stub-llm",
-    "mode": "generate",
-    "raw": "",
-    "latency_s": 0.1,
-    "llm_calls": 1,
-    "created_at": datetime(2025, 1, 1, tzinfo=UTC),
-}
-
-
-def pair_line(a: str, b: str, preference: int | None, status: str = "ok") -> str:
-    return PairLabelRecord(
-        caption_a=a, caption_b=b, preference=preference, status=status, **COMMON
-    ).model_dump_json()
-
 
 def write_sink(path: Path, lines: list[str], cut_tail: str = "") -> Path:
     path.write_text("".join(line + "\n" for line in lines) + cut_tail)
@@ -50,7 +33,7 @@ def write_sink(path: Path, lines: list[str], cut_tail: str = "") -> Path:
 
 
 def test_load_pairs_keeps_ok_pairs_and_ties_and_skips_the_rest(tmp_path: Path) -> None:
-    label = LabelRecord(caption="It's a wall.", value=0.0, status="ok", **COMMON)
+    label = LabelRecord(caption="It's a wall.", value=0.0, status="ok", **SINK_FIELDS)
     lines = [
         pair_line("You kill the newt!", "It's a wall.", 1),
         label.model_dump_json(),
@@ -70,7 +53,7 @@ def test_load_pairs_keeps_ok_pairs_and_ties_and_skips_the_rest(tmp_path: Path) -
     records = load_pair_records([path])
     assert pair_sources(records) == {
         "models": ["stub-llm"],
-        "prompt_sha256": ["ab" * 32],
+        "prompt_sha256": [PROMPT_SHA256],
         "goals": ["default"],
     }
 
