@@ -42,7 +42,7 @@ RM_METHODS = ("classification", "ranking")
 class Config:
     preset: str
     method: str
-    priority: str = "idle"
+    priority: str = "low"
     extra: tuple[str, ...] = ()
 
 

@@ -123,8 +123,8 @@ REWARD_OPTIONS = (
            "continuously rather than on arrivals (paper §3.1)"),
     Option("rm_cpu_share", float, 1.0, "most of one core the reward-model feedback thread may "
            "use (1: no rest between its sessions)"),
-    Option("rm_priority", str, "idle", "scheduling of the reward-model feedback thread: idle "
-           "(only spare cycles), low (nice 19), normal", PRIORITIES),
+    Option("rm_priority", str, "low", "scheduling of the reward-model feedback thread: low "
+           "(nice 19), idle (only spare cycles), normal", PRIORITIES),
     Option("label_subsample", float, 1.0, "fraction of LLM labels kept (the paper's 0.1 / 0.01 "
            "ablation)"),
 )  # fmt: skip

@@ -385,6 +385,21 @@ def test_classification_state_dict_round_trip() -> None:
     resumed.close()
 
 
+def test_a_checkpoint_never_waits_for_a_gradient_step() -> None:
+    method = ClassificationReward(background=False, batch_size=8)
+    method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(20)})
+    method.update(2)
+    taken: list[dict] = []
+    with method._model_lock:  # a step in progress on a thread that is not being scheduled
+        reader = threading.Thread(target=lambda: taken.append(method.state_dict()))
+        reader.start()
+        reader.join(timeout=5)
+        assert not reader.is_alive(), "state_dict() waited for the model lock"
+    (state,) = taken
+    assert state["updates"] == 2 and len(state["table"]) == 20  # the last finished step's state
+    method.close()
+
+
 def test_ranking_state_dict_round_trip() -> None:
     method = RankingReward(background=False, batch_size=8)
     method.add_pairs([(f"c{i}", f"c{i + 1}", i % 3) for i in range(30)])

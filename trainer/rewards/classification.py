@@ -72,11 +72,9 @@ class ClassificationReward(OnlineRewardModel):
     def dataset_size(self) -> int:
         return len(self.table)
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        super().load_state_dict(state)
-        with self._data_lock:
-            self._splits = (_LabelledCaptions(), _LabelledCaptions())
-            self._put(self.table)
+    def _load_examples(self, state: dict[str, Any]) -> None:
+        self._splits = (_LabelledCaptions(), _LabelledCaptions())
+        self._put(self.table)
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
         split = self._splits[held_out]

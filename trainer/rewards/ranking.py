@@ -130,16 +130,14 @@ class RankingReward(OnlineRewardModel):
             state["targets"] = [split.targets.data.clone() for split in self._splits]
         return {**state, "running": asdict(self.running)}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        super().load_state_dict(state)
-        with self._data_lock:
-            self._rows, self._x = {}, GrowingTensor((MESSAGE_BYTES,), torch.uint8)
-            self._add_captions(state["captions"])
-            self._splits = (_Pairs(), _Pairs())
-            for split, pairs, targets in zip(
-                self._splits, state["pairs"], state["targets"], strict=True
-            ):
-                split.append(pairs, targets)
+    def _load_examples(self, state: dict[str, Any]) -> None:
+        self._rows, self._x = {}, GrowingTensor((MESSAGE_BYTES,), torch.uint8)
+        self._add_captions(state["captions"])
+        self._splits = (_Pairs(), _Pairs())
+        for split, pairs, targets in zip(
+            self._splits, state["pairs"], state["targets"], strict=True
+        ):
+            split.append(pairs, targets)
         self.running = RunningMeanStd(**state["running"])
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:

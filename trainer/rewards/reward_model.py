@@ -13,8 +13,8 @@ arrive (arrivals during a session are coalesced into the next one); from then on
 back to back. The paper moves the continuous phase to the learner's training thread; here the
 reward model lives on the CPU, where one step of batch 256 takes 180-360 ms, and the learner
 thread would wait for it after every APPO update (docs/benchmarks.md measures both). The feedback
-thread runs in the kernel's idle scheduling class (``priority``, default "idle"): it trains on the
-cycles the rollout workers, the inference worker and the learner leave, instead of taking them.
+thread runs at the lowest priority (``priority``, default "low": nice 19): it trains on the cycles
+the rollout workers, the inference worker and the learner leave, instead of taking them.
 add_labels / add_pairs append to the dataset themselves (a few array writes), so a checkpoint
 taken right after them already holds every example received.
 
@@ -45,7 +45,7 @@ import torch.nn.functional as F
 
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.table import LabelTable
-from trainer.rewards.thread_priority import PRIORITIES, lower_this_threads_priority
+from trainer.rewards.thread_priority import check_priority, lower_this_threads_priority
 
 HELD_OUT_EVERY = 10
 # Bounds the activation memory of one rewards() forward pass (about 64 MB per chunk).
@@ -156,7 +156,7 @@ class OnlineRewardModel(LabelTable):
         val_size: int = 512,
         seed: int = 0,
         cpu_share: float = 1.0,
-        priority: str = "idle",
+        priority: str = "low",
         background: bool = True,
     ) -> None:
         """cpu_share: the feedback thread rests (1/cpu_share - 1) times as long as each session
@@ -165,10 +165,8 @@ class OnlineRewardModel(LabelTable):
         super().__init__()
         if not 0 < cpu_share <= 1:
             raise ValueError(f"cpu_share must be in (0, 1], not {cpu_share}")
-        if priority not in PRIORITIES:
-            raise ValueError(f"priority must be one of {PRIORITIES}, not {priority!r}")
+        self.priority = check_priority(priority)
         self.cpu_share = cpu_share
-        self.priority = priority
         self.background = background
         self.continuous_after = continuous_after
         self.updates_per_arrival = updates_per_arrival
@@ -194,6 +192,7 @@ class OnlineRewardModel(LabelTable):
         self._metrics: dict[str, float] = {}
         self._last_sparsity = 0.0
         self._scores = ScoreCache()
+        self._trained_state = self._training_state()
 
     # -- subclass interface ---------------------------------------------------------------------
 
@@ -211,6 +210,10 @@ class OnlineRewardModel(LabelTable):
 
     def _reward(self, scores: torch.Tensor) -> np.ndarray:
         """r_int from the model's scores f(c) of the captions of one rewards() call."""
+        raise NotImplementedError
+
+    def _load_examples(self, state: dict[str, Any]) -> None:
+        """Rebuild the dataset from a checkpoint (both locks held; ``table`` already loaded)."""
         raise NotImplementedError
 
     # -- the IntrinsicReward protocol -----------------------------------------------------------
@@ -242,25 +245,24 @@ class OnlineRewardModel(LabelTable):
             self._thread = None
 
     def state_dict(self) -> dict[str, Any]:
-        # Copied under the locks: Adam updates its moments in place from the feedback thread.
-        with self._model_lock:
-            model = copy.deepcopy(self.train_model.state_dict())
-            optimizer = copy.deepcopy(self.optimizer.state_dict())
-            updates = self.updates
+        # The training state after the last finished step, copied by that step: taking the model
+        # lock here would make the learner's checkpoint wait for a gradient step of a thread that
+        # runs only on spare cycles. The examples are always the current ones.
         with self._data_lock:
-            rng = self._rng.get_state()
             table = super().state_dict()
-        return {**table, "model": model, "optimizer": optimizer, "updates": updates, "rng": rng}
+        return {**table, **self._trained_state}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         with self._model_lock, self._data_lock:
             super().load_state_dict(state)
+            self._load_examples(state)
             self.train_model.load_state_dict(state["model"])
             self.optimizer.load_state_dict(state["optimizer"])
             self.updates = state["updates"]
             self._rng.set_state(state["rng"])
-            if self.updates > 0:
-                self._publish()
+        self._trained_state = self._training_state()  # no feedback thread runs yet
+        if self.updates > 0:
+            self._publish()
         if self.dataset_size() >= self.continuous_after:
             self._examples_arrived()  # the continuous phase resumes without waiting for labels
 
@@ -289,17 +291,30 @@ class OnlineRewardModel(LabelTable):
                 self._train_losses.append(loss.item())
                 if self.updates % self.val_every == 0:
                     self._validate()
+                self._trained_state = self._training_state()
             trained += 1
         if trained:
-            with self._model_lock:
-                self._publish()
+            self._publish()
         return trained
 
     def _publish(self) -> None:
-        """Make the current training weights the ones rewards() uses (model lock held)."""
-        model = copy.deepcopy(self.train_model).eval()
+        """Make the current training weights the ones rewards() uses."""
+        with self._model_lock:
+            model = copy.deepcopy(self.train_model).eval()
         self._scores.warm(model)
         self.inference_model = model
+
+    def _training_state(self) -> dict[str, Any]:
+        """Copies of what a resumed run needs to take the same next step (model lock held, or
+        no feedback thread yet; takes the data lock)."""
+        with self._data_lock:
+            rng = self._rng.get_state()
+        return {
+            "model": copy.deepcopy(self.train_model.state_dict()),
+            "optimizer": copy.deepcopy(self.optimizer.state_dict()),
+            "updates": self.updates,
+            "rng": rng,
+        }
 
     def _validate(self) -> None:
         """Training loss since the last validation, and the held-out loss and accuracy."""

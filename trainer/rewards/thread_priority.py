@@ -1,8 +1,9 @@
 """How the reward-model feedback thread shares the CPU with the agent.
 
 On a machine whose cores the rollout workers keep busy, every cycle the reward model trains on is
-taken from them. In the kernel's idle class it trains only on the cycles they leave; nice 19 gives
-it a small share that still grows with the machine's slack (docs/benchmarks.md compares the three).
+taken from them. At nice 19 ("low", the default) it gets about 1.5% of a contended core and all of
+an idle one; in the kernel's idle class ("idle") only the cycles nobody else wants, which can be
+none. docs/benchmarks.md compares the three.
 """
 
 import os
@@ -11,12 +12,17 @@ import threading
 PRIORITIES = ("idle", "low", "normal")
 
 
+def check_priority(priority: str) -> str:
+    if priority not in PRIORITIES:
+        raise ValueError(f"priority must be one of {PRIORITIES}, not {priority!r}")
+    return priority
+
+
 def lower_this_threads_priority(priority: str) -> None:
     """Scheduling of the calling thread (Linux schedules threads, not processes): "idle" is
     SCHED_IDLE, run only when no other task wants the core; "low" is nice 19, a small but
     guaranteed share; "normal" leaves it. Elsewhere "idle" and "low" fall back to nothing."""
-    if priority not in PRIORITIES:
-        raise ValueError(f"priority must be one of {PRIORITIES}, not {priority!r}")
+    check_priority(priority)
     tid = threading.get_native_id()
     try:
         if priority == "idle":
