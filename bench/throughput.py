@@ -12,7 +12,9 @@ Labels are scripted (a caption matching gold|kill|welcome is 1; pairs prefer the
 caption), so new labels arrive with every batch: the reward model's busiest case. "rm steps / 1k"
 (reward-model gradient steps per 1,000 env steps) shows what the reward model got in return; a
 ratio near 1 from a starved reward model would mean nothing. "reward ms" is the learner's time in
-the intrinsic reward per batch (DESIGN §8: at most 2% of the learner's time).
+the intrinsic reward per batch (DESIGN §8: at most 2% of the learner's time). With the intrinsic
+reward in use (``--beta 0.5``) each row's agent learns from another reward and plays differently,
+which moves FPS too (episode lengths, hence NLE resets); ``--beta 0`` removes that difference.
 
 Offline Motif rewards with a model trained beforehand: the bench fits one to scripted pairs of
 the caption corpus first (quality is beside the point; the model's size is what costs).
@@ -58,7 +60,7 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, floa
     cmd = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out),
         "--steps", str(args.steps), "--preset", cfg.preset, "--method", cfg.method,
-        "--workers", str(args.workers), "--beta", "0.5", "--label-source", "scripted",
+        "--workers", str(args.workers), "--beta", str(args.beta), "--label-source", "scripted",
         "--rm-cpu-share", str(args.rm_cpu_share), "--rm-priority", cfg.priority,
         "--device", args.device, "--save-every-sec", "3600", *cfg.extra,
     ]  # fmt: skip
@@ -119,6 +121,9 @@ def main() -> None:
     parser.add_argument("--rm-priorities", nargs="+", default=["idle"], choices=PRIORITIES)
     parser.add_argument("--rm-cpu-share", type=float, default=1.0)
     parser.add_argument("--continuous-after", type=int, help="the trainer's, for the 25k rule")
+    # 0: every method computes its reward but the agent learns from the game's alone, so every
+    # row's agent plays alike and only the methods' machinery differs.
+    parser.add_argument("--beta", type=float, default=0.5)
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
     parser.add_argument("--device", default="cpu", choices=["cpu", "gpu"])
