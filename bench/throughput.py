@@ -3,10 +3,11 @@
     OMP_NUM_THREADS=1 .venv/bin/python bench/throughput.py --steps 40000 --repeats 3
 
 Each configuration trains from scratch in its own directory for the same number of env steps.
-Configurations run interleaved, ``--repeats`` times, and the table gives medians, so that a drift
-of the machine's load hits every row alike. env steps/s is the steady-state rate: env steps per
-second between the trainer's train records after the first ``--warmup`` fraction of the run
-(start-up and the first batches are not what a long run sees).
+Configurations run interleaved, ``--repeats`` times, each repeat in an order rotated by one, and
+the table gives medians, so that a drift of the machine's load hits every row alike. env steps/s
+is the steady-state rate: env steps per second between the trainer's train records after the
+first ``--warmup`` fraction of the run (start-up and the first batches are not what a long run
+sees).
 
 Labels are scripted (a caption matching gold|kill|welcome is 1; pairs prefer the matching
 caption), so new labels arrive with every batch: the reward model's busiest case. "rm steps / 1k"
@@ -118,7 +119,7 @@ def main() -> None:
     parser.add_argument("--preset", default="small")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
-    parser.add_argument("--rm-priorities", nargs="+", default=["idle"], choices=PRIORITIES)
+    parser.add_argument("--rm-priorities", nargs="+", default=["low"], choices=PRIORITIES)
     parser.add_argument("--rm-cpu-share", type=float, default=1.0)
     parser.add_argument("--continuous-after", type=int, help="the trainer's, for the 25k rule")
     # 0: every method computes its reward but the agent learns from the game's alone, so every
@@ -136,7 +137,11 @@ def main() -> None:
         if any(c.method == "motif" for c in rows):
             fit_motif_model(motif_model)
         for repeat in range(args.repeats):
-            for i, cfg in enumerate(rows):
+            # Each repeat starts one row later, so that no row always runs first (or after the
+            # same neighbour).
+            shift = repeat % len(rows)
+            for cfg in rows[shift:] + rows[:shift]:
+                i = rows.index(cfg)
                 print(f"[{repeat + 1}/{args.repeats}] {cfg} ...", file=sys.stderr, flush=True)
                 fps, rm_steps, reward_ms = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
                 result = results.setdefault(cfg, Result())
