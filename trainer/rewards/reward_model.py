@@ -37,6 +37,7 @@ import copy
 import threading
 import time
 import zlib
+from itertools import islice
 from typing import Any
 
 import numpy as np
@@ -83,8 +84,8 @@ class ScoreCache:
 
     def warm(self, model: CharCNN) -> None:
         with self._lock:
-            # The most recently added captions: dicts keep insertion order.
-            recent = list(self.scores)[-self.warm_size :]
+            # The most recently added captions (dicts keep insertion order), without copying all.
+            recent = list(islice(reversed(self.scores), self.warm_size))
         scores = score_captions(model, encode_captions(recent)).tolist()
         with self._lock:
             self._warmed = (model, dict(zip(recent, scores, strict=True)))
