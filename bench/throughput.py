@@ -9,13 +9,14 @@ is the steady-state rate: env steps per second between the trainer's train recor
 first ``--warmup`` fraction of the run (start-up and the first batches are not what a long run
 sees).
 
-Labels are scripted (a caption matching gold|kill|welcome is 1; pairs prefer the matching
-caption), so new labels arrive with every batch: the reward model's busiest case. "rm steps / 1k"
-(reward-model gradient steps per 1,000 env steps) shows what the reward model got in return; a
-ratio near 1 from a starved reward model would mean nothing. "reward ms" is the learner's time in
-the intrinsic reward per batch (DESIGN §8: at most 2% of the learner's time). With the intrinsic
-reward in use (``--beta 0.5``) each row's agent learns from another reward and plays differently,
-which moves FPS too (episode lengths, hence NLE resets); ``--beta 0`` removes that difference.
+Labels are scripted (``trainer.labels.ScriptedLabelSource``: a caption matching gold|kill|welcome
+is 1; pairs prefer the matching caption), so new labels arrive with every batch: the reward
+model's busiest case. "rm steps / 1k" (reward-model gradient steps per 1,000 env steps) shows
+what the reward model got in return; a ratio near 1 from a starved reward model would mean
+nothing. "reward ms" is the learner's time in the intrinsic reward per batch (DESIGN §8: at most
+2% of the learner's time). With the intrinsic reward in use (``--beta 0.5``) each row's agent
+learns from another reward and plays differently, which moves FPS too (episode lengths, hence
+NLE resets); ``--beta 0`` removes that difference.
 
 Offline Motif rewards with a model trained beforehand: the bench fits one to scripted pairs of
 the caption corpus first (quality is beside the point; the model's size is what costs).
@@ -25,7 +26,6 @@ The two presets can be compared the same way with ``--compare-presets``.
 import argparse
 import json
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -33,11 +33,11 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from trainer.labels import ScriptedLabelSource
 from trainer.methods import METHODS
 from trainer.rewards.thread_priority import PRIORITIES
 
 CAPTIONS_TSV = Path(__file__).resolve().parents[1] / "data" / "nethack_captions.tsv"
-RULE = re.compile(r"gold|kill|welcome")
 RM_METHODS = ("classification", "ranking")
 
 
@@ -84,16 +84,15 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, floa
 
 
 def fit_motif_model(path: Path) -> None:
-    """A Motif model fitted for a few steps to scripted pairs of the caption corpus."""
+    """A Motif model fitted for a few steps to the runs' scripted pairs of the caption corpus's
+    2,000 most frequent captions, drawn by their counts."""
     from trainer.rewards.motif import save_motif_model, train_motif_model
 
     lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:2001]
-    captions = [line.split("\t", 1)[1] for line in lines]
-    pairs = [
-        (a, b, 0 if bool(RULE.search(a)) == bool(RULE.search(b)) else 1 if RULE.search(a) else 2)
-        for a, b in zip(captions[::2], captions[1::2], strict=True)
-    ]
-    state, stats, metrics = train_motif_model(pairs, steps=20, batch_size=64)
+    counts = {caption: int(n) for n, caption in (line.split("\t", 1) for line in lines)}
+    source = ScriptedLabelSource("pairs", pairs_per_offer=1000)
+    source.offer(counts)
+    state, stats, metrics = train_motif_model(source.poll_pairs(), steps=20, batch_size=64)
     save_motif_model(path, state, stats, metrics, {"models": [], "prompt_sha256": [], "goals": []})
 
 
@@ -140,8 +139,8 @@ def main() -> None:
             # Each repeat starts one row later, so that no row always runs first (or after the
             # same neighbour).
             shift = repeat % len(rows)
-            for cfg in rows[shift:] + rows[:shift]:
-                i = rows.index(cfg)
+            numbered = list(enumerate(rows))
+            for i, cfg in numbered[shift:] + numbered[:shift]:
                 print(f"[{repeat + 1}/{args.repeats}] {cfg} ...", file=sys.stderr, flush=True)
                 fps, rm_steps, reward_ms = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
                 result = results.setdefault(cfg, Result())
