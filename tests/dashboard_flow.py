@@ -8,10 +8,11 @@ from pathlib import Path
 
 import pytest
 
+from backend.settings import REPO_ROOT
 from tests.backend_process import BackendProcess
 
-REPO = Path(__file__).resolve().parents[1]
-E2E = REPO / "frontend" / "e2e"
+FRONTEND = REPO_ROOT / "frontend"
+E2E = FRONTEND / "e2e"
 CHROMIUM = Path("/usr/bin/chromium")
 FLOW_TIMEOUT_S = 300
 LOG_TAIL_CHARS = 3000
@@ -23,12 +24,9 @@ def require_browser() -> None:
     missing = [
         what
         for what, ok in (
-            (
-                "frontend/dist (npm run build)",
-                (REPO / "frontend" / "dist" / "index.html").is_file(),
-            ),
+            ("frontend/dist (npm run build)", (FRONTEND / "dist" / "index.html").is_file()),
             ("node", shutil.which("node") is not None),
-            ("playwright-core (npm ci)", (REPO / "frontend/node_modules/playwright-core").is_dir()),
+            ("playwright-core (npm ci)", (FRONTEND / "node_modules" / "playwright-core").is_dir()),
             (f"{CHROMIUM} (make system-deps)", CHROMIUM.is_file()),
         )
         if not ok
@@ -59,7 +57,7 @@ def run_flow(
     try:
         done = subprocess.run(
             ["node", str(E2E / f"{name}.mjs"), backend.url, *args],
-            env=env, capture_output=True, text=True, timeout=timeout_s, cwd=REPO,
+            env=env, capture_output=True, text=True, timeout=timeout_s, cwd=REPO_ROOT,
         )  # fmt: skip
     except subprocess.TimeoutExpired as err:
         pytest.fail(

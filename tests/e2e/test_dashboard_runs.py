@@ -11,12 +11,13 @@ from pathlib import Path
 import httpx
 import pytest
 
+from backend.settings import REPO_ROOT
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
-from tests.dashboard_flow import REPO, require_browser, run_flow
+from tests.dashboard_flow import require_browser, run_flow
 from trainer.llm_server import ServerProcess
 
-SCREENSHOTS = REPO / "docs" / "screenshots"
+SCREENSHOTS = REPO_ROOT / "docs" / "screenshots"
 
 
 @pytest.fixture(autouse=True)
