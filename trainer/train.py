@@ -41,29 +41,56 @@ EXPERIMENT = "run"
 # How long a finished trainer keeps trying to deliver its last records (then `oni report` can).
 REPORTER_CLOSE_TIMEOUT_S = 30.0
 
-# APPO settings from the paper's table 2 where they apply; the rest are Sample Factory's.
+# APPO as the authors ran it: the paper's table 2, their configuration where the paper is silent
+# (reference notes §3.1), each set explicitly even where Sample Factory 2's default agrees, so that
+# a changed default cannot move a curve. docs/trainer.md lists every value with its source.
 APPO_ARGS = {
+    # Paper, table 2.
     "ppo_clip_ratio": 0.1,
     "ppo_clip_value": 1.0,
     "num_epochs": 1,
     "max_grad_norm": 4.0,
     "value_loss_coeff": 0.5,
     "exploration_loss": "entropy",
-    "exploration_loss_coeff": 0.001,
-    "gamma": 0.999,
+    # The authors' configuration (Sample Factory 1.120 as vendored by them).
+    "with_vtrace": True,
+    "vtrace_rho": 1.0,
+    "vtrace_c": 1.0,
+    "gamma": 0.99,
+    "exploration_loss_coeff": 0.003,
+    "normalize_returns": False,
+    "optimizer": "adam",
+    "adam_beta1": 0.9,
+    "adam_beta2": 0.999,
+    "adam_eps": 1e-6,
     "learning_rate": 1e-4,
+    "lr_schedule": "constant",
+    "rollout": 32,
+    "recurrence": 32,  # V-trace needs recurrence == rollout
+    "num_batches_per_epoch": 1,
+    "max_policy_lag": 10_000,
+    "worker_num_splits": 2,
+    "kl_loss_coeff": 0.0,
     "use_rnn": True,
     "rnn_type": "gru",
-    "decoder_mlp_layers": [],
-    # ONI applies ext_coeff itself (trainer/rewards/composite.py): no scaling or clipping before.
+    "rnn_num_layers": 1,
+    "nonlinearity": "elu",
+    "policy_initialization": "orthogonal",
+    # The env reward is clipped to +-10 before ONI's ext_coeff scales it in the learner
+    # (trainer/rewards/composite.py), as the authors' actor workers clipped it before theirs.
     "reward_scale": 1.0,
-    "reward_clip": 1e6,
+    "reward_clip": 10.0,
+    # Sample Factory 2 options the authors' version did not have, at the value that keeps their
+    # algorithm (docs/trainer.md says why for each).
+    "value_bootstrap": False,
     "normalize_input": False,
+    "shuffle_minibatches": False,
+    "decoder_mlp_layers": [],
 }
 # Throughput-shaped settings per preset: the paper's scale on a GPU box, a tiny one on CPU.
 SCALE_ARGS = {
-    "cdgpt5": {"num_workers": 16, "num_envs_per_worker": 30, "batch_size": 4096, "rollout": 32},
-    "small": {"num_workers": 2, "num_envs_per_worker": 4, "batch_size": 256, "rollout": 32},
+    "cdgpt5": {"num_workers": 16, "num_envs_per_worker": 30, "batch_size": 4096},
+    "small": {"num_workers": 2, "num_envs_per_worker": 4, "batch_size": 256},
 }
 
 
