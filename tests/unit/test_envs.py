@@ -18,6 +18,7 @@ from trainer.envs import (
     STAT_FIELDS,
     TASKS,
     EpisodeCaptionCounter,
+    EpisodeStats,
     KeyNLE,
     MacroWrapper,
     answer_prompt,
@@ -29,6 +30,7 @@ from trainer.envs import (
     oracle_adjacent,
     staircase_success,
 )
+from trainer.envs.macros import LEFT_TO_AGENT
 from trainer.envs.tasks import descended_stairs, score_reward
 
 os.environ.setdefault("USER", "oni")  # NetHack's wizard mode asks for it
@@ -39,6 +41,7 @@ EAT, PRAY, CAST = ACTION[Command.EAT], ACTION[Command.PRAY], ACTION[Command.CAST
 PICKUP, SEARCH = ACTION[Command.PICKUP], ACTION[Command.SEARCH]
 UP, DOWN = ACTION[nethack.MiscDirection.UP], ACTION[nethack.MiscDirection.DOWN]
 MOVES = [ACTION[d] for d in nethack.CompassDirection] + [SEARCH]
+YES, NO = ACTION[ord("y")], ACTION[ord("n")]  # compass NW and SE answer yes/no questions
 
 
 @pytest.fixture
@@ -102,10 +105,11 @@ def test_reset_caption_is_the_welcome_message(envs: list[gym.Env]) -> None:
 
 def test_more_chain_gives_one_caption_per_page(envs: list[gym.Env]) -> None:
     # Praying on turn 1 angers the god: "You begin praying ... You finish your prayer.--More--"
-    # then the god's answer on further pages, all within one agent step.
+    # then the god's answer on further pages, all within one agent step (the "yes").
     env = new_env(envs)
     _, reset_info = env.reset()
-    obs, _, terminated, _, info = env.step(PRAY)
+    env.step(PRAY)
+    obs, _, terminated, _, info = env.step(YES)
     captions = info["captions"]
     assert not terminated
     assert len(captions) >= 3, captions
@@ -129,7 +133,8 @@ def test_death_pages_are_kept(envs: list[gym.Env]) -> None:
     env = new_env(envs, seed=2)
     env.reset()
     for _ in range(30):
-        _, _, terminated, _, info = env.step(PRAY)
+        env.step(PRAY)
+        _, _, terminated, _, info = env.step(YES)
         if terminated:
             break
     assert terminated, "repeated prayer on turn 1 gets the hero killed"
@@ -164,16 +169,45 @@ def test_episode_caption_counter() -> None:
 # Macros -----------------------------------------------------------------------------------------
 
 
-def test_answer_prompt() -> None:
+ESC = nethack.C("[")
+
+
+def test_answer_prompt_fills_in_the_eat_and_drink_item_prompts() -> None:
     assert answer_prompt("What do you want to eat? [fghi or ?*]") == ord("f")
     assert answer_prompt("What do you want to drink? [a-ce or ?*]") == ord("a")
-    assert answer_prompt("What do you want to eat? [*]") == nethack.C("[")
-    assert answer_prompt("There is a newt corpse here; eat it? [ynq] (n)") == ord("y")
-    assert answer_prompt("Really attack the watchman? [yn] (n)") == ord("y")
-    assert answer_prompt("Beware, there will be no return!  Still climb? [yn] (n)") == ord("n")
-    assert answer_prompt("Continue eating? [yn] (n)") == ord("n")
-    assert answer_prompt("In what direction?") is None
-    assert answer_prompt("What do you want to wield? [- ab or ?*]") == nethack.C("[")
+    assert answer_prompt("What do you want to eat? [*]") == ESC
+    assert answer_prompt("What do you want to wield? [- ab or ?*]") == ESC
+
+
+def test_answer_prompt_follows_the_authors_yes_no_rule() -> None:
+    # Reference notes §3.3 (d): NLE's SKIP_EXCEPTIONS plus "drink" stay with the agent.
+    assert LEFT_TO_AGENT == ("eat", "attack", "direction?", "pray", "drink")
+    left_to_agent = [
+        "Really attack the newt? [yn] (n)",
+        "Really attack the watchman? [yn] (n)",
+        "Are you sure you want to pray? [yn] (n)",
+        "There is a newt corpse here; eat it? [ynq] (n)",
+        "There are 2 lichen corpses here; eat one? [ynq] (n)",
+        "Continue eating? [yn] (n)",
+        "You're having a hard time getting all of it down.  Continue eating? [yn] (n)",
+        "In what direction?",
+        "Do you want to drink from the sink? [yn] (n)",  # any lowercase "drink" would do
+    ]
+    for prompt in left_to_agent:
+        assert answer_prompt(prompt) is None, prompt
+    declined = [
+        "Beware, there will be no return!  Still climb? [yn] (n)",
+        "Do you want your possessions identified? [ynq] (y)",
+        "Really quit? [yn] (n)",
+        "Itemized billing? [ynq] (q)",
+        "There is an open door here.  Really save? [yn] (n)",
+        # NLE matches case-sensitively: NetHack's fountain and sink questions say "Drink".
+        "Drink from the fountain? [yn] (n)",
+        "Drink from the sink? [yn] (n)",
+        "In what direction do you want to dig? [hjkl or .]",  # not "direction?"
+    ]
+    for prompt in declined:
+        assert answer_prompt(prompt) == ESC, prompt
 
 
 def test_eat_macro_answers_the_inventory_prompt(envs: list[gym.Env]) -> None:
@@ -190,19 +224,39 @@ def test_eat_macro_answers_the_inventory_prompt(envs: list[gym.Env]) -> None:
     assert decode_caption(raw_keys(raw, "e")["message"]).startswith("What do you want to eat?")
 
 
-def test_yes_no_prompts_are_answered(envs: list[gym.Env]) -> None:
+def test_pray_question_is_left_to_the_agent(envs: list[gym.Env]) -> None:
+    question = "Are you sure you want to pray? [yn] (n)"
     env = new_env(envs)
     env.reset()
-    _, _, _, _, info = env.step(PRAY)  # "Are you sure you want to pray? [yn]" -> y
+    _, _, _, _, info = env.step(PRAY)
+    assert info["macro_keys"] == 1 and info["captions"] == [question]
+    _, _, _, _, info = env.step(ACTION[ord("h")])  # answers nothing: still at the question
+    assert info["captions"] == [question]
+    _, _, _, _, info = env.step(NO)
+    assert info["captions"] == [question + " n"]
+    env.step(PRAY)
+    _, _, _, _, info = env.step(YES)
     assert info["captions"][0].startswith("You begin praying")
-    assert info["macro_keys"] >= 2
 
-    # Climbing out of the dungeon is the one "y" that would end the game: declined.
+
+def test_other_yes_no_questions_are_declined(envs: list[gym.Env]) -> None:
+    # Climbing out of the dungeon from level 1 would end the game: ESC declines it.
+    env = new_env(envs)
     env.reset()
     _, _, terminated, _, info = env.step(UP)
     assert not terminated
     assert info["captions"][0] == "Beware, there will be no return!"
     assert info["caption"].endswith("Still climb? [yn] (n) n")
+
+
+def test_fountain_question_is_declined_and_a_potion_drunk(envs: list[gym.Env]) -> None:
+    env = new_env(envs, wizard=True)
+    env.reset()
+    raw_keys(env, ["l", nethack.C("w"), *"fountain\r"])  # wizard wish: a fountain underfoot
+    _, _, _, _, info = env.step(ACTION[Command.QUAFF])
+    # q, ESC at "Drink from the fountain? [yn] (n)", then the first potion of the inventory.
+    assert info["macro_keys"] == 3
+    assert info["captions"] == ["You feel better."]  # the monk's potion of healing
 
 
 def test_cast_macro_picks_the_first_spell(envs: list[gym.Env]) -> None:
@@ -398,5 +452,47 @@ def test_episode_stats_after_a_short_random_episode(envs: list[gym.Env]) -> None
     assert stats["death"] == float(terminated) and stats["success"] == 0.0
     assert stats["experience_level"] >= 1 and stats["dungeon_level"] >= 1
     assert stats["max_dungeon_level"] >= stats["dungeon_level"]
-    assert 5 <= stats["scout"] <= steps + 1  # it moved, at most one new square per step
+    assert 5 <= stats["squares_visited"] <= steps + 1  # it moved, at most one new square a step
+    # Squares seen: at least those stood on, at most the whole map of each level visited.
+    assert stats["squares_visited"] <= stats["scout"] <= 21 * 79 * stats["max_dungeon_level"]
     assert stats["gold"] >= 0 and stats["kills"] >= 0 and stats["score"] >= 0
+
+
+def level_blstats(dnum: int, dlevel: int, x: int = 1, y: int = 1) -> np.ndarray:
+    blstats = np.zeros(nethack.BLSTATS_SHAPE, dtype=np.int64)
+    blstats[nethack.NLE_BL_DNUM], blstats[nethack.NLE_BL_DLEVEL] = dnum, dlevel
+    blstats[nethack.NLE_BL_DEPTH] = dlevel
+    blstats[nethack.NLE_BL_X], blstats[nethack.NLE_BL_Y] = x, y
+    return blstats
+
+
+def seen_map(squares: int) -> np.ndarray:
+    """A glyphs map with ``squares`` squares that are not blank stone."""
+    glyphs = np.full(nethack.OBSERVATION_DESC["glyphs"]["shape"], nethack.GLYPH_CMAP_OFF, np.int16)
+    glyphs.flat[:squares] = nethack.GLYPH_CMAP_OFF + 19  # any other glyph (a room floor)
+    return glyphs
+
+
+def test_scout_counts_the_squares_seen_on_each_level() -> None:
+    stats = EpisodeStats()
+    level1, level2, mines2 = level_blstats(0, 1), level_blstats(0, 2), level_blstats(2, 2)
+    for blstats, seen in [(level1, 10), (level1, 30), (level2, 5), (mines2, 7), (level1, 25)]:
+        stats.observe(blstats, seen_map(seen), [], in_game=True)
+    stats.observe(level_blstats(0, 0), seen_map(500), [], in_game=False)  # game over: ignored
+    summary = stats.summary(success=False, death=True)
+    # The last map of each level counts (level 1: 25, not its maximum 30), summed over levels;
+    # the Mines' level 2 is not the main dungeon's level 2.
+    assert summary["scout"] == 25 + 5 + 7
+    assert summary["squares_visited"] == 3  # (1, 1) on each of the three levels
+    stats.reset()
+    assert stats.summary(success=False, death=False)["scout"] == 0
+
+
+def test_scout_on_a_real_game_is_the_map_seen(envs: list[gym.Env]) -> None:
+    env = new_env(envs, max_episode_steps=1)
+    env.reset()
+    obs, _, _, truncated, info = env.step(SEARCH)
+    seen = np.count_nonzero(obs["glyphs"] != nethack.GLYPH_CMAP_OFF)
+    assert truncated and seen > 9  # the first room, not just the hero's neighbourhood
+    assert info["episode_stats"]["scout"] == seen
+    assert info["episode_stats"]["squares_visited"] == 1

@@ -5,12 +5,19 @@ casting spells). :class:`MacroWrapper` implements them on top of :class:`~traine
 
 * ``--More--`` pages are dismissed with SPACE, and each page's text is kept as a caption
   (NLE's own auto-skip, and the reference code, drop them);
-* "What do you want to eat/drink? [fg or ?*]" is answered with the first offered letter;
-* yes/no questions ("[yn]", "[ynq]", ...) are answered ``y``, except the few in
-  :data:`DECLINED_PROMPTS`, answered ``n``;
-* direction questions ("In what direction?") are left to the agent: its next compass action
-  answers them, as in NLE;
-* any other single-character question and all text input (``getlin``) get ESC, as in NLE;
+* "What do you want to eat/drink? [fg or ?*]" is answered with the first offered letter (the
+  reference code instead turns the agent's next ``y`` into that letter, any other key into SPACE);
+* every other single-character question (yes/no questions, "In what direction?", item prompts)
+  is answered the authors' way (reference notes §3.3 (d)): ESC, unless its message contains one
+  of :data:`LEFT_TO_AGENT` (NLE 1.0.0's ``SKIP_EXCEPTIONS`` "eat", "attack", "direction?",
+  "pray", plus the authors' "drink"), matched as NLE matches them: case-sensitive, anywhere in
+  the message line. Those questions wait for the agent, whose next key answers them as typed:
+  compass ``y``/``Y`` is yes, ``n``/``N`` no, MORE (Enter) the default, a compass key a
+  direction; keys that answer nothing leave the game at the question. So praying, attacking a
+  peaceful, eating a corpse off the floor or eating on after "Continue eating?" are the
+  agent's choice, while "Drink from the fountain?" (capital D), "Still climb?" or "Really quit?"
+  are declined;
+* all text input (``getlin``) gets ESC, as in NLE;
 * menus: CAST picks the first spell (``a``), PICKUP takes the first item of a pile (``a``,
   Enter), any other menu is closed with ESC;
 * "You feel more confident in your ... skills" triggers ``#enhance`` on the first skill.
@@ -25,6 +32,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from nle import nethack
+from nle.env.base import SKIP_EXCEPTIONS
 
 from trainer.envs.actions import EXTENDED_ACTIONS
 from trainer.envs.base import ESC, POLICY_KEYS, SPACE, KeyNLE
@@ -33,13 +41,12 @@ from trainer.envs.captions import decode_caption, messages_before_prompt
 logger = logging.getLogger(__name__)
 
 ENHANCE_TRIGGER = "You feel more confident in your"
-# Questions where "y" would be a trap the agent never asked for: leaving the dungeon from
-# level 1 ends the game, and eating on after the "hard time getting it down" warning can choke.
-DECLINED_PROMPTS: tuple[str, ...] = ("Still climb?", "Continue eating?")
+# Questions whose message contains one of these are left to the agent (the authors' list: NLE's
+# defaults for allow_all_yn_questions=False, plus "drink"); every other one gets ESC.
+LEFT_TO_AGENT: tuple[str, ...] = (*(word.decode() for word in SKIP_EXCEPTIONS), "drink")
 MAX_KEYS_PER_STEP = 64
 
 _ITEM_PROMPT = re.compile(r"What do you want to (?:eat|drink)\? \[([^\]]*)\]")
-_YN_PROMPT = re.compile(r"\[yn[^\]]*\]")
 _MORE = b"--More--"
 _PICK_SKILL = b"Pick a skill to advance"
 _ENTER = ord("\r")
@@ -53,17 +60,19 @@ _MENU_KEYS: dict[int, tuple[int, ...]] = {
 
 
 def answer_prompt(prompt: str) -> int | None:
-    """The key answering a single-character question, or None to leave it to the agent."""
+    """The key answering a single-character question, or None to leave it to the agent.
+
+    ``prompt`` is the whole message line of the question, earlier messages included: NLE and the
+    reference code look for :data:`LEFT_TO_AGENT` in all of it.
+    """
     item = _ITEM_PROMPT.search(prompt)
     if item:
         # "[fg or ?*]" lists letters, maybe as ranges ("a-cf"); "?*" only open menus.
         offered = item.group(1).split(" or ", 1)[0]
         letter = next((ch for ch in offered if ch.isascii() and ch.isalpha()), None)
         return ord(letter) if letter else ESC
-    if "direction" in prompt:
+    if any(word in prompt for word in LEFT_TO_AGENT):
         return None
-    if _YN_PROMPT.search(prompt):
-        return ord("n") if any(d in prompt for d in DECLINED_PROMPTS) else ord("y")
     return ESC
 
 

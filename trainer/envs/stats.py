@@ -6,9 +6,14 @@ Fields of ``info["episode_stats"]`` (given on the step that terminates or trunca
   values of the last in-game observation (after game over NLE zeroes blstats, so the terminal
   observation itself is not used);
 * ``max_dungeon_level``: deepest depth of the episode;
-* ``scout``: number of distinct map squares the hero stood on, keyed by
-  (dungeon branch, level in branch, x, y), so two levels at the same depth (the Mines and the
-  main dungeon) never share squares;
+* ``scout``: map squares seen, the authors' measure (reference notes §3.3, ``get_scout_score``):
+  for each level visited, keyed by (dungeon branch, level in branch) so that two levels at the
+  same depth (the Mines and the main dungeon) stay apart, the number of squares of its
+  ``glyphs`` map that are not blank stone (``nethack.GLYPH_CMAP_OFF``, cmap 0 ``S_stone``, what
+  an unexplored square shows) in the last in-game observation on that level; summed over the
+  levels. Only the current level is counted at each step (one numpy comparison);
+* ``squares_visited``: number of distinct map squares the hero stood on, keyed by
+  (dungeon branch, level in branch, x, y);
 * ``kills``: monsters the hero killed, counted as occurrences of "You kill" / "You destroy" (the
   latter is NetHack's verb for undead and golems, "You kill it!" for unseen monsters) in every
   caption of the episode, ``--More--`` pages included. A heuristic: kills by pets, traps or
@@ -37,6 +42,7 @@ STAT_FIELDS: tuple[str, ...] = (
     "gold",
     "score",
     "scout",
+    "squares_visited",
     "kills",
     "episode_length",
     "success",
@@ -57,11 +63,14 @@ class EpisodeStats:
     def reset(self) -> None:
         self._blstats: np.ndarray | None = None
         self._squares: set[tuple[int, int, int, int]] = set()
+        self._seen: dict[tuple[int, int], int] = {}  # (dnum, dlevel) -> non-stone squares
         self._max_depth = 0
         self._kills = 0
         self._steps = 0
 
-    def observe(self, blstats: np.ndarray, captions: Iterable[str], in_game: bool) -> None:
+    def observe(
+        self, blstats: np.ndarray, glyphs: np.ndarray, captions: Iterable[str], in_game: bool
+    ) -> None:
         """Take in one observation (reset or step) and the captions that came with it."""
         self._kills += count_kills(captions)
         if not in_game:
@@ -69,14 +78,9 @@ class EpisodeStats:
         self._blstats = blstats.copy()
         depth = int(blstats[nethack.NLE_BL_DEPTH])
         self._max_depth = max(self._max_depth, depth)
-        self._squares.add(
-            (
-                int(blstats[nethack.NLE_BL_DNUM]),
-                int(blstats[nethack.NLE_BL_DLEVEL]),
-                int(blstats[nethack.NLE_BL_X]),
-                int(blstats[nethack.NLE_BL_Y]),
-            )
-        )
+        level = (int(blstats[nethack.NLE_BL_DNUM]), int(blstats[nethack.NLE_BL_DLEVEL]))
+        self._seen[level] = int(np.count_nonzero(glyphs != nethack.GLYPH_CMAP_OFF))
+        self._squares.add((*level, int(blstats[nethack.NLE_BL_X]), int(blstats[nethack.NLE_BL_Y])))
 
     def count_step(self) -> None:
         self._steps += 1
@@ -89,7 +93,8 @@ class EpisodeStats:
             "max_dungeon_level": float(self._max_depth),
             "gold": float(bl[nethack.NLE_BL_GOLD]),
             "score": float(bl[nethack.NLE_BL_SCORE]),
-            "scout": float(len(self._squares)),
+            "scout": float(sum(self._seen.values())),
+            "squares_visited": float(len(self._squares)),
             "kills": float(self._kills),
             "episode_length": float(self._steps),
             "success": float(success),
@@ -101,7 +106,9 @@ class EpisodeStatsWrapper(gym.Wrapper):
     """Puts :meth:`EpisodeStats.summary` in ``info["episode_stats"]`` when an episode ends.
 
     Must sit outside the TimeLimit so that truncated episodes report too. Reads
-    ``info["captions"]`` and ``info["success"]``.
+    ``obs["blstats"]``, ``obs["glyphs"]``, ``info["captions"]`` and ``info["success"]``. The
+    glyphs come with :class:`~trainer.envs.macros.MacroWrapper`'s observation; Sample Factory's
+    wrapper (``trainer.sf_env``) drops them, so they never reach the learner.
     """
 
     def __init__(self, env: gym.Env) -> None:
@@ -111,7 +118,7 @@ class EpisodeStatsWrapper(gym.Wrapper):
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self.stats.reset()
-        self.stats.observe(obs["blstats"], info["captions"], in_game=True)
+        self.stats.observe(obs["blstats"], obs["glyphs"], info["captions"], in_game=True)
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -120,7 +127,7 @@ class EpisodeStatsWrapper(gym.Wrapper):
         # A terminated, unsuccessful step is game over: its blstats are zeroed.
         game_over = terminated and not success
         self.stats.count_step()
-        self.stats.observe(obs["blstats"], info["captions"], in_game=not game_over)
+        self.stats.observe(obs["blstats"], obs["glyphs"], info["captions"], in_game=not game_over)
         if terminated or truncated:
             info["episode_stats"] = self.stats.summary(success=success, death=game_over)
         return obs, reward, terminated, truncated, info

@@ -15,7 +15,7 @@ export const PANELS: readonly Panel[] = [
   { id: "xl", title: "Experience level", keys: ["experience_level"] },
   { id: "dlvl", title: "Dungeon level", keys: ["dungeon_level", "max_dungeon_level"] },
   { id: "gold", title: "Gold", keys: ["gold"] },
-  { id: "scout", title: "Scout (squares visited)", keys: ["scout"] },
+  { id: "scout", title: "Scout (squares seen)", keys: ["scout"] },
   { id: "fps", title: "FPS", keys: ["fps"] },
   { id: "labels", title: "Labels over time", keys: ["oni_annotator_labelled", "oni_labels"] },
   { id: "queue", title: "Annotator queue depth", keys: ["oni_annotator_queue_size"] },
