@@ -69,8 +69,9 @@ FEEDBACK: dict[str, Feedback | None] = {
     "motif": None,  # its pairs were labelled before RL (`oni motif train`)
     "ellm_bow": None,
 }
-# beta for (Score, the sparse tasks), paper appendix A. ELLM-BoW's and Motif's are not given:
-# ELLM-BoW's is ours; Motif's is ranking's, whose reward equation and scale it shares.
+# beta for (Score, the sparse tasks and the reward-free agent), paper appendix A. ELLM-BoW's and
+# Motif's are not given: ELLM-BoW's is ours; Motif's is ranking's, whose reward equation and scale
+# it shares.
 PAPER_BETA = {
     "none": (0.0, 0.0),
     "retrieval": (0.1, 0.5),
@@ -81,9 +82,25 @@ PAPER_BETA = {
 }
 
 
-def paper_beta(method: str, task: str) -> float:
+def is_reward_free(task: str, ext_coeff: float | None) -> bool:
+    """The paper's reward-free agent: the Score task with extrinsic coefficient 0."""
+    return task == "score" and ext_coeff == 0
+
+
+def paper_beta(method: str, task: str, ext_coeff: float | None = None) -> float:
+    """The paper's β: Score's on Score, the sparse tasks' on those and on reward-free runs.
+
+    ``ext_coeff`` is the run's extrinsic coefficient (None: the task's own); 0 on Score is the
+    reward-free setting, whose β the paper gives with the sparse tasks' (0.4 classification, 0.5
+    retrieval; ranking's is 0.05 everywhere).
+    """
     score, sparse = PAPER_BETA[method]
-    return score if task == "score" else sparse
+    return score if task == "score" and not is_reward_free(task, ext_coeff) else sparse
+
+
+def applied_beta(beta: float | None, method: str, task: str, ext_coeff: float | None) -> float:
+    """The β a run trains with: ``beta`` when given, else the paper's for its setting."""
+    return paper_beta(method, task, ext_coeff) if beta is None else beta
 
 
 def _llm_source(cfg: Any, feedback: Feedback) -> LabelSource:
@@ -108,7 +125,8 @@ TASK_OPTIONS = (
 REWARD_OPTIONS = (
     Option("method", str, "none", "intrinsic reward method", tuple(sorted(METHODS))),
     Option("beta", float, None, "intrinsic reward coefficient (the paper's for method and task)"),
-    Option("ext_coeff", float, None, "extrinsic coefficient (task default)"),
+    Option("ext_coeff", float, None, "extrinsic coefficient (task default; 0 on score: the "
+           "reward-free agent, whose beta is the sparse tasks')"),
     Option("count_exponent", float, 3.0, "z of the episodic normalisation r / N(c)^z", cli=False),
     Option("label_source", str, "llm", "llm: the annotator and an LLM server; scripted: a fixed "
            "rule, for tests", ("none", *LABEL_SOURCES)),

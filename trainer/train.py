@@ -27,7 +27,7 @@ from sample_factory.train import make_runner
 from trainer import learner_hook
 from trainer.annotator.options import ANNOTATOR_OPTIONS, REPORTING_OPTIONS, load_prompt_file
 from trainer.envs.tasks import TASKS
-from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, paper_beta
+from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, applied_beta
 from trainer.options import add_sf_options, sf_values
 from trainer.policy.cdgpt5 import make_nethack_encoder
 from trainer.policy.presets import PRESETS, RNN_SIZES
@@ -124,7 +124,7 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "experiment_summaries_interval": 10,
         "policy_preset": args.preset,
         **sf_values(args, ONI_OPTIONS),
-        "oni_beta": paper_beta(args.method, args.task) if args.beta is None else args.beta,
+        "oni_beta": applied_beta(args.beta, args.method, args.task, args.ext_coeff),
         "oni_ext_coeff": task.ext_coeff if args.ext_coeff is None else args.ext_coeff,
     }
     argv = _sf_argv(sf_args)

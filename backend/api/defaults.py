@@ -30,6 +30,8 @@ def defaults() -> Defaults:
         schedulers=list(get_args(SchedulerName)),
         llm_modes=list(get_args(RunCreate.model_fields["llm_mode"].annotation)),
         paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in API_METHODS},
+        paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in API_METHODS},
+        ext_coeff={t: spec.ext_coeff for t, spec in TASKS.items()},
         eta=_default("eta"),
         nu_quantile=_default("nu_quantile"),
         steps=_default("steps"),

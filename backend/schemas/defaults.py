@@ -14,6 +14,13 @@ class Defaults(BaseModel):
     paper_beta: dict[str, dict[str, float]] = Field(
         description="β per method, then per task (paper appendix A)."
     )
+    paper_beta_reward_free: dict[str, float] = Field(
+        description="β per method for a reward-free run (Score with ext_coeff 0): the sparse "
+        "tasks' (paper appendix A)."
+    )
+    ext_coeff: dict[str, float] = Field(
+        description="Extrinsic coefficient per task (0 for a reward-free run)."
+    )
     eta: float
     nu_quantile: float
     steps: int

@@ -3,11 +3,19 @@
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, HttpUrl, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    HttpUrl,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel
 from trainer.envs.tasks import TASKS
-from trainer.methods import METHODS
+from trainer.methods import METHODS, is_reward_free
 from trainer.policy.presets import PRESETS
 
 TaskName = Literal[tuple(sorted(TASKS))]  # type: ignore[valid-type]
@@ -20,11 +28,15 @@ SchedulerName = Literal["local", "slurm"]
 class RunCreate(InputModel):
     """One config trained once per seed: the runs form one group (a seed sweep).
 
-    Left out, β is the paper's for the method and task; the prompt version is the goal's newest of
-    the kind the method needs (pair prompts for ranking, single-caption prompts otherwise).
+    Left out, β is the paper's for the method and task (the sparse tasks' for a reward-free run),
+    ext_coeff the task's; the prompt version is the goal's newest of the kind the method needs
+    (pair prompts for ranking, single-caption prompts otherwise).
     """
 
-    name: str = Field(default="", max_length=100, description="Default: task-method.")
+    name: str = Field(
+        default="", max_length=100,
+        description="Default: task-method (reward_free-method for a reward-free run).",
+    )  # fmt: skip
     task: TaskName = "score"
     method: MethodName = "retrieval"
     goal: str = Field(default="default", min_length=1, max_length=64, pattern=NAME_PATTERN)
@@ -35,6 +47,17 @@ class RunCreate(InputModel):
     workers: int | None = Field(default=None, ge=1, le=256)
     device: Literal["cpu", "gpu"] = "cpu"
     beta: float | None = Field(default=None, ge=0, le=100)
+    reward_free: bool = Field(
+        default=False,
+        description="The paper's reward-free agent: the Score task with ext_coeff 0 (ext_coeff 0 "
+        "on Score sets it too). Its β defaults to the sparse tasks' (classification 0.4, "
+        "retrieval 0.5).",
+    )
+    ext_coeff: float | None = Field(
+        default=None, ge=0, le=100,
+        description="Extrinsic reward coefficient. Default: the task's (0.1 Score, 10 the sparse "
+        "tasks; 0 when reward_free).",
+    )  # fmt: skip
     eta: float = Field(default=0.5, gt=0, lt=1)
     threshold: bool = True
     nu_quantile: float = Field(default=0.5, gt=0, lt=1)
@@ -58,6 +81,29 @@ class RunCreate(InputModel):
         if any(not 0 <= s < 2**31 for s in seeds):
             raise ValueError("seeds must be in [0, 2^31)")
         return seeds
+
+    @field_validator("reward_free")
+    @classmethod
+    def _reward_free_is_score(cls, reward_free: bool, info: ValidationInfo) -> bool:
+        task = info.data.get("task")  # absent when the task itself was refused
+        if reward_free and task is not None and task != "score":
+            raise ValueError(f"reward-free is the score task without its reward, not {task}")
+        return reward_free
+
+    @field_validator("ext_coeff")
+    @classmethod
+    def _reward_free_has_no_ext(cls, ext_coeff: float | None, info: ValidationInfo) -> float | None:
+        if info.data.get("reward_free") and ext_coeff not in (None, 0):
+            raise ValueError("a reward-free run has ext_coeff 0")
+        return ext_coeff
+
+    @model_validator(mode="after")
+    def _reward_free_both_ways(self) -> "RunCreate":
+        # One setting, two spellings: either gives a config with reward_free and ext_coeff 0.
+        if self.reward_free:
+            self.ext_coeff = 0.0
+        self.reward_free = is_reward_free(self.task, self.ext_coeff)
+        return self
 
     @model_validator(mode="after")
     def _method_needs(self) -> "RunCreate":

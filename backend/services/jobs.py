@@ -71,6 +71,7 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
     ]  # fmt: skip
     optional = {
         "--beta": c.get("beta"),
+        "--ext-coeff": c.get("ext_coeff"),  # absent from runs made before the field
         "--workers": c.get("workers"),
         "--max-episode-steps": c.get("max_episode_steps"),
         "--save-every-sec": c.get("save_every_sec"),  # absent from runs made before the field

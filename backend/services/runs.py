@@ -16,6 +16,8 @@ from backend.schemas.runs import RunCreate
 from backend.services.errors import FieldError
 from backend.services.prompts import newest_version
 from backend.settings import Settings
+from trainer.envs.tasks import TASKS
+from trainer.methods import applied_beta
 
 NEXT_STATUSES = {
     "queued": {"starting", "cancelled", "failed"},
@@ -83,8 +85,13 @@ def create_runs(session: Session, spec: RunCreate, settings: Settings) -> RunGro
         raise RunRequestError(
             "llm_url", "no LLM server: give llm_url, or start the backend with one (ONI_LLM_URL)"
         )
-    name = spec.name or f"{spec.task}-{spec.method}"
+    name = spec.name or f"{'reward_free' if spec.reward_free else spec.task}-{spec.method}"
     config = spec.model_dump(mode="json", exclude={"seeds", "name"})
+    # The coefficients the trainer will use, not only those asked for: the run's page and Compare
+    # show them, and a later change of the paper's table does not move a queued run.
+    ext_coeff = TASKS[spec.task].ext_coeff if spec.ext_coeff is None else spec.ext_coeff
+    config["ext_coeff"] = ext_coeff
+    config["beta"] = applied_beta(spec.beta, spec.method, spec.task, ext_coeff)
     group = RunGroup(name=name, config={**config, "seeds": spec.seeds})
     session.add(group)
     session.flush()

@@ -80,6 +80,10 @@ export interface RunCreate {
   workers?: number | null;
   device?: "cpu" | "gpu";
   beta?: number | null;
+  /** The paper's reward-free agent: the Score task with ext_coeff 0 (β: the sparse tasks'). */
+  reward_free?: boolean;
+  /** Extrinsic reward coefficient; left out, the task's (0.1 Score, 10 the sparse tasks). */
+  ext_coeff?: number | null;
   eta?: number;
   threshold?: boolean;
   nu_quantile?: number;
@@ -174,6 +178,10 @@ export interface Defaults {
   llm_modes: LlmMode[];
   /** β per method, then per task (the paper's appendix A). */
   paper_beta: Record<string, Record<string, number>>;
+  /** β per method for a reward-free run (Score with ext_coeff 0): the sparse tasks'. */
+  paper_beta_reward_free: Record<string, number>;
+  /** Extrinsic coefficient per task (0 for a reward-free run). */
+  ext_coeff: Record<string, number>;
   eta: number;
   nu_quantile: number;
   steps: number;

@@ -15,6 +15,13 @@ def test_defaults_carry_the_papers_values(client: TestClient) -> None:
     }  # fmt: skip
     assert d["paper_beta"]["classification"]["oracle"] == 0.4
     assert d["paper_beta"]["ranking"]["score"] == 0.05
+    # The reward-free agent (Score, ext_coeff 0) has the sparse tasks' β.
+    assert d["paper_beta_reward_free"] == {
+        "none": 0.0, "retrieval": 0.5, "classification": 0.4, "ranking": 0.05, "ellm_bow": 0.1,
+    }  # fmt: skip
+    assert d["ext_coeff"] == {
+        "score": 0.1, "oracle": 10.0, "staircase_lvl3": 10.0, "staircase_lvl4": 10.0,
+    }  # fmt: skip
     assert (d["eta"], d["nu_quantile"]) == (0.5, 0.5)
     assert d["schedulers"] == ["local", "slurm"] and d["llm_modes"] == ["generate", "score"]
 
@@ -33,3 +40,10 @@ def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(client: Tes
             launched = client.post("/api/runs", json=body, headers=headers)
             assert launched.status_code == 201, (method, task, launched.text)
             assert launched.json()["runs"][0]["config"]["beta"] == body["beta"]
+        # The form's reward-free choice: Score, reward_free, the reward-free β.
+        body = {**body, "task": "score", "reward_free": True,
+                "beta": d["paper_beta_reward_free"][method]}  # fmt: skip
+        launched = client.post("/api/runs", json=body, headers=headers)
+        assert launched.status_code == 201, (method, launched.text)
+        config = launched.json()["runs"][0]["config"]
+        assert (config["ext_coeff"], config["beta"]) == (0.0, body["beta"])

@@ -1,8 +1,14 @@
 """Launching, listing, reading and cancelling runs through the API (SQLite and PostgreSQL)."""
 
+from typing import Any
+
 from fastapi.testclient import TestClient
 
+from backend.cli import build_parser
+from backend.db.models import Run
+from backend.services.jobs import TRAINER, trainer_command
 from tests.conftest import _issue_token, create_run_row
+from trainer.train import build_cfg
 
 LAUNCH = {"task": "score", "method": "retrieval", "label_source": "scripted", "steps": 2000}
 
@@ -56,13 +62,60 @@ def test_bad_launches_name_the_field_and_write_nothing(client: TestClient) -> No
         "scheduler": {**LAUNCH, "scheduler": "slurm"},  # not configured
         "prompt_version_id": {**LAUNCH, "method": "ranking", "prompt_version_id": label_version},
         "goal": {**LAUNCH, "goal": "no-such-goal"},
+        "ext_coeff": {**LAUNCH, "ext_coeff": -1},
+        "reward_free": {**LAUNCH, "task": "oracle", "reward_free": True},  # reward-free is Score
     }
-    for field, body in cases.items():
+    # Reward-free spelled both ways must agree: its extrinsic coefficient is 0.
+    contradiction = {**LAUNCH, "reward_free": True, "ext_coeff": 0.1}
+    for field, body in [*cases.items(), ("ext_coeff", contradiction)]:
         response = client.post("/api/runs", json=body, headers=headers)
         assert 400 <= response.status_code < 500, (field, response.text)
         assert _field(response.json(), field), (field, response.json())
     assert client.get("/api/runs").json() == []
     assert client.get("/api/groups").json() == []
+
+
+def _trainer_cfg(client: TestClient, run_id: int) -> tuple[list[str], Any]:
+    """The command the supervisor would start the run with, and the config it trains with."""
+    with client.app.state.session_factory() as session:
+        command = trainer_command(session.get(Run, run_id), client.app.state.settings, None)
+    assert command[: len(TRAINER)] == TRAINER
+    return command, build_cfg(build_parser().parse_args(command[len(TRAINER) - 1 :]))
+
+
+def _flag(command: list[str], flag: str) -> str:
+    return command[command.index(flag) + 1]
+
+
+def test_launch_a_reward_free_run(client: TestClient) -> None:
+    """Reward-free is Score with extrinsic coefficient 0 and the sparse tasks' β (appendix A)."""
+    headers = _issue_token(client, "automation")
+    body = {**LAUNCH, "method": "classification", "reward_free": True, "seeds": [0, 1]}
+    launched = client.post("/api/runs", json=body, headers=headers).json()
+    run = launched["runs"][0]
+    assert run["name"] == "reward_free-classification-s0" and run["task"] == "score"
+    assert launched["group"]["name"] == "reward_free-classification"
+    for config in (run["config"], launched["group"]["config"]):
+        assert (config["reward_free"], config["ext_coeff"], config["beta"]) == (True, 0.0, 0.4)
+    command, cfg = _trainer_cfg(client, run["id"])
+    assert (_flag(command, "--ext-coeff"), _flag(command, "--beta")) == ("0.0", "0.4")
+    assert (cfg.oni_task, cfg.oni_ext_coeff, cfg.oni_beta) == ("score", 0.0, 0.4)
+
+    # ext_coeff 0 on Score is the same setting; a given β is kept.
+    spelled = {**LAUNCH, "ext_coeff": 0}
+    run = client.post("/api/runs", json=spelled, headers=headers).json()["runs"][0]
+    assert (run["config"]["reward_free"], run["config"]["beta"]) == (True, 0.5)
+    given = {**LAUNCH, "reward_free": True, "beta": 0.2}
+    run = client.post("/api/runs", json=given, headers=headers).json()["runs"][0]
+    assert _trainer_cfg(client, run["id"])[1].oni_beta == 0.2
+
+    # Not reward-free: Score's own coefficient and β, written out as well.
+    run = client.post("/api/runs", json=LAUNCH, headers=headers).json()["runs"][0]
+    assert run["name"] == "score-retrieval"
+    config = run["config"]
+    assert (config["reward_free"], config["ext_coeff"], config["beta"]) == (False, 0.1, 0.1)
+    command, cfg = _trainer_cfg(client, run["id"])
+    assert (_flag(command, "--ext-coeff"), cfg.oni_ext_coeff, cfg.oni_beta) == ("0.1", 0.1, 0.1)
 
 
 def test_launch_and_cancel_need_the_right_token(client: TestClient) -> None:

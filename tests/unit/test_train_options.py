@@ -5,7 +5,7 @@ from pathlib import Path
 
 from backend.cli import build_parser
 from trainer.annotator.options import annotator_config
-from trainer.methods import paper_beta
+from trainer.methods import is_reward_free, paper_beta
 from trainer.train import ONI_OPTIONS, build_cfg
 
 
@@ -40,3 +40,23 @@ def test_defaults(tmp_path: Path) -> None:
     assert cfg.oni_motif_model == "" and cfg.oni_max_episode_steps is None
     for option in ONI_OPTIONS:
         assert hasattr(cfg, option.sf_name), option.name
+
+
+def test_paper_beta_of_the_reward_free_agent_is_the_sparse_tasks() -> None:
+    # Appendix A: Score has its own β; "all the other sparse-reward tasks and the reward-free
+    # agent" share the other. Reward-free is the Score task with extrinsic coefficient 0.
+    for method, score, sparse in (("classification", 0.1, 0.4), ("retrieval", 0.1, 0.5),
+                                  ("ranking", 0.05, 0.05)):  # fmt: skip
+        assert paper_beta(method, "score") == paper_beta(method, "score", 0.1) == score
+        assert paper_beta(method, "score", ext_coeff=0.0) == sparse
+        assert paper_beta(method, "oracle") == paper_beta(method, "oracle", 0.0) == sparse
+    assert is_reward_free("score", 0.0) and not is_reward_free("score", None)
+    assert not is_reward_free("oracle", 0.0)  # the sparse task without its reward: not the paper's
+
+
+def test_ext_coeff_0_on_score_trains_with_the_reward_free_beta(tmp_path: Path) -> None:
+    cfg = _cfg(tmp_path, "--task", "score", "--method", "classification", "--ext-coeff", "0")
+    assert (cfg.oni_ext_coeff, cfg.oni_beta) == (0.0, 0.4)
+    given = _cfg(tmp_path, "--method", "retrieval", "--ext-coeff", "0", "--beta", "0.2")
+    assert (given.oni_ext_coeff, given.oni_beta) == (0.0, 0.2)
+    assert _cfg(tmp_path, "--method", "retrieval").oni_ext_coeff == 0.1

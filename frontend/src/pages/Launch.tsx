@@ -7,7 +7,10 @@ import Loading from "../components/Loading";
 import { href, navigate, runHref } from "../components/route";
 import type { Defaults } from "../types";
 import { useApi } from "../useApi";
-import { initialForm, paperBeta, promptKindFor, toRequest, updateForm, usesEta, usesNu, type LaunchForm } from "./launchForm";
+import {
+  allowsRewardFree, defaultName, extCoeff, initialForm, paperBeta, promptKindFor, toRequest, updateForm, usesEta, usesNu,
+  type LaunchForm,
+} from "./launchForm";
 
 export default function LaunchPage() {
   const defaults = useApi("defaults", fetchDefaults);
@@ -40,7 +43,9 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
   }, [goals.data, form.goal, defaults]);
 
   const set = (patch: Partial<LaunchForm>) => setForm((f) => updateForm(defaults, f, patch));
-  const paper = paperBeta(defaults, form.method, form.task);
+  const paper = paperBeta(defaults, form.method, form.task, form.rewardFree);
+  const ext = extCoeff(defaults, form);
+  const setting = form.rewardFree ? "reward-free" : form.task;
 
   const submit = async (e: FormEvent) => {
     e.preventDefault();
@@ -96,8 +101,28 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
               {defaults.methods.map((m) => <option key={m}>{m}</option>)}
             </select>
           </Field>
-          <Field id="name" label="Name" error={errors.name} hint={`default: ${form.task}-${form.method}`}>
-            {input("name", "name", { placeholder: `${form.task}-${form.method}`, maxLength: 100 })}
+          <Field
+            id="rewardFree"
+            label="Reward-free (extrinsic coefficient 0)"
+            error={errors.reward_free ?? errors.ext_coeff}
+            hint={
+              !allowsRewardFree(form.task)
+                ? `score only; extrinsic coefficient ${ext ?? "—"} (${form.task}'s)`
+                : form.rewardFree
+                  ? "the paper's reward-free agent: score's reward weighted 0"
+                  : `extrinsic coefficient ${ext ?? "—"} (score's)`
+            }
+          >
+            <input
+              id="rewardFree"
+              type="checkbox"
+              checked={form.rewardFree}
+              disabled={!allowsRewardFree(form.task)}
+              onChange={(e) => set({ rewardFree: e.target.checked })}
+            />
+          </Field>
+          <Field id="name" label="Name" error={errors.name} hint={`default: ${defaultName(form)}`}>
+            {input("name", "name", { placeholder: defaultName(form), maxLength: 100 })}
           </Field>
           <Field id="steps" label="Env steps" error={errors.steps}>
             {input("steps", "steps", { inputMode: "numeric" })}
@@ -121,7 +146,7 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
             error={errors.beta}
             hint={
               <>
-                paper: {paper ?? "—"} for {form.method} on {form.task}
+                paper: {paper ?? "—"} for {form.method} on {setting}
                 {form.betaEdited && paper !== null && (
                   <button type="button" className="link-button" onClick={() => setForm({ ...form, beta: String(paper), betaEdited: false })}>
                     reset
@@ -191,6 +216,6 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
 
 // Body fields the form shows errors next to; others go to the banner.
 const FIELDS = new Set([
-  "task", "method", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
+  "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
   "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode",
 ]);

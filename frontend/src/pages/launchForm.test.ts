@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import type { Defaults } from "../types";
-import { initialForm, parseSeeds, toRequest, updateForm } from "./launchForm";
+import { defaultName, extCoeff, initialForm, parseSeeds, toRequest, updateForm } from "./launchForm";
 
 const defaults: Defaults = {
   tasks: ["score", "oracle"], methods: ["none", "retrieval", "classification", "ranking"],
@@ -9,6 +9,8 @@ const defaults: Defaults = {
     none: { score: 0, oracle: 0 }, retrieval: { score: 0.1, oracle: 0.5 },
     classification: { score: 0.1, oracle: 0.4 }, ranking: { score: 0.05, oracle: 0.05 },
   },
+  paper_beta_reward_free: { none: 0, retrieval: 0.5, classification: 0.4, ranking: 0.05 },
+  ext_coeff: { score: 0.1, oracle: 10 },
   eta: 0.5, nu_quantile: 0.5, steps: 1_000_000, seeds: [0], task: "score", method: "retrieval",
   preset: "small", goal: "default",
 };
@@ -27,6 +29,24 @@ describe("the launch form's paper defaults", () => {
     form = updateForm(defaults, form, { beta: "0.3" });
     form = updateForm(defaults, form, { task: "score" });
     expect(form.beta).toBe("0.3");
+  });
+
+  it("gives a reward-free run the sparse tasks' β and extrinsic coefficient 0", () => {
+    let form = updateForm(defaults, initialForm(defaults), { method: "classification" });
+    expect([form.beta, extCoeff(defaults, form), defaultName(form)]).toEqual(["0.1", 0.1, "score-classification"]);
+    form = updateForm(defaults, form, { rewardFree: true });
+    expect([form.beta, extCoeff(defaults, form), defaultName(form)]).toEqual(["0.4", 0, "reward_free-classification"]);
+    form = updateForm(defaults, form, { method: "retrieval" });
+    expect(form.beta).toBe("0.5");
+    expect(toRequest(form).body).toMatchObject({ task: "score", reward_free: true, beta: 0.5 });
+    form = updateForm(defaults, form, { rewardFree: false });
+    expect(form.beta).toBe("0.1");
+    expect(toRequest(form).body.reward_free).toBeUndefined();
+  });
+
+  it("keeps reward-free to the Score task", () => {
+    const form = updateForm(defaults, updateForm(defaults, initialForm(defaults), { rewardFree: true }), { task: "oracle" });
+    expect([form.rewardFree, form.beta, extCoeff(defaults, form)]).toEqual([false, "0.5", 10]);
   });
 
   it("forgets a pinned prompt version when the method changes (pair vs label prompts)", () => {

@@ -1,5 +1,5 @@
 // The launch form's state and its translation to POST /api/runs, kept apart from the page so the
-// rules (paper defaults follow task and method until edited; seeds parse) are testable.
+// rules (paper defaults follow task, method and reward-free until edited; seeds parse) are testable.
 import type { Defaults, RunCreate } from "../types";
 
 export interface LaunchForm {
@@ -9,8 +9,10 @@ export interface LaunchForm {
   goal: string;
   /** "" = the goal's newest prompt of the kind the method needs. */
   promptVersionId: string;
+  /** The paper's reward-free agent: the Score task with extrinsic coefficient 0. */
+  rewardFree: boolean;
   beta: string;
-  /** False until the user edits β: until then it follows the paper's default for task and method. */
+  /** False until the user edits β: until then it follows the paper's default for the setting. */
   betaEdited: boolean;
   eta: string;
   nuQuantile: string;
@@ -24,27 +26,48 @@ export interface LaunchForm {
   warmStart: boolean;
 }
 
-export function paperBeta(defaults: Defaults, method: string, task: string): number | null {
+/** The paper's β for a method on a task, or on the reward-free agent (the sparse tasks'). */
+export function paperBeta(defaults: Defaults, method: string, task: string, rewardFree = false): number | null {
+  if (rewardFree) return defaults.paper_beta_reward_free[method] ?? null;
   return defaults.paper_beta[method]?.[task] ?? null;
+}
+
+/** Reward-free is a setting of the Score task: its environment reward weighted 0. */
+export function allowsRewardFree(task: string): boolean {
+  return task === "score";
+}
+
+/** The extrinsic coefficient a run of the form gets: 0 reward-free, else the task's. */
+export function extCoeff(defaults: Defaults, form: Pick<LaunchForm, "task" | "rewardFree">): number | null {
+  return form.rewardFree ? 0 : (defaults.ext_coeff[form.task] ?? null);
+}
+
+/** The default run name, as the backend makes it. */
+export function defaultName(form: Pick<LaunchForm, "task" | "method" | "rewardFree">): string {
+  return `${form.rewardFree ? "reward_free" : form.task}-${form.method}`;
 }
 
 export function initialForm(defaults: Defaults): LaunchForm {
   const beta = paperBeta(defaults, defaults.method, defaults.task);
   return {
     name: "", task: defaults.task, method: defaults.method, goal: defaults.goal, promptVersionId: "",
-    beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
+    rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
     nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
     llmUrl: "", llmModel: "", llmMode: defaults.llm_modes[0] ?? "generate", warmStart: false,
   };
 }
 
-/** Apply one field change; a new task or method resets β to the paper's unless β was edited. */
+/**
+ * Apply one field change; a new task, method or reward-free choice resets β to the paper's unless
+ * β was edited. A task other than Score turns reward-free off.
+ */
 export function updateForm(defaults: Defaults, form: LaunchForm, patch: Partial<LaunchForm>): LaunchForm {
   const next = { ...form, ...patch };
   if ("beta" in patch) next.betaEdited = true;
-  if (("task" in patch || "method" in patch) && !next.betaEdited) {
-    const beta = paperBeta(defaults, next.method, next.task);
+  if (!allowsRewardFree(next.task)) next.rewardFree = false;
+  if (("task" in patch || "method" in patch || "rewardFree" in patch) && !next.betaEdited) {
+    const beta = paperBeta(defaults, next.method, next.task, next.rewardFree);
     next.beta = beta === null ? "" : String(beta);
   }
   // The prompt kind depends on the method (pairs for ranking): a pinned version may no longer fit.
@@ -98,6 +121,7 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
   };
   if (form.name.trim()) body.name = form.name.trim();
   if (form.promptVersionId) body.prompt_version_id = Number(form.promptVersionId);
+  if (form.rewardFree) body.reward_free = true;
   const beta = number(form.beta, "beta", errors);
   if (beta !== undefined) body.beta = beta;
   if (usesEta(form.method)) body.eta = number(form.eta, "eta", errors);
