@@ -45,7 +45,7 @@ RM_METHODS = ("classification", "ranking")
 class Config:
     preset: str
     method: str
-    priority: str = "low"
+    priority: str = "paper"
     extra: tuple[str, ...] = ()
 
 
@@ -118,7 +118,7 @@ def main() -> None:
     parser.add_argument("--preset", default="small")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
-    parser.add_argument("--rm-priorities", nargs="+", default=["low"], choices=PRIORITIES)
+    parser.add_argument("--rm-priorities", nargs="+", default=["paper"], choices=PRIORITIES)
     parser.add_argument("--rm-cpu-share", type=float, default=1.0)
     parser.add_argument("--continuous-after", type=int, help="the trainer's, for the 25k rule")
     # 0: every method computes its reward but the agent learns from the game's alone, so every

@@ -37,7 +37,7 @@ class OniLearner(Learner):
         )
         self.method = make_method(self.cfg)
         self.label_source: LabelSource | None = make_label_source(self.cfg)
-        self.subsampler = LabelSubsampler(self.cfg.oni_label_subsample)
+        self.subsampler = LabelSubsampler(self.cfg.oni_label_subsample, self.cfg.seed)
         self.caption_counts = CaptionCounts(Path(self.cfg.train_dir) / CAPTIONS_FILE)
         # Sample Factory has no learner stop hook. Finalizers with an exit priority run when the
         # learner process exits, before multiprocessing terminates its daemonic children: the
@@ -80,7 +80,7 @@ class OniLearner(Learner):
         captions, inverse = decode_captions(messages)  # one lookup per unique caption
         occurrences = np.bincount(inverse.ravel(), minlength=len(captions))
         self.caption_counts.add(captions, occurrences)
-        r_int = self.method.rewards(captions)[inverse]
+        r_int = self.method.rewards(captions, occurrences)[inverse]
         r_int[dones] = 0.0
 
         env_rewards = batch["rewards"].cpu().numpy()
@@ -109,6 +109,23 @@ class OniLearner(Learner):
         if stats is not None and TRAIN_STATS in stats:
             stats[TRAIN_STATS].update(self.oni_stats)
             stats[TRAIN_STATS].update(self.method.stats())
+        return stats
+
+    def _record_summaries(self, train_loop_vars: Any) -> Any:
+        """Sample Factory 2.1.1 reads ``mb.advantages`` for its summaries, which only its GAE path
+        computes: with V-trace (the authors' APPO) the learner crashes at the first summary.
+        Upstream fixed it by skipping adv_min/adv_max under V-trace (sample-factory PR #332, not
+        in a release); so does this, with a stand-in tensor the summaries read and drop."""
+        mb = train_loop_vars.mb
+        if "advantages" in mb:
+            return super()._record_summaries(train_loop_vars)
+        mb["advantages"] = torch.zeros(1)
+        try:
+            stats = super()._record_summaries(train_loop_vars)
+        finally:
+            del mb["advantages"]
+        for key in ("adv_min", "adv_max"):
+            stats.pop(key, None)
         return stats
 
     def _get_checkpoint_dict(self) -> dict[str, Any]:
@@ -156,21 +173,24 @@ class CaptionCounts:
 class LabelSubsampler:
     """Keeps a fixed fraction of the LLM's labels (the paper's 0.1 / 0.01 ablation, §5).
 
-    Which captions are kept depends only on the caption, so a discarded label stays discarded
-    (and the annotator, which has answered it, never asks again).
+    Which captions are kept depends on the caption and the run's seed: a discarded label stays
+    discarded (and the annotator, which has answered it, never asks again), the same seed keeps
+    the same captions, and the seeds of a group keep different ones, so the group's spread
+    includes which captions happened to be kept.
     """
 
-    def __init__(self, rate: float) -> None:
+    def __init__(self, rate: float, seed: int) -> None:
         self.threshold = int(rate * 2**32)
+        self.key = str(seed).encode()
 
     def keep(self, labels: dict[str, float]) -> dict[str, float]:
         if self.threshold >= 2**32:
             return labels
         return {c: v for c, v in labels.items() if self._bucket(c) < self.threshold}
 
-    @staticmethod
-    def _bucket(caption: str) -> int:
-        return int.from_bytes(hashlib.blake2b(caption.encode(), digest_size=4).digest())
+    def _bucket(self, caption: str) -> int:
+        digest = hashlib.blake2b(caption.encode(), digest_size=4, key=self.key).digest()
+        return int.from_bytes(digest)
 
 
 def install() -> None:

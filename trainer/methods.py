@@ -133,16 +133,18 @@ REWARD_OPTIONS = (
     Option("eta", float, 0.5, "classification threshold"),
     Option("threshold", bool, True, "classification: reward P(y=1|c) itself instead of "
            "1[P > eta]"),
-    Option("nu_quantile", float, 0.5, "ranking, motif: reward z above this standard-normal "
-           "quantile (0.5: nu = 0)"),
+    Option("nu_quantile", float, 0.5, "ranking: reward z above this standard-normal quantile "
+           "(0.5: nu = 0); motif: above this quantile of z over the model's unique training "
+           "captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)"),
     Option("motif_model", Path, None, "motif: the reward model written by `oni motif train` "
            "(required for --method motif)", metavar="MODEL.pt"),
     Option("continuous_after", int, 25_000, "labels after which the reward model trains "
            "continuously rather than on arrivals (paper §3.1)"),
     Option("rm_cpu_share", float, 1.0, "most of one core the reward-model feedback thread may "
            "use (1: no rest between its sessions)"),
-    Option("rm_priority", str, "low", "scheduling of the reward-model feedback thread: low "
-           "(nice 19), idle (only spare cycles), normal", PRIORITIES),
+    Option("rm_priority", str, "paper", "scheduling of the reward-model feedback thread: paper "
+           "(normal until the 25k switch, then nice 19), low (nice 19), idle (only spare cycles), "
+           "normal", PRIORITIES),
     Option("label_subsample", float, 1.0, "fraction of LLM labels kept (the paper's 0.1 / 0.01 "
            "ablation)"),
 )  # fmt: skip

@@ -51,6 +51,9 @@ class _TrialSink:
     def previous_labels(self, prompt_sha256: str, model: str) -> dict[str, float | None]:
         return {}
 
+    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], int]:
+        return {}
+
 
 def try_prompt(session: Session, spec: PromptTrialIn, settings: Settings) -> PromptTrialOut:
     goal = session.scalar(select(Goal).where(Goal.name == spec.goal))

@@ -169,18 +169,36 @@ def test_slow_answers_keep_several_requests_in_flight(
     assert max(in_flight) == 4
 
 
-def test_pairs_keep_identical_pairs_as_free_ties(
+def test_pairs_are_drawn_again_and_trained_on_again_but_asked_once(
     server: MisbehavingLLMServer, tmp_path: Path
 ) -> None:
+    """The paper's ranking regime: pairs with replacement from every occurrence. A pair drawn
+    again enters the training list again with its stored answer, in either order; the LLM hears
+    each unordered pair of different captions once, and an identical pair is a free tie."""
     harness = Harness(config(server, annotate="pairs"), tmp_path / "labels.jsonl")
-    assert run(harness, lambda h: len(h.records()) >= 3, {GOLD: 2, WALL: 2})
-    records = {(r["caption_a"], r["caption_b"]): r for r in harness.records()}
-    for (a, b), record in records.items():
-        if a == b:
-            assert record["preference"] == 0 and record["llm_calls"] == 0
-        else:
-            assert record["preference"] == (1 if a == GOLD else 2)
-    assert len(server.prompts) == sum(a != b for a, b in records)
+
+    def keep_offering(h: Harness) -> bool:
+        h.annotator.offer({GOLD: 1, WALL: 1})  # one learner batch: 10 more draws
+        return len(h.published) >= 60
+
+    assert run(harness, keep_offering, {GOLD: 1, WALL: 1})
+    published = [(r.caption_a, r.caption_b, r.preference) for r in harness.published]
+    for a, b, preference in published:
+        assert preference == (0 if a == b else (1 if a == GOLD else 2))
+    drawn = Counter((a, b) for a, b, _ in published)
+    assert {(GOLD, WALL), (WALL, GOLD), (GOLD, GOLD), (WALL, WALL)} <= drawn.keys()
+    assert len(server.prompts) == 1  # {GOLD, WALL}, asked once
+    records = harness.records()  # one record per answer: the LLM's, and the two free ties
+    assert sorted(tuple(sorted((r["caption_a"], r["caption_b"]))) for r in records) == sorted(
+        [(GOLD, GOLD), (WALL, WALL), tuple(sorted((GOLD, WALL)))]
+    )
+    assert [r["llm_calls"] for r in records if r["caption_a"] == r["caption_b"]] == [0, 0]
+    assert harness.annotator.stats.reused_pairs == len(published) - len(records)
+    # A resumed run takes the answers back from its sink: still nothing asked twice.
+    resumed = Harness(config(server, annotate="pairs"), tmp_path / "labels.jsonl")
+    resumed.annotator.resume()
+    assert run(resumed, keep_offering, {GOLD: 1, WALL: 1})
+    assert len(server.prompts) == 1 and len(resumed.records()) == len(records)
 
 
 def test_resume_reloads_answers_and_does_not_ask_again(

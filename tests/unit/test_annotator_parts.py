@@ -127,16 +127,37 @@ def test_breaker_opens_after_failures_probes_then_closes() -> None:
     assert breaker.state == "closed" and breaker.cooldown_s == 1.0 and breaker.times_opened == 2
 
 
-def test_pairs_follow_caption_frequency_and_are_not_repeated() -> None:
-    sampler = PairSampler(capacity=1000, seed=1)
-    sampler.add({"common": 900, "rare": 100})
-    pairs = sampler.sample(3)
-    assert len(pairs) == 3  # only 3 distinct unordered pairs exist
-    assert sampler.sample(5) == []
+def test_pairs_keep_the_natural_share_of_a_frequent_caption() -> None:
+    """The paper's ranking ablation: pairs drawn with replacement from every occurrence. With the
+    blank caption at 40% of occurrences, 1 - 0.6^2 = 64% of pairs contain it, over a whole run
+    (the deduplicated sampler this replaces ran out of pairs with it within a few hundred)."""
+    sampler = PairSampler(capacity=1000, seed=1, per_offer=1000, max_credit=1000)
+    rare = {f"You see here {i} gold pieces.": 1 for i in range(60)}
+    drawn: list[tuple[str, str]] = []
+    for _ in range(100):  # 100 learner batches, 1k pairs each
+        sampler.add({"": 40, **rare})
+        drawn += sampler.sample(1000)
+    assert len(drawn) == 100_000
+    share = sum("" in pair for pair in drawn) / len(drawn)
+    assert share == pytest.approx(1 - 0.6**2, abs=0.01)
+    assert Counter(drawn)[("", "")] > 10_000  # identical pairs included, drawn again and again
     big = PairSampler(capacity=200, seed=3)
     big.add({"common": 9000, "rare": 1000})
     share = Counter(big.occurrences)["rare"] / len(big.occurrences)
     assert 0.03 < share < 0.2  # the reservoir keeps the natural 10% frequency
+
+
+def test_pair_draws_are_paced_by_the_learner_and_answers_are_remembered() -> None:
+    sampler = PairSampler(seed=0, per_offer=10, max_credit=25)
+    assert sampler.sample(5) == []  # nothing seen yet
+    sampler.add({"a": 1, "b": 1})
+    assert len(sampler.sample(100)) == 10 and sampler.sample(100) == []  # 10 per learner batch
+    for _ in range(5):
+        sampler.add({"a": 1})
+    assert len(sampler.sample(100)) == 25  # a slow annotator finds at most max_credit waiting
+    sampler.remember("b", "a", 1)  # b preferred to a
+    assert (sampler.known("b", "a"), sampler.known("a", "b")) == (1, 2)
+    assert sampler.known("a", "c") is None
 
 
 def test_prompt_renders_captions_verbatim_with_chat_format() -> None:

@@ -109,6 +109,73 @@ def test_running_mean_std_and_ranking_reward() -> None:
     )
 
 
+def test_running_statistics_weigh_each_caption_by_its_occurrences() -> None:
+    """Paper §3.2: mu and sigma are computed over the experience, so a caption seen 40 times in
+    a batch counts 40 times (the blank message dominates them as it dominates play)."""
+    scores, counts = np.array([0.5, -1.0, 2.0]), np.array([40, 3, 1])
+    weighted = RunningMeanStd()
+    weighted.update(scores, counts)
+    weighted.update(np.array([1.0]), np.array([6]))
+    experience = np.repeat([0.5, -1.0, 2.0, 1.0], [40, 3, 1, 6])
+    assert weighted.count == 50
+    assert weighted.mean == pytest.approx(experience.mean())
+    assert weighted.std == pytest.approx(experience.std(), rel=1e-6)
+
+    method = RankingReward(background=False)
+    method.add_pairs([("", "You kill the newt!", 2), ("It's a wall.", "", 0)] * 10)
+    method.update(1)
+    captions = ["", "You kill the newt!", "It's a wall."]
+    method.rewards(captions, counts)
+    with torch.inference_mode():
+        r = method.inference_model(encode_captions(captions)).double().numpy()
+    assert method.running.count == 44
+    assert method.running.mean == pytest.approx(np.repeat(r, counts).mean())
+    method.close()
+
+
+def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:
+    """An untrained ranking model's scores differ by noise; z = (r - mu) / sigma would blow that
+    noise up to full-size rewards. It pays only once held-out pairs show it ranks."""
+    kills = [f"You kill the {m}!" for m in ("newt", "jackal", "rat", "lichen", "gnome", "kobold")]
+    walls = [f"You hear {s} in the distance." for s in ("noises", "a door", "bubbling", "digging")]
+    pairs = [(k, w, 1) for k in kills for w in walls] + [(w, k, 2) for k in kills for w in walls]
+    pairs = [(f"{a} {i}", f"{b} {i}", p) for i in range(8) for a, b, p in pairs]
+    coin = np.random.default_rng(0)
+    noise = [(a, b, int(coin.integers(1, 3))) for a, b, _ in pairs]  # preferences at random
+    method = RankingReward(lr=1e-3, background=False, val_every=1, batch_size=32)
+    method.add_pairs(noise)
+    method.update(20)
+    captions = ["You kill the newt! 0", "You hear noises in the distance. 0"]
+    stats = method.stats()
+    assert stats["oni_rm_val_decided"] >= 20 and stats["oni_rm_learned"] == 0.0
+    assert method.running.std < 1.0  # scores close together: z would be large
+    assert method.rewards(captions).tolist() == [0.0, 0.0]  # published, nothing learned
+    method.add_pairs(pairs * 3)
+    method.update(60)
+    stats = method.stats()
+    assert stats["oni_rm_learned"] == 1.0 and stats["oni_rm_val_accuracy"] > 0.7
+    assert method.rewards(captions).tolist()[0] > 0.0  # the preferred caption pays
+    method.close()
+
+
+def test_validation_metrics_expose_a_model_that_answers_negative_everywhere() -> None:
+    """95% negatives: "unhelpful" everywhere has 0.95 accuracy, but recall 0, balanced 0.5."""
+    targets = torch.tensor([1.0] * 5 + [0.0] * 95)
+    everywhere_negative = reward_model.validation_metrics(torch.full((100,), -3.0), targets)
+    assert everywhere_negative["oni_rm_val_accuracy"] == pytest.approx(0.95)
+    assert everywhere_negative["oni_rm_val_recall"] == 0.0
+    assert everywhere_negative["oni_rm_val_balanced_accuracy"] == pytest.approx(0.5)
+    assert "oni_rm_val_precision" not in everywhere_negative  # it never predicts a positive
+    logits = torch.tensor([3.0] * 4 + [-3.0] + [3.0] * 2 + [-3.0] * 93)
+    good = reward_model.validation_metrics(logits, targets)
+    assert good["oni_rm_val_recall"] == pytest.approx(0.8)
+    assert good["oni_rm_val_precision"] == pytest.approx(4 / 6)
+    assert good["oni_rm_val_balanced_accuracy"] == pytest.approx((0.8 + 93 / 95) / 2)
+    assert good["oni_rm_learned"] == 1.0
+    chance = reward_model.validation_metrics(torch.zeros(4) + 1, torch.tensor([1.0, 0, 1, 0]))
+    assert chance["oni_rm_learned"] == 0.0  # too few decided examples for any verdict
+
+
 def test_ranking_nu_is_a_standard_normal_quantile() -> None:
     assert RankingReward().nu == 0.0
     assert RankingReward(nu_quantile=0.8413447).nu == pytest.approx(1.0, abs=1e-6)
@@ -240,7 +307,12 @@ def test_a_resumed_run_past_continuous_after_trains_without_new_labels() -> None
 
 @pytest.mark.parametrize(
     ("priority", "policy", "nice"),
-    [("idle", os.SCHED_IDLE, 0), ("low", os.SCHED_OTHER, 19), ("normal", os.SCHED_OTHER, 0)],
+    [
+        ("idle", os.SCHED_IDLE, 0),
+        ("low", os.SCHED_OTHER, 19),
+        ("normal", os.SCHED_OTHER, 0),
+        ("paper", os.SCHED_OTHER, 0),  # before the 25k switch: the arrival sessions at normal
+    ],
 )
 def test_the_feedback_thread_runs_at_its_scheduling_priority(
     priority: str, policy: int, nice: int
@@ -259,6 +331,19 @@ def test_the_feedback_thread_runs_at_its_scheduling_priority(
         method.close()
     with pytest.raises(ValueError, match="priority"):
         ClassificationReward(priority="realtime")
+
+
+def test_the_paper_schedule_lowers_the_continuous_phase_to_nice_19() -> None:
+    method = ClassificationReward(continuous_after=20, updates_per_arrival=1, cpu_share=0.01)
+    try:
+        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
+        _wait_for(lambda: method.inference_model is not None)
+        tid = method._thread.native_id
+        assert os.getpriority(os.PRIO_PROCESS, tid) == 0
+        method.add_labels({f"It's a wall {i}.": 0.0 for i in range(10)})  # 20: continuous
+        _wait_for(lambda: os.getpriority(os.PRIO_PROCESS, tid) == 19)
+    finally:
+        method.close()
 
 
 def test_a_resting_feedback_thread_skips_arrivals_and_stops_at_once() -> None:

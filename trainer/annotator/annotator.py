@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 from backend.schemas.annotations import LabelRecord, PairLabelRecord
 from trainer.annotator.client import LLMClient, RequestRejected, ServerUnavailable
-from trainer.annotator.pairs import PairSampler
+from trainer.annotator.pairs import PairSampler, pair_key
 from trainer.annotator.parsing import (
     LABEL_FOLLOW_UP,
     PAIR_FOLLOW_UP,
@@ -75,6 +75,7 @@ class AnnotatorStats:
     follow_ups: int = 0
     failed_batches: int = 0  # requeued because the server gave no answer
     free_ties: int = 0  # identical pairs, recorded as ties without an LLM call
+    reused_pairs: int = 0  # pairs drawn again, trained on again with their stored answer
     internal_errors: int = 0  # exceptions in the annotator's own code (reported, then skipped)
     warm_start_labels: int = 0  # labels of earlier runs taken from SQL before asking the LLM
     overrides: int = 0  # human labels received from the backend
@@ -109,6 +110,7 @@ class Annotator:
         self.format = chat_format_for(self.config.model, self.config.chat_format)
         self.queue = AnnotationQueue(self.config.queue_size, self.config.order)
         self.pairs = PairSampler()
+        self._waiting: dict[tuple[str, str], list[tuple[str, str]]] = {}  # asked: later draws
         self.batch_size = self.config.batch_size or 1
         self.answered: set[str] = set()  # checked independently of the queue's own bookkeeping
         self.overridden: set[str] = set()  # captions a human labelled: the LLM's answer is unused
@@ -119,7 +121,13 @@ class Annotator:
     # --- called by the owner (learner side) -------------------------------------------------
 
     def resume(self) -> None:
-        """Take back the answers of earlier sessions of this run from the sink."""
+        """Take back the answers of earlier sessions of this run from the sink. Pair answers only
+        stop pairs from being asked again: the reward model's training list is in its checkpoint."""
+        if self.config.annotate == "pairs":
+            previous_pairs = self.sink.previous_pairs(self.prompt.sha256, self.config.model)
+            for (a, b), preference in previous_pairs.items():
+                self.pairs.remember(a, b, preference)
+            return
         previous = self.sink.previous_labels(self.prompt.sha256, self.config.model)
         self.queue.mark_answered(list(previous))
         self.answered.update(previous)
@@ -273,52 +281,90 @@ class Annotator:
         return True
 
     async def _pair_step(self) -> bool:
-        pairs = self.pairs.sample(self.batch_size)
-        if not pairs:
+        """Draws pairs; asks the LLM only about pairs never answered (trainer/annotator/pairs.py).
+
+        A pair drawn again enters the training list again with its stored answer: published, not
+        written to the sink, which keeps one record per LLM answer. So does a pair drawn while an
+        answer about it is on its way (``_waiting``)."""
+        drawn = self.pairs.sample(self.batch_size)
+        if not drawn:
             return False
-        records = [
-            PairLabelRecord(
-                caption_a=a,
-                caption_b=b,
-                preference=TIE,
-                raw="",
-                latency_s=0,
-                llm_calls=0,
-                **self._common("ok"),
-            )  # fmt: skip
-            for a, b in pairs
-            if a == b
-        ]
-        self.stats.free_ties += len(records)
-        asked = [(a, b) for a, b in pairs if a != b]
+        records: list[PairLabelRecord] = []
+        reused: list[PairLabelRecord] = []
+        asked: list[tuple[str, str]] = []
+        for a, b in drawn:
+            key = pair_key(a, b)
+            known = self.pairs.known(a, b)
+            if known is not None:
+                reused.append(self._pair_record(a, b, known, raw="", latency_s=0, llm_calls=0))
+            elif a == b:  # an identical pair is a tie: no LLM call (as Motif's annotator)
+                self.pairs.remember(a, b, TIE)
+                records.append(self._pair_record(a, b, TIE, raw="", latency_s=0, llm_calls=0))
+                self.stats.free_ties += 1
+            elif key in self._waiting:
+                self._waiting[key].append((a, b))
+            else:
+                self._waiting[key] = []
+                asked.append((a, b))
         if asked:
-            self.stats.sent += len(asked)
-            conversations = [self.prompt.messages(caption_1=a, caption_2=b) for a, b in asked]
             try:
-                answers = await self._ask_parsed(conversations, parse_preference, PAIR_FOLLOW_UP)
-            except ServerUnavailable:
-                answers = [None] * len(asked)
-                self.stats.failed_batches += 1
-            for (a, b), answer in zip(asked, answers, strict=True):
-                if answer is None:  # no answer: let the sampler draw this pair again
-                    self.pairs.sampled.discard((a, b) if a <= b else (b, a))
-                    continue
-                status = "ok" if answer.value is not None else "parse_failure"
-                records.append(
-                    PairLabelRecord(
-                        caption_a=a,
-                        caption_b=b,
-                        preference=answer.value,
-                        raw=answer.raw,
-                        latency_s=answer.latency_s,
-                        llm_calls=answer.llm_calls,
-                        **self._common(
-                            status, None if answer.value is not None else "no best_description"
-                        ),
-                    )  # fmt: skip
-                )
-        self._emit(records)
+                records += await self._ask_pairs(asked, reused)
+            finally:  # whatever happened, nothing is on its way any more
+                for a, b in asked:
+                    self._waiting.pop(pair_key(a, b), None)
+        self._emit(records)  # the answers on record before any copy of them is trained on
+        self.stats.reused_pairs += len(reused)
+        if reused:
+            self.publish(reused)
         return True
+
+    async def _ask_pairs(
+        self, asked: list[tuple[str, str]], reused: list[PairLabelRecord]
+    ) -> list[PairLabelRecord]:
+        """The LLM's records for ``asked``; copies for the draws that waited on them go to
+        ``reused``. A pair the server gave no answer about stays unanswered, to be drawn again."""
+        self.stats.sent += len(asked)
+        conversations = [self.prompt.messages(caption_1=a, caption_2=b) for a, b in asked]
+        try:
+            answers = await self._ask_parsed(conversations, parse_preference, PAIR_FOLLOW_UP)
+        except ServerUnavailable:
+            answers = [None] * len(asked)
+            self.stats.failed_batches += 1
+        records = []
+        for (a, b), answer in zip(asked, answers, strict=True):
+            if answer is None:
+                continue
+            records.append(
+                self._pair_record(
+                    a,
+                    b,
+                    answer.value,
+                    raw=answer.raw,
+                    latency_s=answer.latency_s,
+                    llm_calls=answer.llm_calls,
+                )  # fmt: skip
+            )
+            if answer.value is not None:
+                self.pairs.remember(a, b, answer.value)
+                reused += [
+                    self._pair_record(
+                        c1, c2, self.pairs.known(c1, c2), raw="", latency_s=0, llm_calls=0
+                    )
+                    for c1, c2 in self._waiting.get(pair_key(a, b), [])
+                ]
+        return records
+
+    def _pair_record(
+        self, a: str, b: str, preference: int | None, **answer: Any
+    ) -> PairLabelRecord:
+        status = "ok" if preference is not None else "parse_failure"
+        return PairLabelRecord(
+            caption_a=a,
+            caption_b=b,
+            preference=preference,
+            **answer,
+            **self._common(status, None if preference is not None else "no best_description"),
+        )
 
     # --- talking to the LLM -----------------------------------------------------------------
 

@@ -1,21 +1,43 @@
 """Caption pairs for preference labels (ONI-ranking, Motif).
 
-The paper found that deduplicating the caption list breaks ONI-ranking: pairs must be drawn with
-the agent's natural caption frequencies. ``PairSampler`` keeps a uniform sample of caption
-*occurrences* (reservoir sampling, so a bounded list still follows the frequencies) and draws
-both captions of a pair uniformly from it.
+The paper's ranking ablation: pairs must be drawn from the list of every caption *occurrence*
+(c1, c2 ~ Uniform(L x L), with replacement), so that frequent captions, the blank message above
+all, keep their natural share of the training pairs; the deduplicated list fails to learn.
+``PairSampler`` keeps a uniform sample of occurrences (reservoir sampling, so a bounded list still
+follows the frequencies) and draws both captions of a pair from it, with replacement: a pair may
+come again, and then it enters the training list again. ``answers`` holds what the LLM said about
+each unordered pair, so that a pair drawn again is never sent twice (``known``).
+
+Draws are paced by the learner, as in the authors' code (10 pairs per learner batch, none while
+the LLM's backlog holds 2 x its batch): each ``add`` (one learner batch) grants ``per_offer``
+draws, and at most ``max_credit`` wait. Without the pacing, a pair answered from ``answers`` costs
+nothing, and the sampler would fill the training list as fast as the CPU draws.
 """
 
 import random
 
+Key = tuple[str, str]
+# Preference codes (trainer.labels.Pair): 0 tie, 1 the first caption, 2 the second.
+SWAPPED = {0: 0, 1: 2, 2: 1}
+
+
+def pair_key(a: str, b: str) -> Key:
+    """The unordered pair, as stored in ``answers``."""
+    return (a, b) if a <= b else (b, a)
+
 
 class PairSampler:
-    def __init__(self, capacity: int = 10_000, seed: int = 0) -> None:
+    def __init__(
+        self, capacity: int = 10_000, seed: int = 0, per_offer: int = 10, max_credit: int = 200
+    ) -> None:
         self.capacity = capacity
+        self.per_offer = per_offer
+        self.max_credit = max_credit
         self.occurrences: list[str] = []
         self.seen = 0
+        self.credit = 0
         self.rng = random.Random(seed)
-        self.sampled: set[tuple[str, str]] = set()
+        self.answers: dict[Key, int] = {}  # preference oriented as pair_key orders the captions
 
     def add(self, counts: dict[str, int]) -> None:
         for caption, count in counts.items():
@@ -27,18 +49,26 @@ class PairSampler:
                     slot = self.rng.randrange(self.seen)
                     if slot < self.capacity:
                         self.occurrences[slot] = caption
+        self.credit = min(self.credit + self.per_offer, self.max_credit)
 
-    def sample(self, n: int, max_tries: int = 10) -> list[tuple[str, str]]:
-        """Up to ``n`` pairs not sampled before (as an unordered pair); identical pairs allowed."""
-        pairs: list[tuple[str, str]] = []
+    def sample(self, n: int) -> list[tuple[str, str]]:
+        """Up to ``n`` pairs (as many as the credit allows), uniform over occurrence pairs with
+        replacement: identical and earlier pairs included."""
         if not self.occurrences:
-            return pairs
-        for _ in range(n * max_tries):
-            if len(pairs) == n:
-                break
-            a, b = self.rng.choice(self.occurrences), self.rng.choice(self.occurrences)
-            key = (a, b) if a <= b else (b, a)
-            if key not in self.sampled:
-                self.sampled.add(key)
-                pairs.append((a, b))
-        return pairs
+            return []
+        drawn = min(n, self.credit)
+        self.credit -= drawn
+        choice = self.rng.choice
+        return [(choice(self.occurrences), choice(self.occurrences)) for _ in range(drawn)]
+
+    def remember(self, a: str, b: str, preference: int) -> None:
+        key = pair_key(a, b)
+        self.answers[key] = preference if key == (a, b) else SWAPPED[preference]
+
+    def known(self, a: str, b: str) -> int | None:
+        """The stored preference for (a, b) in this order, or None if never answered."""
+        key = pair_key(a, b)
+        stored = self.answers.get(key)
+        if stored is None or key == (a, b):
+            return stored
+        return SWAPPED[stored]

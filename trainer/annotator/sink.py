@@ -2,8 +2,9 @@
 directory; the file is also how a resumed run gets back the labels of its earlier sessions."""
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 from backend.schemas.annotations import LabelRecord, PairLabelRecord
 
@@ -15,6 +16,10 @@ class LabelSink(Protocol):
 
     def previous_labels(self, prompt_sha256: str, model: str) -> dict[str, float | None]:
         """caption -> value (None for a parse failure) answered earlier with this prompt+model."""
+        ...
+
+    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], int]:
+        """(caption_a, caption_b) -> preference, for the pairs answered earlier (parsed only)."""
         ...
 
 
@@ -33,19 +38,30 @@ class JsonlLabelSink:
             f.flush()
 
     def previous_labels(self, prompt_sha256: str, model: str) -> dict[str, float | None]:
-        labels: dict[str, float | None] = {}
+        return {
+            record["caption"]: record["value"]
+            for record in self._records("label", prompt_sha256, model)
+            if record["status"] != "rejected"
+        }
+
+    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], int]:
+        return {
+            (record["caption_a"], record["caption_b"]): record["preference"]
+            for record in self._records("pair", prompt_sha256, model)
+            if record["status"] == "ok"
+        }
+
+    def _records(self, kind: str, prompt_sha256: str, model: str) -> Iterator[dict[str, Any]]:
         if not self.path.exists():
-            return labels
+            return
         for line in self.path.read_text().splitlines():
             try:
                 record = json.loads(line)
             except json.JSONDecodeError:
                 continue  # the cut last line of a killed run
             if (
-                record.get("kind") == "label"
+                record.get("kind") == kind
                 and record["prompt_sha256"] == prompt_sha256
                 and record["model"] == model
-                and record["status"] != "rejected"
             ):
-                labels[record["caption"]] = record["value"]
-        return labels
+                yield record

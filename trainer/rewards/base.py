@@ -8,8 +8,9 @@ import numpy as np
 class IntrinsicReward(Protocol):
     name: str
 
-    def rewards(self, captions: list[str]) -> np.ndarray:
-        """r_int(c) for each caption (float32); called once per unique caption of a batch."""
+    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
+        """r_int(c) for each caption (float32); called once per unique caption of a batch, with
+        how often each occurs in it (None: once), for statistics "over the experience"."""
         ...
 
     def add_labels(self, labels: dict[str, float]) -> None:

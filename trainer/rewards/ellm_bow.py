@@ -121,7 +121,7 @@ class EllmBowReward(LabelTable):
         self._cache[caption] = value
         return value
 
-    def rewards(self, captions: list[str]) -> np.ndarray:
+    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
         return np.array([self._reward(c) for c in captions], dtype=np.float32)
 
     def wants_annotation(self, caption: str) -> bool:

@@ -8,7 +8,7 @@ from trainer.rewards.table import LabelTable
 class NoIntrinsicReward(LabelTable):
     name = "none"
 
-    def rewards(self, captions: list[str]) -> np.ndarray:
+    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
         return np.zeros(len(captions), dtype=np.float32)
 
     def wants_annotation(self, caption: str) -> bool:

@@ -6,10 +6,18 @@
     r_int(c) = 1[z(c) > nu] * z(c)             nu = Phi^-1(quantile); quantile 0.5 gives nu = 0
 
 Adam, lr 1e-5, batch 256 pairs. With a tie the loss is the average of both log-likelihoods, the
-paper's uniform target. mu and sigma are updated by every rewards() call with the scores it
-computed, each caption counting once. They are the paper's replacement for Motif's statistics of
-a fixed dataset; the reference code computes them but then rewards the raw r(c) (the paper, and
-this module, apply them). r_int = 0 until the first update has finished (reward_model.py says why).
+paper's uniform target. mu and sigma are "computed over the experience" (paper §3.2): every
+rewards() call updates them with its captions' scores, each weighted by how often the caption
+occurs in the learner's batch, so the blank message weighs as much as the agent sees it. They are
+the paper's replacement for Motif's statistics of a fixed dataset; the reference code computes
+them but then rewards the raw r(c) (the paper, and this module, apply them).
+
+What a model at chance pays (our choice, docs/rewards.md): nothing. z divides by sigma, so a model
+whose scores differ only by initialisation noise would pay a quarter of all captions in full (seen
+in a 150k-step run whose loss never left ln 2). r_int = 0 until the held-out pairs show the model
+ranks better than a coin flip (``oni_rm_learned``: a one-sided binomial test at p < 0.01 on the
+decided held-out pairs, reward_model.validation_metrics), and again whenever a validation finds it
+no better. Before the first update nothing is published (reward_model.py says why).
 
 wants_annotation is True for every caption: the learner then offers every caption with its
 occurrence count, so the annotator's pair sampler keeps the captions' natural frequency, which the
@@ -39,14 +47,16 @@ class RunningMeanStd:
     mean: float = 0.0
     m2: float = 0.0
 
-    def update(self, values: np.ndarray) -> None:
-        n = values.size
+    def update(self, values: np.ndarray, weights: np.ndarray | None = None) -> None:
+        """Take in ``values``, each counted ``weights`` times (default once)."""
+        w = np.ones_like(values, dtype=np.float64) if weights is None else weights.astype(float)
+        n = float(w.sum())
         if n == 0:
             return
-        batch_mean = float(values.mean())
+        batch_mean = float((w * values).sum() / n)
         total = self.count + n
         delta = batch_mean - self.mean
-        self.m2 += float(((values - batch_mean) ** 2).sum()) + delta**2 * self.count * n / total
+        self.m2 += float((w * (values - batch_mean) ** 2).sum()) + delta**2 * self.count * n / total
         self.mean += delta * n / total
         self.count = total
 
@@ -151,7 +161,9 @@ class RankingReward(OnlineRewardModel):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         return bradley_terry_logits(model, *inputs)
 
-    def _reward(self, scores: torch.Tensor) -> np.ndarray:
+    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray) -> np.ndarray:
         values = scores.double().numpy()
-        self.running.update(values)
+        self.running.update(values, occurrences)
+        if not self._metrics.get("oni_rm_learned"):
+            return np.zeros(len(values), dtype=np.float32)
         return ranking_reward(values, self.running, self.nu)

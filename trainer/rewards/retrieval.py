@@ -15,5 +15,5 @@ from trainer.rewards.table import LabelTable
 class RetrievalReward(LabelTable):
     name = "retrieval"
 
-    def rewards(self, captions: list[str]) -> np.ndarray:
+    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
         return np.array([self.table.get(c, 0.0) for c in captions], dtype=np.float32)

@@ -12,9 +12,10 @@ feedback thread runs a session of ``updates_per_arrival`` gradient steps each ti
 arrive (arrivals during a session are coalesced into the next one); from then on it runs sessions
 back to back. The paper moves the continuous phase to the learner's training thread; here the
 reward model lives on the CPU, where one step of batch 256 takes 180-360 ms, and the learner
-thread would wait for it after every APPO update (docs/benchmarks.md measures both). The feedback
-thread runs at the lowest priority (``priority``, default "low": nice 19): it trains on the cycles
-the rollout workers, the inference worker and the learner leave, instead of taking them.
+thread would wait for it after every APPO update (docs/benchmarks.md measures both). By default
+(``priority`` "paper", thread_priority.py) the sessions after label arrivals run at normal
+priority, as the paper's run in the learner process, and the continuous phase at nice 19: it
+trains on the cycles the rollout workers, the inference worker and the learner leave.
 add_labels / add_pairs append to the dataset themselves (a few array writes), so a checkpoint
 taken right after them already holds every example received.
 
@@ -46,7 +47,11 @@ import torch.nn.functional as F
 
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.table import LabelTable
-from trainer.rewards.thread_priority import check_priority, lower_this_threads_priority
+from trainer.rewards.thread_priority import (
+    check_priority,
+    lower_this_threads_priority,
+    phase_priority,
+)
 
 HELD_OUT_EVERY = 10
 # Bounds the activation memory of one rewards() forward pass (about 64 MB per chunk).
@@ -109,14 +114,50 @@ class ScoreCache:
 def held_out_metrics(
     logits: torch.Tensor, targets: torch.Tensor, decision_prob: float = 0.5
 ) -> tuple[float, float | None]:
-    """(loss, accuracy) of logits s against soft targets t. Accuracy counts sigmoid(s) >
-    decision_prob as predicting t > 1/2 and skips ties (t = 1/2); None when every t is a tie."""
-    loss = F.binary_cross_entropy_with_logits(logits, targets).item()
+    """(loss, accuracy) of validation_metrics; accuracy None when every target is a tie."""
+    metrics = validation_metrics(logits, targets, decision_prob)
+    return metrics["oni_rm_val_loss"], metrics.get("oni_rm_val_accuracy")
+
+
+# One-sided z of a binomial test against a coin flip; 2.326: p < 0.01. Below MIN_DECIDED held-out
+# examples no verdict is drawn.
+LEARNED_Z = 2.326
+MIN_DECIDED = 20
+
+
+def validation_metrics(
+    logits: torch.Tensor, targets: torch.Tensor, decision_prob: float = 0.5
+) -> dict[str, float]:
+    """What a held-out set says of a model fitted to soft targets t, as ``oni_rm_val_*`` keys.
+
+    accuracy: sigmoid(s) > decision_prob taken as predicting t > 1/2, ties (t = 1/2) skipped;
+    precision, recall (of the positives t > 1/2) and balanced accuracy, which a model answering
+    "negative" everywhere cannot hide behind (its accuracy is the share of negatives);
+    learned: 1 when the accuracy beats a coin flip by a one-sided binomial test at p < 0.01."""
+    metrics = {"oni_rm_val_loss": F.binary_cross_entropy_with_logits(logits, targets).item()}
     decided = targets != 0.5
-    if not decided.any():
-        return loss, None
+    n = int(decided.sum())
+    metrics["oni_rm_val_decided"] = float(n)
+    if n == 0:
+        return metrics
     predicted = torch.sigmoid(logits[decided]) > decision_prob
-    return loss, (predicted == (targets[decided] > 0.5)).float().mean().item()
+    truth = targets[decided] > 0.5
+    correct = int((predicted == truth).sum())
+    metrics["oni_rm_val_accuracy"] = correct / n
+    z = (correct - n / 2) / (n / 4) ** 0.5
+    metrics["oni_rm_learned"] = float(n >= MIN_DECIDED and z > LEARNED_Z)
+    positives, negatives = int(truth.sum()), int((~truth).sum())
+    true_positives = int((predicted & truth).sum())
+    if predicted.any():
+        metrics["oni_rm_val_precision"] = true_positives / int(predicted.sum())
+    if positives:
+        metrics["oni_rm_val_recall"] = true_positives / positives
+    if positives and negatives:
+        true_negatives = int((~predicted & ~truth).sum())
+        metrics["oni_rm_val_balanced_accuracy"] = (
+            true_positives / positives + true_negatives / negatives
+        ) / 2
+    return metrics
 
 
 class GrowingTensor:
@@ -144,7 +185,7 @@ class GrowingTensor:
 class OnlineRewardModel(LabelTable):
     """Subclasses store their examples and define ``_sample``, ``_logits``, ``_reward``."""
 
-    # held_out_metrics' accuracy threshold on sigmoid(s).
+    # validation_metrics' accuracy threshold on sigmoid(s).
     decision_prob = 0.5
 
     def __init__(
@@ -157,7 +198,7 @@ class OnlineRewardModel(LabelTable):
         val_size: int = 512,
         seed: int = 0,
         cpu_share: float = 1.0,
-        priority: str = "low",
+        priority: str = "paper",
         background: bool = True,
     ) -> None:
         """cpu_share: the feedback thread rests (1/cpu_share - 1) times as long as each session
@@ -209,8 +250,9 @@ class OnlineRewardModel(LabelTable):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         raise NotImplementedError
 
-    def _reward(self, scores: torch.Tensor) -> np.ndarray:
-        """r_int from the model's scores f(c) of the captions of one rewards() call."""
+    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray) -> np.ndarray:
+        """r_int from the model's scores f(c) of the captions of one rewards() call, each of
+        which occurs ``occurrences`` times in the learner's batch."""
         raise NotImplementedError
 
     def _load_examples(self, state: dict[str, Any]) -> None:
@@ -219,13 +261,14 @@ class OnlineRewardModel(LabelTable):
 
     # -- the IntrinsicReward protocol -----------------------------------------------------------
 
-    def rewards(self, captions: list[str]) -> np.ndarray:
+    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
         self._raise_feedback_error()
         model = self.inference_model  # read once: a concurrent publish cannot mix weights
         if model is None or not captions:
             r = np.zeros(len(captions), dtype=np.float32)
         else:
-            r = self._reward(self._scores.get(model, captions))
+            weights = np.ones(len(captions)) if occurrences is None else occurrences
+            r = self._reward(self._scores.get(model, captions), weights)
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r
 
@@ -318,7 +361,7 @@ class OnlineRewardModel(LabelTable):
         }
 
     def _validate(self) -> None:
-        """Training loss since the last validation, and the held-out loss and accuracy."""
+        """Training loss since the last validation, and the held-out metrics."""
         metrics = {**self._metrics, "oni_rm_loss": float(np.mean(self._train_losses))}
         self._train_losses.clear()
         with self._data_lock:
@@ -327,10 +370,7 @@ class OnlineRewardModel(LabelTable):
             *inputs, targets = batch
             with torch.inference_mode():
                 logits = self._logits(self.train_model, tuple(inputs))
-            loss, accuracy = held_out_metrics(logits, targets, self.decision_prob)
-            metrics["oni_rm_val_loss"] = loss
-            if accuracy is not None:
-                metrics["oni_rm_val_accuracy"] = accuracy
+            metrics.update(validation_metrics(logits, targets, self.decision_prob))
         self._metrics = metrics  # one assignment: stats() never sees a half-written dict
 
     def _draw(self, size: int, n: int) -> torch.Tensor:
@@ -352,9 +392,14 @@ class OnlineRewardModel(LabelTable):
 
     def _feedback_loop(self) -> None:
         try:
-            lower_this_threads_priority(self.priority)
+            scheduled = phase_priority(self.priority, continuous=False)
+            lower_this_threads_priority(scheduled)
             while not self._stopping.is_set():
-                if self.dataset_size() < self.continuous_after:
+                continuous = self.dataset_size() >= self.continuous_after
+                if phase_priority(self.priority, continuous) != scheduled:
+                    scheduled = phase_priority(self.priority, continuous)
+                    lower_this_threads_priority(scheduled)
+                if not continuous:
                     self._arrived.wait()
                 self._arrived.clear()
                 if self._stopping.is_set():

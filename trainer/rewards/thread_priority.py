@@ -1,15 +1,28 @@
 """How the reward-model feedback thread shares the CPU with the agent.
 
 On a machine whose cores the rollout workers keep busy, every cycle the reward model trains on is
-taken from them. At nice 19 ("low", the default) it gets about 1.5% of a contended core and all of
-an idle one; in the kernel's idle class ("idle") only the cycles nobody else wants, which can be
-none. docs/benchmarks.md compares the three.
+taken from them. At nice 19 ("low") it gets about 1.5% of a contended core and all of an idle
+one; in the kernel's idle class ("idle") only the cycles nobody else wants, which can be none.
+
+"paper", the default, keeps the paper's schedule where the paper has one: before the 25k rule's
+switch, the updates that follow each label arrival run at normal priority, as the authors ran
+them in the learner process itself; the continuous phase after it, which ONI Lab moves off the
+learner's path, runs at nice 19. At nice 19 throughout, a 2-core host kept busy gave the reward
+model 91 updates in 150k env steps against 2,667 labels, and classification rewarded nothing
+(docs/benchmarks.md, "learning"). docs/benchmarks.md compares them.
 """
 
 import os
 import threading
 
-PRIORITIES = ("idle", "low", "normal")
+PRIORITIES = ("paper", "idle", "low", "normal")
+
+
+def phase_priority(priority: str, continuous: bool) -> str:
+    """The scheduling the feedback thread takes in a phase of the 25k rule."""
+    if priority == "paper":
+        return "low" if continuous else "normal"
+    return priority
 
 
 def check_priority(priority: str) -> str:
@@ -21,7 +34,10 @@ def check_priority(priority: str) -> str:
 def lower_this_threads_priority(priority: str) -> None:
     """Scheduling of the calling thread (Linux schedules threads, not processes): "idle" is
     SCHED_IDLE, run only when no other task wants the core; "low" is nice 19, a small but
-    guaranteed share; "normal" leaves it. Elsewhere "idle" and "low" fall back to nothing."""
+    guaranteed share; "normal" leaves it (a thread cannot raise its priority again without
+    privileges, hence phase_priority only ever lowers it). Elsewhere nothing changes."""
+    if priority == "paper":
+        raise ValueError("'paper' is a schedule of phases: lower to phase_priority(...)")
     check_priority(priority)
     tid = threading.get_native_id()
     try:

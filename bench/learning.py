@@ -1,0 +1,221 @@
+"""Does an intrinsic reward teach? Reward-free NetHack, scripted labels, each method against `none`.
+
+    OMP_NUM_THREADS=1 .venv/bin/python bench/learning.py --steps 500000 --seeds 1 2 \
+        --out bench-results/learning
+
+Every run is the Score task with extrinsic coefficient 0 (the paper's reward-free setting), so
+the agent learns from the intrinsic reward alone, at the method's reward-free beta (the trainer's
+default: the sparse tasks' beta). Labels come from ``trainer.labels.ScriptedLabelSource``, the
+LLM's stand-in: a caption matching gold|kill|welcome is helpful, and pairs prefer it. The
+rewarded behaviours are therefore killing monsters and picking up gold; `none` learns from
+nothing, so its agent is the baseline any teaching method must beat.
+
+For each method the table gives, over the episodes that ended in the last ``--tail`` (20%) of
+each run's env steps, pooled over seeds, the mean and a 95% t interval of the rewarded behaviours
+(kills, gold per episode) and the paper's progress metrics (experience level, dungeon level,
+scout, episode length), and the difference to `none` with its 95% Welch interval. A second table
+shows what each reward model had learned by the end (``oni_rm_*``: updates, held-out accuracy,
+balanced accuracy, recall, whether it beats chance) and the intrinsic reward it paid.
+
+Runs live under ``--out`` (one directory per method and seed); a run already finished there is
+not trained again, so the bench resumes after an interruption and ``--report-only`` reprints the
+tables. ``--preset cdgpt5 --device gpu`` runs the same on a GPU box.
+"""
+
+import argparse
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from trainer.methods import METHODS
+
+BEHAVIOURS = ("kills", "gold")
+PROGRESS = ("experience_level", "max_dungeon_level", "scout", "episode_length")
+RM_KEYS = (
+    ("updates", "oni_rm_updates"),
+    ("val acc", "oni_rm_val_accuracy"),
+    ("bal acc", "oni_rm_val_balanced_accuracy"),
+    ("recall", "oni_rm_val_recall"),
+    ("val loss", "oni_rm_val_loss"),
+    ("learned", "oni_rm_learned"),
+)
+
+
+@dataclass(frozen=True)
+class Run:
+    method: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}-s{self.seed}"
+
+
+def records(out: Path) -> list[dict]:
+    path = out / "metrics.jsonl"
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def finished(out: Path, steps: int) -> bool:
+    return any(r["kind"] == "summary" and r["env_step"] >= steps for r in records(out))
+
+
+def train(run: Run, out: Path, args: argparse.Namespace) -> float:
+    """Trains (or resumes) one run; returns its wall time in seconds."""
+    cmd = [
+        sys.executable, "-m", "backend.cli", "train", "--out", str(out), "--steps", str(args.steps),
+        "--task", "score", "--ext-coeff", "0", "--method", run.method, "--seed", str(run.seed),
+        "--label-source", "scripted", "--preset", args.preset, "--device", args.device,
+        "--save-every-sec", "300", *args.extra,
+    ]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    start = time.monotonic()
+    with (out.parent / f"{run.name}.log").open("a") as log:
+        done = subprocess.run(cmd, env=env, timeout=args.timeout, stdout=log, stderr=log)
+    if done.returncode != 0:
+        sys.exit(f"{run.name} failed ({done.returncode}); see {out.parent / f'{run.name}.log'}")
+    return time.monotonic() - start
+
+
+def tail_episodes(out: Path, steps: int, tail: float) -> list[dict]:
+    last = max((r["env_step"] for r in records(out)), default=steps)
+    start = (1 - tail) * max(last, steps)
+    return [r for r in records(out) if r["kind"] == "episode" and r["env_step"] >= start]
+
+
+def last_train(out: Path) -> dict:
+    trains = [r for r in records(out) if r["kind"] == "train"]
+    return trains[-1] if trains else {}
+
+
+def t95(n: int) -> float:
+    """Two-sided 95% quantile of Student's t with n degrees of freedom (n >= 1)."""
+    table = {1: 12.71, 2: 4.30, 3: 3.18, 4: 2.78, 5: 2.57, 10: 2.23, 20: 2.09, 30: 2.04}
+    for dof in sorted(table, reverse=True):
+        if n >= dof:
+            return table[dof] if dof < 30 or n < 60 else 1.96
+    return table[1]
+
+
+def mean_ci(values: list[float]) -> tuple[float, float]:
+    if len(values) < 2:
+        return (values[0] if values else math.nan), math.nan
+    return statistics.fmean(values), t95(len(values) - 1) * statistics.stdev(values) / math.sqrt(
+        len(values)
+    )
+
+
+def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
+    """mean(a) - mean(b) and the half-width of its 95% Welch interval."""
+    if len(a) < 2 or len(b) < 2:
+        return math.nan, math.nan
+    va, vb = statistics.variance(a) / len(a), statistics.variance(b) / len(b)
+    se = math.sqrt(va + vb)
+    if se == 0:
+        return statistics.fmean(a) - statistics.fmean(b), 0.0
+    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    return statistics.fmean(a) - statistics.fmean(b), t95(int(dof)) * se
+
+
+def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
+    episodes = {
+        m: [
+            e
+            for s in args.seeds
+            for e in tail_episodes(args.out / f"{m}-s{s}", args.steps, args.tail)
+        ]  # fmt: skip
+        for m in args.methods
+    }
+    keys = (*BEHAVIOURS, *PROGRESS)
+    print(f"\nlast {args.tail:.0%} of each run's env steps; mean ± 95% t interval over episodes of"
+          f" seeds {args.seeds}; Δ: difference to none ± 95% Welch interval")  # fmt: skip
+    head = f"| method | beta | episodes | {' | '.join(keys)} | Δ kills | Δ gold | teaches |"
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for method in args.methods:
+        eps = episodes[method]
+        beta = _config(args.out / f"{method}-s{args.seeds[0]}").get("oni_beta", math.nan)
+        cells = [f"{m:.2f} ± {h:.2f}" for m, h in (mean_ci([e[k] for e in eps]) for k in keys)]
+        deltas, teaches = [], []
+        for k in BEHAVIOURS:
+            d, h = welch_diff([e[k] for e in eps], [e[k] for e in episodes.get("none", [])])
+            deltas.append(f"{d:+.2f} ± {h:.2f}")
+            teaches.append(d - h > 0)
+        verdict = "—" if method == "none" else ("yes" if any(teaches) else "no")
+        print(f"| {method} | {beta:g} | {len(eps)} | {' | '.join(cells)} | "
+              f"{' | '.join(deltas)} | {verdict} |")  # fmt: skip
+    print("\nat the end of each run (seeds separated by /)")
+    head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
+            " | r_int mean | labels | steps/s | wall |")  # fmt: skip
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for method in args.methods:
+        lasts = [last_train(args.out / f"{method}-s{s}") for s in args.seeds]
+        cols = ["/".join(_fmt(t.get(key)) for t in lasts) for _, key in RM_KEYS]
+        cols.append("/".join(_fmt(t.get("oni_intrinsic_reward_mean"), 4) for t in lasts))
+        cols.append("/".join(_fmt(t.get("oni_pairs", t.get("oni_labels"))) for t in lasts))
+        fps = [_summary_fps(args.out / f"{method}-s{s}") for s in args.seeds]
+        cols.append("/".join(_fmt(f, 0) for f in fps))
+        walls = [wall.get(f"{method}-s{s}") for s in args.seeds]
+        cols.append("/".join(_fmt(w / 60 if w else None, 0) + "m" for w in walls))
+        print(f"| {method} | {' | '.join(cols)} |")
+
+
+def _config(out: Path) -> dict:
+    path = out / "run" / "config.json"  # Sample Factory's, with every oni_* option
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def _summary_fps(out: Path) -> float | None:
+    summaries = [r for r in records(out) if r["kind"] == "summary"]
+    return summaries[-1]["fps"] if summaries else None
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    if value is None:
+        return "–"
+    return f"{value:,.{digits}f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--steps", type=int, default=500_000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--methods", nargs="+", default=["none", "retrieval", "classification",
+                        "ranking"], choices=sorted(METHODS))  # fmt: skip
+    parser.add_argument("--preset", default="small")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--tail", type=float, default=0.2, help="share of env steps reported")
+    parser.add_argument("--out", type=Path, default=Path("bench-results/learning"))
+    parser.add_argument("--timeout", type=float, default=6 * 3600, help="per run, seconds")
+    parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("extra", nargs="*", help="after --: more `oni train` arguments")
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    wall_file = args.out / "wall.json"
+    wall = json.loads(wall_file.read_text()) if wall_file.exists() else {}
+    if not args.report_only:
+        # Seed by seed, every method in turn: an interrupted bench has comparable rows.
+        for seed in args.seeds:
+            for method in args.methods:
+                run = Run(method, seed)
+                out = args.out / run.name
+                if finished(out, args.steps):
+                    continue
+                print(f"[bench] {run.name}: training {args.steps:,} steps", flush=True)
+                wall[run.name] = wall.get(run.name, 0.0) + train(run, out, args)
+                wall_file.write_text(json.dumps(wall))
+                print(f"[bench] {run.name}: {wall[run.name] / 60:.1f} min", flush=True)
+    report(args, wall)
+
+
+if __name__ == "__main__":
+    main()
