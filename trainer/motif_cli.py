@@ -1,7 +1,8 @@
 """`oni motif train`: fit the offline Motif reward model to LLM pair preferences before RL.
 
 The pairs are annotator sinks (``labels.jsonl`` of earlier runs); the model file it writes is what
-``oni train --method motif --motif-model FILE`` rewards with (trainer/rewards/motif.py).
+``oni train --method motif --motif-model FILE`` rewards with (trainer/rewards/motif.py). The
+defaults are the Motif README's reward training: 10 epochs, batch 1024, Adam lr 1e-5, 80/20 split.
 """
 
 import argparse
@@ -22,6 +23,8 @@ def _motif_train(args: argparse.Namespace) -> int:
         pair_sources,
         pairs_of,
         save_motif_model,
+        split_sizes,
+        total_steps,
         train_motif_model,
     )
 
@@ -40,13 +43,23 @@ def _motif_train(args: argparse.Namespace) -> int:
         f"[motif] {len(pairs):,} pairs ({ties:,} ties) from {len(args.pairs)} file(s)", flush=True
     )
 
+    n_train, _ = split_sizes(len(pairs), args.val_fraction)
+    steps = total_steps(n_train, args.batch_size, args.epochs, args.steps)
+    per_epoch = total_steps(n_train, args.batch_size, 1, None)
+
     def progress(step: int, loss: float, accuracy: float | None) -> None:
         shown = "-" if accuracy is None else f"{accuracy:.3f}"
-        print(f"[motif] step {step:,}/{args.steps:,}  loss {loss:.4f}  val_acc {shown}", flush=True)
+        epoch = step / max(per_epoch, 1)
+        print(
+            f"[motif] step {step:,}/{steps:,} (epoch {epoch:.2f})  loss {loss:.4f}"
+            f"  val_acc {shown}",
+            flush=True,
+        )
 
     try:
         state, stats, metrics = train_motif_model(
             pairs,
+            epochs=args.epochs,
             steps=args.steps,
             lr=args.lr,
             batch_size=args.batch_size,
@@ -59,10 +72,12 @@ def _motif_train(args: argparse.Namespace) -> int:
         return _error(str(err))
     save_motif_model(args.out, state, stats, metrics, pair_sources(records))
     accuracy = "-" if metrics.val_accuracy is None else f"{metrics.val_accuracy:.3f}"
+    median = dict(metrics.quantiles)[0.5]
     print(
         f"[motif] wrote {args.out}: {metrics.train_pairs:,} train / {metrics.val_pairs:,} val"
-        f" pairs, {metrics.captions:,} captions, val_acc {accuracy}, r over the pairs' captions:"
-        f" mean {stats.mean:.4f} std {stats.std:.4f}, {metrics.seconds:.1f} s",
+        f" pairs, {metrics.captions:,} captions, val_acc {accuracy}, r over the training pairs:"
+        f" mean {stats.mean:.4f} std {stats.std:.4f}, median z of their"
+        f" {metrics.train_captions:,} captions {median:.4f}, {metrics.seconds:.1f} s",
         flush=True,
     )
     return 0
@@ -92,16 +107,28 @@ def add_motif_parser(commands: Any) -> None:
         "--out", type=Path, required=True, metavar="MODEL.pt", help="the model file to write"
     )
     train.add_argument(
-        "--steps", type=_positive, default=2000, help="gradient steps (default %(default)s)"
+        "--epochs",
+        type=_positive,
+        default=10,
+        help="passes over the training pairs (default: Motif's %(default)s)",
+    )
+    train.add_argument(
+        "--steps",
+        type=_positive,
+        default=None,
+        help="gradient steps instead of --epochs (passes continue as needed; a short fit)",
     )
     train.add_argument(
         "--lr",
         type=float,
         default=1e-5,
-        help="Adam learning rate (default: the paper's %(default)s)",
+        help="Adam learning rate (default: Motif's and the paper's %(default)s)",
     )
     train.add_argument(
-        "--batch-size", type=_positive, default=256, help="pairs per step (default %(default)s)"
+        "--batch-size",
+        type=_positive,
+        default=1024,
+        help="pairs per step (default: Motif's %(default)s)",
     )
     train.add_argument("--seed", type=int, default=0)
     train.add_argument(
@@ -111,7 +138,7 @@ def add_motif_parser(commands: Any) -> None:
     train.add_argument(
         "--log-every",
         type=_positive,
-        default=100,
-        help="steps between progress lines (default %(default)s)",
+        default=None,
+        help="steps between progress lines (default: one epoch)",
     )
     train.set_defaults(func=_motif_train)

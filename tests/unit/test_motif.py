@@ -1,6 +1,9 @@
 """Offline Motif: reading annotator sinks, fitting a hidden preference rule that generalises to
-unseen captions, the dataset statistics, the saved model file, and the frozen reward."""
+unseen captions, Motif's training schedule and dataset statistics, the saved model file, and the
+frozen reward thresholded at a dataset quantile."""
 
+import argparse
+import inspect
 import json
 import math
 from pathlib import Path
@@ -11,14 +14,19 @@ import torch
 
 from backend.schemas.annotations import LabelRecord
 from tests.sink_records import PROMPT_SHA256, SINK_FIELDS, pair_line
+from trainer import motif_cli
+from trainer.rewards import motif
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.motif import (
+    QUANTILE_LEVELS,
     MotifReward,
+    dataset_statistics,
     load_motif_model,
     load_pair_records,
     load_pairs,
     pair_sources,
     save_motif_model,
+    split_pairs,
     train_motif_model,
 )
 from trainer.rewards.ranking import RunningMeanStd
@@ -108,7 +116,7 @@ def synthetic_pairs(n: int, seed: int) -> list[tuple[str, str, int]]:
 @pytest.fixture(scope="module")
 def trained() -> tuple[list, dict, RunningMeanStd, object]:
     pairs = synthetic_pairs(1500, seed=0)
-    # lr 1e-3 and batch 64 (the paper: 1e-5, 256) so that the fit takes a few seconds of CPU.
+    # lr 1e-3, batch 64 and 50 steps (Motif: 1e-5, 1024, 10 epochs) so that the fit takes seconds.
     state, stats, metrics = train_motif_model(
         pairs, steps=50, lr=1e-3, batch_size=64, seed=0, val_fraction=0.2
     )
@@ -138,14 +146,79 @@ def test_training_recovers_the_hidden_rule_on_unseen_captions(trained) -> None:
     assert accuracy > 0.8
 
 
-def test_statistics_count_every_occurrence_of_a_caption(trained) -> None:
-    pairs, state, stats, _ = trained
-    occurrences = [c for a, b, _ in pairs for c in (a, b)]
+def test_defaults_are_motifs_official_reward_training() -> None:
+    # Motif README: train_reward.py --batch_size 1024 --reward_lr 1e-5 --num_epochs 10, an 80/20
+    # random_split; RL with --eps_threshold_quantile 0.5.
+    official = {"epochs": 10, "steps": None, "batch_size": 1024, "lr": 1e-5, "val_fraction": 0.2}
+    defaults = inspect.signature(train_motif_model).parameters
+    assert {name: defaults[name].default for name in official} == official
+    commands = argparse.ArgumentParser().add_subparsers()
+    motif_cli.add_motif_parser(commands)
+    args = commands.choices["motif"].parse_args(["train", "--pairs", "p.jsonl", "--out", "m.pt"])
+    assert {name: getattr(args, name) for name in official} == official
+    assert inspect.signature(MotifReward).parameters["nu_quantile"].default == 0.5
+
+
+def test_training_makes_epochs_of_shuffled_batches(monkeypatch) -> None:
+    pairs = [(f"You see here {i} newts.", f"It's wall {i}.", 1) for i in range(50)]
+    by_row = {
+        row.numpy().tobytes(): caption
+        for row, caption in zip(encode_captions([a for a, *_ in pairs]), pairs, strict=True)
+    }
+    seen: list[list[str]] = []
+    logits = motif.bradley_terry_logits
+
+    def record(model, a, b):
+        seen.append([by_row[row.numpy().tobytes()][0] for row in a])
+        return logits(model, a, b)
+
+    monkeypatch.setattr(motif, "bradley_terry_logits", record)
+    _, _, metrics = train_motif_model(pairs, epochs=2, batch_size=16, seed=0)
+    # 40 training pairs: batches of 16, 16 and the 8 left, twice, each pass every pair once.
+    assert [len(batch) for batch in seen] == [16, 16, 8] * 2
+    assert metrics.steps == 6 and metrics.epochs == 2.0 and metrics.batch_size == 16
+    train, _ = split_pairs(50, 0.2, seed=0)
+    expected = sorted(pairs[i][0] for i in train.tolist())
+    first, second = sum(seen[:3], []), sum(seen[3:], [])
+    assert sorted(first) == sorted(second) == expected
+    assert first != second  # a fresh order each pass
+
+
+def test_dataset_statistics_weight_pair_occurrences_and_take_unique_quantiles() -> None:
+    scores = np.array([0.0, 1.0, 2.0, 10.0])
+    # Training pairs only: caption 3 (a validation caption) counts for neither.
+    stats, quantiles = dataset_statistics(scores, np.array([[0, 1], [0, 1], [0, 2]]))
+    occurrences = np.array([0.0, 1.0, 0.0, 1.0, 0.0, 2.0])
+    assert stats.count == 6
+    assert stats.mean == pytest.approx(occurrences.mean())
+    assert stats.std == pytest.approx(occurrences.std())
+    z = (np.array([0.0, 1.0, 2.0]) - occurrences.mean()) / occurrences.std()
+    assert [level for level, _ in quantiles] == list(QUANTILE_LEVELS)
+    assert len(QUANTILE_LEVELS) == 99 and {0.05, 0.5, 0.95} <= set(QUANTILE_LEVELS)
+    values = dict(quantiles)
+    assert values[0.5] == pytest.approx(z[1])  # the middle of three unique captions
+    assert values[0.25] == pytest.approx((z[0] + z[1]) / 2)  # linear, as torch.quantile
+    # Frequency-weighted quantiles would put the median at caption 0 (three of six occurrences).
+    assert values[0.5] != pytest.approx(np.quantile((occurrences - stats.mean) / stats.std, 0.5))
+
+
+def test_statistics_and_quantiles_of_a_fitted_model(trained) -> None:
+    pairs, state, stats, metrics = trained
+    train, _ = split_pairs(len(pairs), 0.2, seed=0)
+    train_pairs = [pairs[i] for i in train.tolist()]
+    occurrences = [c for a, b, _ in train_pairs for c in (a, b)]
+    unique = list(dict.fromkeys(occurrences))
     with torch.inference_mode():
-        r = scorer(state)(encode_captions(occurrences)).double().numpy()
-    assert stats.count == len(occurrences) == 3000
+        model = scorer(state)
+        r = model(encode_captions(occurrences)).double().numpy()
+        r_unique = model(encode_captions(unique)).double().numpy()
+    assert stats.count == len(occurrences) == 2400
     assert stats.mean == pytest.approx(r.mean(), abs=1e-5)
     assert stats.std == pytest.approx(r.std(), rel=1e-4)
+    assert metrics.train_captions == len(unique) < len(occurrences)
+    z = (r_unique - r.mean()) / r.std()
+    expected = np.quantile(z, QUANTILE_LEVELS)
+    np.testing.assert_allclose([v for _, v in metrics.quantiles], expected, rtol=1e-4, atol=1e-5)
 
 
 def test_progress_and_seeding() -> None:
@@ -180,13 +253,22 @@ def test_save_load_round_trip_and_the_frozen_reward(trained, tmp_path: Path) -> 
     with torch.inference_mode():
         r = scorer(state)(encode_captions(probe)).double().numpy()
     z = (r - stats.mean) / stats.std
+    quantiles = dict(metrics.quantiles)
     reward = MotifReward(path)
-    assert reward.name == "motif" and reward.nu == 0.0
-    np.testing.assert_allclose(reward.rewards(probe), np.where(z > 0, z, 0), rtol=1e-5, atol=1e-6)
+    # nu is the dataset's median z (Motif's --eps_threshold_quantile 0.5), not 0 as for ranking.
+    assert reward.name == "motif" and reward.nu == quantiles[0.5] != 0.0
+    expected = np.where(z > quantiles[0.5], z, 0)
+    np.testing.assert_allclose(reward.rewards(probe), expected, rtol=1e-5, atol=1e-6)
     again = MotifReward(path)  # a second load scores identically
     assert np.array_equal(again.rewards(probe), reward.rewards(probe))
-    strict = MotifReward(path, nu_quantile=0.8413447)  # nu = 1
-    np.testing.assert_allclose(strict.rewards(probe), np.where(z > 1, z, 0), rtol=1e-5, atol=1e-6)
+    strict = MotifReward(path, nu_quantile=0.9)
+    assert strict.nu == quantiles[0.9] > reward.nu
+    expected = np.where(z > quantiles[0.9], z, 0)
+    np.testing.assert_allclose(strict.rewards(probe), expected, rtol=1e-5, atol=1e-6)
+    unthresholded = MotifReward(path, nu_quantile=0)  # Motif's 0.0: no threshold
+    np.testing.assert_allclose(unthresholded.rewards(probe), z, rtol=1e-5, atol=1e-6)
+    with pytest.raises(ValueError, match="0.01, 0.02, ..., 0.99"):
+        MotifReward(path, nu_quantile=0.537)
 
     # Frozen: scoring never moves the statistics, and no caption is offered to an LLM.
     reward.rewards(probe * 50)
@@ -214,4 +296,7 @@ def test_a_file_that_is_not_a_motif_model_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "policy.pt"
     torch.save({"model": {}}, path)
     with pytest.raises(ValueError, match="not a Motif reward model"):
+        load_motif_model(path)
+    torch.save({"format": "oni-motif-1", "model": {}}, path)  # before the dataset quantiles
+    with pytest.raises(ValueError, match="older `oni motif train`"):
         load_motif_model(path)

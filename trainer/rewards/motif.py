@@ -1,30 +1,33 @@
 """Offline Motif (Klissarov-Doro et al. 2023; ONI paper §3.2, eq. motif_thresholding): the baseline
 whose reward model is fitted before RL to a fixed dataset D of LLM pair preferences, then frozen.
 
-    P(a > b) = sigmoid(r(a) - r(b))          r: the char-CNN, fitted as ONI-ranking fits it
-    z(c) = (r(c) - mu_D) / sigma_D           mu_D, sigma_D: mean and std of r over D's captions
-    r_int(c) = 1[z(c) > nu] * z(c)           nu = Phi^-1(nu_quantile); 0.5 gives nu = 0
+    P(a > b) = sigmoid(r(a) - r(b))      r: the char-CNN, fitted as ONI-ranking fits it
+    z(c) = (r(c) - mu_D) / sigma_D       mu_D, sigma_D: mean and std of r over D's training pairs
+    r_int(c) = 1[z(c) > nu] * z(c)       nu: q-quantile of z over D's unique training captions
 
 The model, loss and reward equation are ONI-ranking's (ranking.py, reward_model.py); what differs
-is when the model learns (``oni motif train``, before RL) and where mu and sigma come from: the
-dataset, every occurrence of a caption in D counting (Motif's reward_mean / reward_var are likewise
-over all training pair rewards, so frequency-weighted), saved with the model and never updated.
+is when the model learns (``oni motif train``, before RL) and where mu, sigma and nu come from. As
+Motif's ``train_reward.py`` does:
 
-nu: Motif thresholds at an empirical quantile of the normalised rewards of D's unique messages; we
-use the standard-normal quantile of ONI-ranking (the paper's replacement), so ``--nu-quantile``
-means the same for both methods and the default nu = 0 thresholds at the dataset mean.
+- training: ``epochs`` (10) passes over a random 80% of the pairs in shuffled batches of
+  ``batch_size`` (1024, the last one smaller), Adam lr 1e-5 (the README's command);
+- mu, sigma: over both captions of every training pair, so frequency-weighted (Motif's
+  ``reward_mean`` / ``reward_var``, a RunningMeanStd over all training pair rewards);
+- nu: the empirical quantile (linear interpolation, as ``torch.quantile``) of z over the *unique*
+  captions of the training pairs, at the level ``--nu-quantile`` (Motif's
+  ``--eps_threshold_quantile``, 0.5 by default); 0 means no threshold (Motif's 0.0).
 
-Training draws batches uniformly with replacement (as online) from a random (1 - val_fraction)
-share of the pairs, Motif's random 80/20 split by default; validation reports the loss and the
-accuracy on decided pairs (ties skipped) of the other share.
+The statistics and the quantiles at levels 0.01 ... 0.99 are saved with the model and never
+updated. Validation reports the loss and the accuracy on decided pairs (ties skipped) of the other
+20%.
 """
 
 import json
+import math
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from statistics import NormalDist
 from typing import Any
 
 import numpy as np
@@ -43,7 +46,11 @@ from trainer.rewards.ranking import (
 from trainer.rewards.reward_model import ScoreCache, held_out_metrics, score_captions
 from trainer.rewards.table import LabelTable
 
-FORMAT = "oni-motif-1"
+FORMAT = "oni-motif-2"
+# Levels of the quantiles of z the file keeps: Motif's 0.05 ... 0.95 and the percentiles between.
+QUANTILE_LEVELS = tuple(round(i / 100, 2) for i in range(1, 100))
+# `oni motif train`'s defaults: the Motif README's train_reward.py command.
+EPOCHS, BATCH_SIZE, LR = 10, 1024, 1e-5
 # Validation during training uses at most this many held-out pairs; the final one uses them all.
 PROGRESS_VAL_PAIRS = 2048
 
@@ -119,11 +126,35 @@ class MotifMetrics:
     captions: int  # distinct
     train_pairs: int
     val_pairs: int
+    train_captions: int  # distinct captions of the training pairs: the quantiles' population
     steps: int
+    epochs: float  # steps as passes over the training pairs
+    batch_size: int
+    lr: float
     train_loss: float  # mean over the steps since the last validation
     val_loss: float | None  # None without held-out pairs
     val_accuracy: float | None  # also None when every held-out pair is a tie
     seconds: float
+    # (level, quantile of z over the unique training captions) at QUANTILE_LEVELS: the thresholds.
+    quantiles: list[tuple[float, float]]
+
+
+def split_sizes(n_pairs: int, val_fraction: float) -> tuple[int, int]:
+    """(training, validation) pair counts of a dataset of ``n_pairs``."""
+    n_val = int(n_pairs * val_fraction)
+    return n_pairs - n_val, n_val
+
+
+def split_pairs(n_pairs: int, val_fraction: float, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(training, validation) indices of the pairs: a random split, fixed by the seed."""
+    _, n_val = split_sizes(n_pairs, val_fraction)
+    order = torch.randperm(n_pairs, generator=torch.Generator().manual_seed(seed))
+    return order[n_val:], order[:n_val]
+
+
+def total_steps(n_train: int, batch_size: int, epochs: int, steps: int | None) -> int:
+    """Gradient steps of a fit: ``steps`` if given, else ``epochs`` passes of whole batches."""
+    return steps if steps is not None else epochs * math.ceil(n_train / batch_size)
 
 
 def _evaluate(
@@ -140,20 +171,41 @@ def _evaluate(
     return held_out_metrics(scores[index[:, 0]] - scores[index[:, 1]], targets)
 
 
+def dataset_statistics(
+    scores: np.ndarray, train_index: np.ndarray
+) -> tuple[RunningMeanStd, list[tuple[float, float]]]:
+    """Motif's statistics of a fitted model: mean and std of r over both captions of every training
+    pair (so a caption counts as often as it occurs), and the quantiles of z = (r - mean) / std
+    over the unique captions of the training pairs.
+
+    ``scores`` is r of each caption, ``train_index`` the (n, 2) caption rows of the training pairs.
+    """
+    counts = np.bincount(train_index.ravel(), minlength=len(scores))
+    stats = RunningMeanStd()
+    stats.update(np.repeat(scores, counts))
+    z = (scores[counts > 0] - stats.mean) / stats.std
+    values = np.quantile(z, QUANTILE_LEVELS) if len(z) else np.zeros(len(QUANTILE_LEVELS))
+    return stats, [(level, float(v)) for level, v in zip(QUANTILE_LEVELS, values, strict=True)]
+
+
 def train_motif_model(
     pairs: list[Pair],
     *,
-    steps: int = 2000,
-    lr: float = 1e-5,
-    batch_size: int = 256,
+    epochs: int = EPOCHS,
+    steps: int | None = None,
+    lr: float = LR,
+    batch_size: int = BATCH_SIZE,
     seed: int = 0,
     val_fraction: float = 0.2,
-    eval_every: int = 100,
+    eval_every: int | None = None,
     progress: Progress | None = None,
 ) -> tuple[dict[str, torch.Tensor], RunningMeanStd, MotifMetrics]:
     """Fit the Bradley-Terry char-CNN to ``pairs``; returns (weights, D's statistics of r, metrics).
 
-    ``progress`` is called every ``eval_every`` steps and after the last one.
+    Training runs ``epochs`` passes over the training pairs, each in a fresh random order cut into
+    batches of ``batch_size``; ``steps``, if given, replaces that count (passes continue as needed,
+    a shorter fit for tests and benchmarks). ``progress`` is called every ``eval_every`` steps
+    (default: once a pass) and after the last one.
     """
     if not 0 <= val_fraction < 1:
         raise ValueError(f"val_fraction must be in [0, 1), not {val_fraction}")
@@ -164,13 +216,19 @@ def train_motif_model(
     index = torch.tensor([(row[a], row[b]) for a, b, _ in pairs], dtype=torch.int64).reshape(-1, 2)
     targets = torch.tensor([PREFERENCE_TARGET[p] for *_, p in pairs], dtype=torch.float32)
 
-    rng = torch.Generator().manual_seed(seed)
-    order = torch.randperm(len(pairs), generator=rng)
-    n_val = int(len(pairs) * val_fraction)
-    val, train = order[:n_val], order[n_val:]
-    if len(train) == 0:
+    train, val = split_pairs(len(pairs), val_fraction, seed)
+    n_train, n_val = len(train), len(val)
+    rng = torch.Generator().manual_seed(seed + 1)  # the batches' order
+    if n_train == 0:
         raise ValueError(f"no training pairs among {len(pairs)} (val_fraction {val_fraction})")
     progress_val = val[:PROGRESS_VAL_PAIRS]
+    n_steps = total_steps(n_train, batch_size, epochs, steps)
+    per_epoch = math.ceil(n_train / batch_size)
+    eval_every = eval_every or per_epoch
+
+    def batches() -> Iterable[torch.Tensor]:
+        while True:  # one pass: every training pair once, in a fresh order (shuffle=True)
+            yield from train[torch.randperm(n_train, generator=rng)].split(batch_size)
 
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
@@ -178,8 +236,7 @@ def train_motif_model(
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     losses: list[float] = []
     train_loss = float("nan")
-    for step in range(1, steps + 1):
-        drawn = train[torch.randint(len(train), (min(batch_size, len(train)),), generator=rng)]
+    for step, drawn in zip(range(1, n_steps + 1), batches(), strict=False):
         a, b = index[drawn].unbind(1)
         loss = F.binary_cross_entropy_with_logits(
             bradley_terry_logits(model, x[a], x[b]), targets[drawn]
@@ -188,7 +245,7 @@ def train_motif_model(
         loss.backward()
         optimizer.step()
         losses.append(loss.item())
-        if step % eval_every == 0 or step == steps:
+        if step % eval_every == 0 or step == n_steps:
             train_loss = float(np.mean(losses))
             losses.clear()
             if progress is not None:
@@ -197,19 +254,23 @@ def train_motif_model(
 
     val_loss, val_accuracy = _evaluate(model, x, index[val], targets[val])
     model.eval()
-    counts = np.bincount(index.ravel().numpy(), minlength=len(captions))
-    stats = RunningMeanStd()
-    stats.update(np.repeat(score_captions(model, x).double().numpy(), counts))
+    train_index = index[train].numpy()
+    stats, quantiles = dataset_statistics(score_captions(model, x).double().numpy(), train_index)
     metrics = MotifMetrics(
         pairs=len(pairs),
         captions=len(captions),
-        train_pairs=len(train),
-        val_pairs=len(val),
-        steps=steps,
+        train_pairs=n_train,
+        val_pairs=n_val,
+        train_captions=len(np.unique(train_index)),
+        steps=n_steps,
+        epochs=n_steps / per_epoch,
+        batch_size=batch_size,
+        lr=lr,
         train_loss=train_loss,
         val_loss=val_loss,
         val_accuracy=val_accuracy,
         seconds=time.monotonic() - started,
+        quantiles=quantiles,
     )
     return model.state_dict(), stats, metrics
 
@@ -223,6 +284,18 @@ class MotifModel:
     stats: RunningMeanStd
     metrics: dict[str, Any]
     sources: dict[str, list[str]]
+
+    def threshold(self, quantile: float) -> float:
+        """nu for ``--nu-quantile``: the saved quantile of z at that level; 0 for no threshold."""
+        if quantile == 0:
+            return -math.inf
+        for level, value in self.metrics["quantiles"]:
+            if abs(level - quantile) < 1e-9:
+                return value
+        raise ValueError(
+            f"--nu-quantile {quantile}: a Motif model keeps the quantiles of its normalised rewards"
+            " at 0.01, 0.02, ..., 0.99 (or 0: no threshold)"
+        )
 
 
 def save_motif_model(
@@ -248,6 +321,11 @@ def save_motif_model(
 def load_motif_model(path: Path) -> MotifModel:
     # weights_only: the file holds tensors and plain values, so no pickled code is ever run.
     saved = torch.load(path, map_location="cpu", weights_only=True)
+    if isinstance(saved, dict) and saved.get("format") == "oni-motif-1":
+        raise ValueError(
+            f"{path} is a Motif model of an older `oni motif train`, without the dataset's"
+            " quantiles; fit it again"
+        )
     if not isinstance(saved, dict) or saved.get("format") != FORMAT:
         raise ValueError(f"{path} is not a Motif reward model (write one with `oni motif train`)")
     return MotifModel(
@@ -267,6 +345,8 @@ class MotifReward(LabelTable):
     name = "motif"
 
     def __init__(self, model_path: str | Path, nu_quantile: float = 0.5) -> None:
+        """``nu_quantile``: the level of the dataset quantile of z to threshold at (Motif's
+        ``--eps_threshold_quantile``), not a standard-normal one as for ranking."""
         super().__init__()
         self.model_path = str(model_path)
         saved = load_motif_model(Path(model_path))
@@ -274,14 +354,14 @@ class MotifReward(LabelTable):
         self.model.load_state_dict(saved.state)
         self.model.eval().requires_grad_(False)
         self.normalisation = saved.stats
-        self.nu = NormalDist().inv_cdf(nu_quantile)
+        self.nu = saved.threshold(nu_quantile)
         self._last_sparsity = 0.0
         self._scores = ScoreCache()  # the model never changes: a caption is scored once
 
     def wants_annotation(self, caption: str) -> bool:
         return False
 
-    def rewards(self, captions: list[str]) -> np.ndarray:
+    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
         scores = self._scores.get(self.model, captions).double().numpy()
         r = ranking_reward(scores, self.normalisation, self.nu)
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
