@@ -51,7 +51,7 @@ class ScriptedLabelSource:
         self.feedback = feedback
         self.pattern = re.compile(pattern, re.IGNORECASE)
         self.pairs_per_offer = pairs_per_offer
-        self.sampler = PairSampler()
+        self.sampler = PairSampler(per_offer=pairs_per_offer, max_credit=pairs_per_offer)
         self.pending: dict[str, float] = {}
         self.pending_pairs: list[Pair] = []
         self.offered = 0
