@@ -5,6 +5,8 @@ interface Props {
   traces: Trace[];
   xTitle?: string;
   yTitle?: string;
+  /** A fixed y range; autoscaled when left out. */
+  yRange?: readonly [number, number];
   height?: number;
   testId?: string;
 }
@@ -19,10 +21,11 @@ function loadPlotly(): Promise<PlotlyModule> {
 }
 
 /** A Plotly chart redrawn in place (Plotly.react) whenever its traces change. */
-export default function Plot({ traces, xTitle, yTitle, height = 240, testId }: Props) {
+export default function Plot({ traces, xTitle, yTitle, yRange, height = 240, testId }: Props) {
   const ref = useRef<HTMLDivElement>(null);
   const [error, setError] = useState<string | null>(null);
 
+  const [yLow, yHigh] = yRange ?? [undefined, undefined];
   useEffect(() => {
     const root = ref.current;
     if (!root) return;
@@ -31,7 +34,7 @@ export default function Plot({ traces, xTitle, yTitle, height = 240, testId }: P
       height,
       margin: { l: 55, r: 10, t: 10, b: 40 },
       xaxis: { title: { text: xTitle ?? "" }, automargin: true },
-      yaxis: { title: { text: yTitle ?? "" }, automargin: true },
+      yaxis: { title: { text: yTitle ?? "" }, automargin: true, ...(yLow !== undefined && yHigh !== undefined ? { range: [yLow, yHigh] } : {}) },
       showlegend: traces.some((t) => t.showlegend !== false) && traces.length > 1,
       legend: { orientation: "h", y: -0.25 },
       uirevision: "keep", // zoom and pan survive live redraws
@@ -47,7 +50,7 @@ export default function Plot({ traces, xTitle, yTitle, height = 240, testId }: P
     return () => {
       cancelled = true;
     };
-  }, [traces, xTitle, yTitle, height]);
+  }, [traces, xTitle, yTitle, yLow, yHigh, height]);
 
   useEffect(() => {
     const root = ref.current;

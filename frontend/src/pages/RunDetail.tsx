@@ -10,14 +10,24 @@ import Plot from "../components/Plot";
 import StatusBadge from "../components/StatusBadge";
 import { formatDuration, formatNumber, formatTime, parseTime, runDuration } from "../components/format";
 import { href } from "../components/route";
-import { appendLivePoints, emptySeries, pointsShownText, seriesTraces } from "../plots/downsample";
-import { colorAt } from "../plots/colors";
-import { resolvePanels } from "../plots/panels";
+import { appendLivePoints, emptySeries, pointsShownText } from "../plots/downsample";
+import { panelKeys, panelTraces, resolvePanels, type ResolvedPanel } from "../plots/panels";
+import { latestRewardModel, rewardModelStatus, STATUS_KEYS } from "../plots/rewardModel";
 import { FINAL_STATUSES, type MetricPoint, type MetricSeries, type RunDetail, type RunEvent } from "../types";
 import { useApi } from "../useApi";
 
 const MAX_POINTS = 1000;
 const POLL_MS = 5000;
+/** Keys one metrics request may ask for (backend/services/metrics.py MAX_KEYS). */
+const KEYS_PER_REQUEST = 20;
+
+/** The downsampled curves of `keys`, in requests of at most KEYS_PER_REQUEST keys. */
+async function fetchSeries(runId: number, keys: readonly string[], signal: AbortSignal): Promise<MetricSeries[]> {
+  const chunks: string[][] = [];
+  for (let i = 0; i < keys.length; i += KEYS_PER_REQUEST) chunks.push(keys.slice(i, i + KEYS_PER_REQUEST));
+  const replies = await Promise.all(chunks.map((chunk) => fetchRunMetrics(runId, chunk, MAX_POINTS, signal)));
+  return replies.flatMap((r) => r.series);
+}
 
 /** Calls `fn` now and then every `ms` while `active`. */
 function usePoll(active: boolean, ms: number, fn: () => void) {
@@ -46,15 +56,18 @@ export default function RunDetailPage({ runId }: { runId: number }) {
     if (initial.data) setRun(initial.data);
   }, [initial.data]);
 
-  // History first (keys, then their downsampled curves), then the stream from "now" on.
+  // History first (keys, then their downsampled curves), then the stream from "now" on. Every
+  // panel's curves are asked for, whatever the method (the panels pick theirs when drawn).
   useEffect(() => {
     const controller = new AbortController();
     (async () => {
       const available = await fetchMetricKeys(runId, controller.signal);
-      const wanted = resolvePanels(available.map((k) => k.key)).shown.map((p) => p.key);
-      const loaded = wanted.length
-        ? (await fetchRunMetrics(runId, wanted, MAX_POINTS, controller.signal)).series
-        : [];
+      const names = available.map((k) => k.key);
+      const wanted = [
+        ...panelKeys(resolvePanels(names).shown),
+        ...STATUS_KEYS.filter((k) => names.includes(k)),
+      ];
+      const loaded = wanted.length ? await fetchSeries(runId, wanted, controller.signal) : [];
       if (controller.signal.aborted) return;
       setKeys(available.map((k) => k.key));
       setSeries((live) => {
@@ -132,7 +145,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
         streamState={streamState}
       />
       <ErrorBanner message={actionError} />
-      <Curves keys={keys} series={series} error={curveError} />
+      <Curves keys={keys} series={series} method={run.method} error={curveError} />
       <LatencyPanel runId={run.id} active={active} />
       <div className="two-columns">
         <div className="panel">
@@ -231,26 +244,33 @@ function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
   );
 }
 
-function Curves({ keys, series, error }: { keys: string[] | null; series: Record<string, MetricSeries>; error: string | null }) {
-  const { shown, missing } = useMemo(() => resolvePanels(keys ?? Object.keys(series)), [keys, series]);
+interface CurvesProps {
+  keys: string[] | null;
+  series: Record<string, MetricSeries>;
+  method: string;
+  error: string | null;
+}
+
+function Curves({ keys, series, method, error }: CurvesProps) {
+  const { shown, missing } = useMemo(() => resolvePanels(keys ?? Object.keys(series), method), [keys, series, method]);
+  const status = useMemo(() => rewardModelStatus(method, latestRewardModel(series)), [method, series]);
   if (error) return <ErrorBanner message={`Could not load curves — ${error}`} />;
   if (keys === null) return <Loading what="curves" />;
+  let color = 0;
   return (
     <div className="panel">
       <h3>Curves</h3>
+      {status && (
+        <p className={`small ${status.tone === "ok" ? "ok-text" : status.tone === "bad" ? "error-text" : "muted"}`} data-testid="rm-status">
+          {status.text}
+        </p>
+      )}
       {shown.length === 0 && <p className="muted">No metrics reported yet — the curves appear as the trainer reports.</p>}
       <div className="plot-grid">
-        {shown.map((panel, i) => {
-          const s = series[panel.key];
-          return (
-            <div className="plot-cell" key={panel.id} data-testid={`panel-${panel.id}`}>
-              <div className="plot-title">
-                <strong>{panel.title}</strong> <code className="small muted">{panel.key}</code>
-                {s && <span className="small muted points-shown">{pointsShownText(s.shown, s.stored)}</span>}
-              </div>
-              {s ? <SeriesPlot series={s} color={colorAt(i)} testId={`plot-${panel.id}`} /> : <Loading what={panel.key} />}
-            </div>
-          );
+        {shown.map((panel) => {
+          const first = color;
+          color += panel.curves.length;
+          return <PanelCell key={panel.id} panel={panel} series={series} firstColor={first} />;
         })}
       </div>
       {missing.length > 0 && <p className="small muted">Not reported by this run: {missing.join(", ")}.</p>}
@@ -258,9 +278,35 @@ function Curves({ keys, series, error }: { keys: string[] | null; series: Record
   );
 }
 
-function SeriesPlot({ series, color, testId }: { series: MetricSeries; color: string; testId: string }) {
-  const traces = useMemo(() => seriesTraces(series, color), [series, color]);
-  return <Plot traces={traces} xTitle="env steps" height={200} testId={testId} />;
+function PanelCell({ panel, series, firstColor }: { panel: ResolvedPanel; series: Record<string, MetricSeries>; firstColor: number }) {
+  const s = series[panel.key];
+  const traces = usePanelTraces(panel, series, firstColor);
+  return (
+    <div className="plot-cell" data-testid={`panel-${panel.id}`}>
+      <div className="plot-title">
+        <strong>{panel.title}</strong> <code className="small muted">{panel.curves.map((c) => c.key).join(", ")}</code>
+        {s && <span className="small muted points-shown">{pointsShownText(s.shown, s.stored)}</span>}
+      </div>
+      {s ? (
+        <Plot traces={traces} xTitle="env steps" yRange={panel.yRange} height={200} testId={`plot-${panel.id}`} />
+      ) : (
+        <Loading what={panel.key} />
+      )}
+    </div>
+  );
+}
+
+/** The panel's traces, rebuilt only when one of its curves' series (or what it draws) changed:
+ * a live point of one key redraws the panels of that key, not every panel. */
+function usePanelTraces(panel: ResolvedPanel, series: Record<string, MetricSeries>, firstColor: number): Trace[] {
+  const cache = useRef<{ shape: string; drawn: (MetricSeries | undefined)[]; traces: Trace[] } | null>(null);
+  const shape = JSON.stringify([firstColor, panel.curves, panel.lines]);
+  const drawn = panel.curves.map((c) => series[c.key]);
+  const last = cache.current;
+  if (last && last.shape === shape && last.drawn.every((s, i) => s === drawn[i])) return last.traces;
+  const traces = panelTraces(panel, series, firstColor);
+  cache.current = { shape, drawn, traces };
+  return traces;
 }
 
 /** No metric key carries the LLM's latency: it comes from the run's stored labels (latency_ms). */
