@@ -161,7 +161,7 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
         lasts = [last_train(args.out / f"{method}-s{s}") for s in args.seeds]
         cols = ["/".join(_fmt(t.get(key)) for t in lasts) for _, key in RM_KEYS]
         cols.append("/".join(_fmt(t.get("oni_intrinsic_reward_mean"), 4) for t in lasts))
-        cols.append("/".join(_fmt(t.get("oni_pairs", t.get("oni_labels"))) for t in lasts))
+        cols.append("/".join(_fmt(t.get("oni_pairs", t.get("oni_labels")), 0) for t in lasts))
         fps = [_summary_fps(args.out / f"{method}-s{s}") for s in args.seeds]
         cols.append("/".join(_fmt(f, 0) for f in fps))
         walls = [wall.get(f"{method}-s{s}") for s in args.seeds]

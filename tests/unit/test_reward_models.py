@@ -159,21 +159,24 @@ def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:
 
 
 def test_validation_metrics_expose_a_model_that_answers_negative_everywhere() -> None:
-    """95% negatives: "unhelpful" everywhere has 0.95 accuracy, but recall 0, balanced 0.5."""
-    targets = torch.tensor([1.0] * 5 + [0.0] * 95)
-    everywhere_negative = reward_model.validation_metrics(torch.full((100,), -3.0), targets)
+    """95% negatives: "unhelpful" everywhere has 0.95 accuracy, but recall 0, balanced 0.5, and
+    it has not learned: the majority's answer is the chance it must beat."""
+    targets = torch.tensor([1.0] * 50 + [0.0] * 950)
+    everywhere_negative = reward_model.validation_metrics(torch.full((1000,), -3.0), targets)
     assert everywhere_negative["oni_rm_val_accuracy"] == pytest.approx(0.95)
     assert everywhere_negative["oni_rm_val_recall"] == 0.0
     assert everywhere_negative["oni_rm_val_balanced_accuracy"] == pytest.approx(0.5)
+    assert everywhere_negative["oni_rm_learned"] == 0.0
     assert "oni_rm_val_precision" not in everywhere_negative  # it never predicts a positive
-    logits = torch.tensor([3.0] * 4 + [-3.0] + [3.0] * 2 + [-3.0] * 93)
+    # 40 of the 50 positives found, 20 false alarms: 970 right against the majority's 950.
+    logits = torch.tensor([3.0] * 40 + [-3.0] * 10 + [3.0] * 20 + [-3.0] * 930)
     good = reward_model.validation_metrics(logits, targets)
     assert good["oni_rm_val_recall"] == pytest.approx(0.8)
-    assert good["oni_rm_val_precision"] == pytest.approx(4 / 6)
-    assert good["oni_rm_val_balanced_accuracy"] == pytest.approx((0.8 + 93 / 95) / 2)
+    assert good["oni_rm_val_precision"] == pytest.approx(40 / 60)
+    assert good["oni_rm_val_balanced_accuracy"] == pytest.approx((0.8 + 930 / 950) / 2)
     assert good["oni_rm_learned"] == 1.0
-    chance = reward_model.validation_metrics(torch.zeros(4) + 1, torch.tensor([1.0, 0, 1, 0]))
-    assert chance["oni_rm_learned"] == 0.0  # too few decided examples for any verdict
+    few = reward_model.validation_metrics(torch.ones(4), torch.tensor([1.0, 0, 1, 0]))
+    assert few["oni_rm_learned"] == 0.0  # too few decided examples for any verdict
 
 
 def test_ranking_nu_is_a_standard_normal_quantile() -> None:

@@ -15,7 +15,7 @@ them but then rewards the raw r(c) (the paper, and this module, apply them).
 What a model at chance pays (our choice, docs/rewards.md): nothing. z divides by sigma, so a model
 whose scores differ only by initialisation noise would pay a quarter of all captions in full (seen
 in a 150k-step run whose loss never left ln 2). r_int = 0 until the held-out pairs show the model
-ranks better than a coin flip (``oni_rm_learned``: a one-sided binomial test at p < 0.01 on the
+ranks better than chance (``oni_rm_learned``: a one-sided binomial test at p < 0.01 on the
 decided held-out pairs, reward_model.validation_metrics), and again whenever a validation finds it
 no better. Before the first update nothing is published (reward_model.py says why).
 

@@ -119,7 +119,7 @@ def held_out_metrics(
     return metrics["oni_rm_val_loss"], metrics.get("oni_rm_val_accuracy")
 
 
-# One-sided z of a binomial test against a coin flip; 2.326: p < 0.01. Below MIN_DECIDED held-out
+# One-sided z of a binomial test against chance; 2.326: p < 0.01. Below MIN_DECIDED held-out
 # examples no verdict is drawn.
 LEARNED_Z = 2.326
 MIN_DECIDED = 20
@@ -133,7 +133,8 @@ def validation_metrics(
     accuracy: sigmoid(s) > decision_prob taken as predicting t > 1/2, ties (t = 1/2) skipped;
     precision, recall (of the positives t > 1/2) and balanced accuracy, which a model answering
     "negative" everywhere cannot hide behind (its accuracy is the share of negatives);
-    learned: 1 when the accuracy beats a coin flip by a one-sided binomial test at p < 0.01."""
+    learned: 1 when the accuracy beats the better constant answer (the majority's share) by a
+    one-sided binomial test at p < 0.01 (normal approximation)."""
     metrics = {"oni_rm_val_loss": F.binary_cross_entropy_with_logits(logits, targets).item()}
     decided = targets != 0.5
     n = int(decided.sum())
@@ -144,9 +145,13 @@ def validation_metrics(
     truth = targets[decided] > 0.5
     correct = int((predicted == truth).sum())
     metrics["oni_rm_val_accuracy"] = correct / n
-    z = (correct - n / 2) / (n / 4) ** 0.5
-    metrics["oni_rm_learned"] = float(n >= MIN_DECIDED and z > LEARNED_Z)
     positives, negatives = int(truth.sum()), int((~truth).sum())
+    # Chance is the better of the constant answers: a coin flip for ranking's pairs (drawn in
+    # either order), "negative" for a set of 95% negatives.
+    chance = max(positives, negatives) / n
+    spread = (n * chance * (1 - chance)) ** 0.5
+    z = (correct - n * chance) / spread if spread > 0 else 0.0
+    metrics["oni_rm_learned"] = float(n >= MIN_DECIDED and z > LEARNED_Z)
     true_positives = int((predicted & truth).sum())
     if predicted.any():
         metrics["oni_rm_val_precision"] = true_positives / int(predicted.sum())

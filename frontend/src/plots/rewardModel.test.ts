@@ -40,7 +40,7 @@ describe("rewardModelStatus", () => {
   });
 
   it("calls out a classifier that answers 'unhelpful' to every positive, even when its accuracy passes", () => {
-    // 95% negatives: accuracy 0.95 beats a coin flip, recall 0 says what the model does.
+    // 95% negatives: accuracy 0.95 looks good, recall 0 says what the model does.
     expect(rewardModelStatus("classification", { learned: 1, decided: 100, accuracy: 0.95, recall: 0, balancedAccuracy: 0.5 })).toEqual({
       text: "reward model: recall 0.00 on the positives: the model answers 'unhelpful' to all of them (held-out accuracy 0.95 on 100 captions)",
       tone: "bad",
