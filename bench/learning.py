@@ -36,6 +36,7 @@ from pathlib import Path
 from trainer.methods import METHODS
 
 BEHAVIOURS = ("kills", "gold")
+RM_METHODS = ("classification", "ranking")  # the methods with a reward model
 PROGRESS = ("experience_level", "max_dungeon_level", "scout", "episode_length")
 RM_KEYS = (
     ("updates", "oni_rm_updates"),
@@ -137,12 +138,15 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
     keys = (*BEHAVIOURS, *PROGRESS)
     print(f"\nlast {args.tail:.0%} of each run's env steps; mean ± 95% t interval over episodes of"
           f" seeds {args.seeds}; Δ: difference to none ± 95% Welch interval")  # fmt: skip
-    head = f"| method | beta | episodes | {' | '.join(keys)} | Δ kills | Δ gold | teaches |"
+    head = (
+        f"| method | beta | rm share | episodes | {' | '.join(keys)} | Δ kills | Δ gold | teaches |"
+    )
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for method in args.methods:
         eps = episodes[method]
-        beta = _config(args.out / f"{method}-s{args.seeds[0]}").get("oni_beta", math.nan)
+        config = _config(args.out / f"{method}-s{args.seeds[0]}")
+        beta, share = config.get("oni_beta", math.nan), config.get("oni_rm_cpu_share", math.nan)
         cells = [f"{m:.2f} ± {h:.2f}" for m, h in (mean_ci([e[k] for e in eps]) for k in keys)]
         deltas, teaches = [], []
         for k in BEHAVIOURS:
@@ -150,7 +154,8 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
             deltas.append(f"{d:+.2f} ± {h:.2f}")
             teaches.append(d - h > 0)
         verdict = "—" if method == "none" else ("yes" if any(teaches) else "no")
-        print(f"| {method} | {beta:g} | {len(eps)} | {' | '.join(cells)} | "
+        share_cell = f"{share:g}" if method in RM_METHODS else "—"
+        print(f"| {method} | {beta:g} | {share_cell} | {len(eps)} | {' | '.join(cells)} | "
               f"{' | '.join(deltas)} | {verdict} |")  # fmt: skip
     print("\nat the end of each run (seeds separated by /)")
     head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
