@@ -155,6 +155,9 @@ def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:
     stats = method.stats()
     assert stats["oni_rm_learned"] == 1.0 and stats["oni_rm_val_accuracy"] > 0.7
     assert method.rewards(captions).tolist()[0] > 0.0  # the preferred caption pays
+    method.val_size = 4  # a validation too small for a verdict keeps the last one
+    method.update(1)
+    assert method.stats()["oni_rm_val_decided"] < 20 and method.stats()["oni_rm_learned"] == 1.0
     method.close()
 
 
@@ -176,7 +179,7 @@ def test_validation_metrics_expose_a_model_that_answers_negative_everywhere() ->
     assert good["oni_rm_val_balanced_accuracy"] == pytest.approx((0.8 + 930 / 950) / 2)
     assert good["oni_rm_learned"] == 1.0
     few = reward_model.validation_metrics(torch.ones(4), torch.tensor([1.0, 0, 1, 0]))
-    assert few["oni_rm_learned"] == 0.0  # too few decided examples for any verdict
+    assert "oni_rm_learned" not in few  # too few decided examples for any verdict
 
 
 def test_ranking_nu_is_a_standard_normal_quantile() -> None:

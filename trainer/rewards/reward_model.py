@@ -134,7 +134,9 @@ def validation_metrics(
     precision, recall (of the positives t > 1/2) and balanced accuracy, which a model answering
     "negative" everywhere cannot hide behind (its accuracy is the share of negatives);
     learned: 1 when the accuracy beats the better constant answer (the majority's share) by a
-    one-sided binomial test at p < 0.01 (normal approximation)."""
+    one-sided binomial test at p < 0.01 (normal approximation); absent when fewer than
+    MIN_DECIDED examples are decided (a ranking run's held-out sample can hold 18 one time and
+    34 the next: its gate must not flicker shut on the small ones)."""
     metrics = {"oni_rm_val_loss": F.binary_cross_entropy_with_logits(logits, targets).item()}
     decided = targets != 0.5
     n = int(decided.sum())
@@ -151,7 +153,8 @@ def validation_metrics(
     chance = max(positives, negatives) / n
     spread = (n * chance * (1 - chance)) ** 0.5
     z = (correct - n * chance) / spread if spread > 0 else 0.0
-    metrics["oni_rm_learned"] = float(n >= MIN_DECIDED and z > LEARNED_Z)
+    if n >= MIN_DECIDED:  # below, no verdict: the previous one stands (_validate merges)
+        metrics["oni_rm_learned"] = float(z > LEARNED_Z)
     true_positives = int((predicted & truth).sum())
     if predicted.any():
         metrics["oni_rm_val_precision"] = true_positives / int(predicted.sum())
