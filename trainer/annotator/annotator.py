@@ -296,10 +296,10 @@ class Annotator:
             key = pair_key(a, b)
             known = self.pairs.known(a, b)
             if known is not None:
-                reused.append(self._pair_record(a, b, known, raw="", latency_s=0, llm_calls=0))
+                reused.append(self._stored_pair(a, b, known))
             elif a == b:  # an identical pair is a tie: no LLM call (as Motif's annotator)
                 self.pairs.remember(a, b, TIE)
-                records.append(self._pair_record(a, b, TIE, raw="", latency_s=0, llm_calls=0))
+                records.append(self._stored_pair(a, b, TIE))
                 self.stats.free_ties += 1
             elif key in self._waiting:
                 self._waiting[key].append((a, b))
@@ -347,12 +347,14 @@ class Annotator:
             if answer.value is not None:
                 self.pairs.remember(a, b, answer.value)
                 reused += [
-                    self._pair_record(
-                        c1, c2, self.pairs.known(c1, c2), raw="", latency_s=0, llm_calls=0
-                    )
+                    self._stored_pair(c1, c2, self.pairs.known(c1, c2))
                     for c1, c2 in self._waiting.get(pair_key(a, b), [])
                 ]
         return records
+
+    def _stored_pair(self, a: str, b: str, preference: int | None) -> PairLabelRecord:
+        """A record of an answer that cost no LLM call (a free tie, or an answer given before)."""
+        return self._pair_record(a, b, preference, raw="", latency_s=0, llm_calls=0)
 
     def _pair_record(
         self, a: str, b: str, preference: int | None, **answer: Any

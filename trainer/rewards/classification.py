@@ -86,5 +86,5 @@ class ClassificationReward(OnlineRewardModel):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         return model(inputs[0])
 
-    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray) -> np.ndarray:
+    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray | None) -> np.ndarray:
         return classification_reward(scores, self.eta, self.threshold)

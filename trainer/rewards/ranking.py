@@ -161,7 +161,7 @@ class RankingReward(OnlineRewardModel):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         return bradley_terry_logits(model, *inputs)
 
-    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray) -> np.ndarray:
+    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray | None) -> np.ndarray:
         values = scores.double().numpy()
         self.running.update(values, occurrences)
         if not self._metrics.get("oni_rm_learned"):

@@ -258,9 +258,9 @@ class OnlineRewardModel(LabelTable):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         raise NotImplementedError
 
-    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray) -> np.ndarray:
+    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray | None) -> np.ndarray:
         """r_int from the model's scores f(c) of the captions of one rewards() call, each of
-        which occurs ``occurrences`` times in the learner's batch."""
+        which occurs ``occurrences`` times in the learner's batch (None: once each)."""
         raise NotImplementedError
 
     def _load_examples(self, state: dict[str, Any]) -> None:
@@ -275,8 +275,7 @@ class OnlineRewardModel(LabelTable):
         if model is None or not captions:
             r = np.zeros(len(captions), dtype=np.float32)
         else:
-            weights = np.ones(len(captions)) if occurrences is None else occurrences
-            r = self._reward(self._scores.get(model, captions), weights)
+            r = self._reward(self._scores.get(model, captions), occurrences)
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r
 
@@ -404,8 +403,9 @@ class OnlineRewardModel(LabelTable):
             lower_this_threads_priority(scheduled)
             while not self._stopping.is_set():
                 continuous = self.dataset_size() >= self.continuous_after
-                if phase_priority(self.priority, continuous) != scheduled:
-                    scheduled = phase_priority(self.priority, continuous)
+                wanted = phase_priority(self.priority, continuous)
+                if wanted != scheduled:
+                    scheduled = wanted
                     lower_this_threads_priority(scheduled)
                 if not continuous:
                     self._arrived.wait()
