@@ -12,7 +12,7 @@ import numpy as np
 from trainer.envs.factory import make_env
 from trainer.lifetime import die_with_parent_if_worker
 
-POLICY_KEYS = ("chars", "colors", "blstats", "message")
+POLICY_KEYS = ("tty_chars", "tty_colors", "tty_cursor", "blstats", "message")
 
 
 class SampleFactoryNetHack(gym.Wrapper):

@@ -30,7 +30,8 @@ from trainer.envs import (
     oracle_adjacent,
     staircase_success,
 )
-from trainer.envs.macros import LEFT_TO_AGENT
+from trainer.envs.base import SPACE
+from trainer.envs.macros import LEFT_TO_AGENT, item_prompt_key
 from trainer.envs.tasks import descended_stairs, score_reward
 
 os.environ.setdefault("USER", "oni")  # NetHack's wizard mode asks for it
@@ -172,11 +173,17 @@ def test_episode_caption_counter() -> None:
 ESC = nethack.C("[")
 
 
-def test_answer_prompt_fills_in_the_eat_and_drink_item_prompts() -> None:
-    assert answer_prompt("What do you want to eat? [fghi or ?*]") == ord("f")
-    assert answer_prompt("What do you want to drink? [a-ce or ?*]") == ord("a")
-    assert answer_prompt("What do you want to eat? [*]") == ESC
-    assert answer_prompt("What do you want to wield? [- ab or ?*]") == ESC
+def test_item_prompts_are_the_agents_and_its_y_picks_the_first_letter() -> None:
+    # Reference notes §3.3 (a): y -> the first offered letter, any other key -> SPACE (cancel).
+    yes, west = ord("y"), ord("h")
+    assert answer_prompt("What do you want to eat? [fghi or ?*]") is None
+    assert item_prompt_key("What do you want to eat? [fghi or ?*]", yes) == ord("f")
+    assert item_prompt_key("What do you want to drink? [a-ce or ?*]", yes) == ord("a")
+    assert item_prompt_key("What do you want to eat? [fghi or ?*]", west) == SPACE
+    assert item_prompt_key("What do you want to eat? [*]", yes) == SPACE
+    # Any other question passes the agent's key through.
+    assert item_prompt_key("Really attack the newt? [yn] (n)", yes) == yes
+    assert item_prompt_key("In what direction?", west) == west
 
 
 def test_answer_prompt_follows_the_authors_yes_no_rule() -> None:
@@ -210,18 +217,18 @@ def test_answer_prompt_follows_the_authors_yes_no_rule() -> None:
         assert answer_prompt(prompt) == ESC, prompt
 
 
-def test_eat_macro_answers_the_inventory_prompt(envs: list[gym.Env]) -> None:
+def test_eat_prompt_waits_for_the_agents_yes(envs: list[gym.Env]) -> None:
     env = new_env(envs)
     obs, _ = env.reset()
     turn = obs["blstats"][nethack.NLE_BL_TIME]
-    obs, _, _, _, info = env.step(EAT)
-    assert not any("What do you want to eat?" in c for c in info["captions"]), info["captions"]
-    assert obs["blstats"][nethack.NLE_BL_TIME] > turn  # something was eaten: time passed
-
-    # Without the macro the game stops at the question.
-    raw = new_env(envs)
-    raw.reset()
-    assert decode_caption(raw_keys(raw, "e")["message"]).startswith("What do you want to eat?")
+    _, _, _, _, info = env.step(EAT)
+    assert info["caption"].startswith("What do you want to eat?"), info["captions"]
+    obs, _, _, _, info = env.step(ACTION[ord("h")])  # not y: cancelled, no time passes
+    assert obs["blstats"][nethack.NLE_BL_TIME] == turn
+    assert "What do you want to eat?" not in info["caption"], info["captions"]
+    env.step(EAT)
+    obs, _, _, _, _ = env.step(YES)
+    assert obs["blstats"][nethack.NLE_BL_TIME] > turn  # the first food item was eaten
 
 
 def test_pray_question_is_left_to_the_agent(envs: list[gym.Env]) -> None:
@@ -254,8 +261,10 @@ def test_fountain_question_is_declined_and_a_potion_drunk(envs: list[gym.Env]) -
     env.reset()
     raw_keys(env, ["l", nethack.C("w"), *"fountain\r"])  # wizard wish: a fountain underfoot
     _, _, _, _, info = env.step(ACTION[Command.QUAFF])
-    # q, ESC at "Drink from the fountain? [yn] (n)", then the first potion of the inventory.
-    assert info["macro_keys"] == 3
+    # q, ESC at "Drink from the fountain? [yn] (n)"; then the agent's y picks the first potion.
+    assert info["macro_keys"] == 2
+    assert info["caption"].startswith("What do you want to drink?"), info["captions"]
+    _, _, _, _, info = env.step(YES)
     assert info["captions"] == ["You feel better."]  # the monk's potion of healing
 
 

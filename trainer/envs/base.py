@@ -21,10 +21,13 @@ from nle.env.base import NLE
 
 from trainer.envs.captions import decode_caption
 
-# Keys the base env needs besides the policy's: misc = (in_yn_function, in_getlin,
-# xwaitforspace); tty_chars shows "--More--", which tells message pages from menus.
-POLICY_KEYS: tuple[str, ...] = ("glyphs", "chars", "colors", "blstats", "message")
-CONTROL_KEYS: tuple[str, ...] = ("tty_chars", "misc")
+# The policy sees the terminal as the authors' policy did (tty_*, blstats, message); glyphs feed
+# the episode stats. The base env also needs misc = (in_yn_function, in_getlin, xwaitforspace),
+# and tty_chars shows "--More--", which tells message pages from menus.
+POLICY_KEYS: tuple[str, ...] = (
+    "glyphs", "tty_chars", "tty_colors", "tty_cursor", "blstats", "message"
+)  # fmt: skip
+CONTROL_KEYS: tuple[str, ...] = ("misc",)
 
 ALL_KEYS: tuple[int, ...] = tuple(range(256))
 SPACE = ord(" ")

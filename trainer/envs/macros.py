@@ -5,8 +5,9 @@ casting spells). :class:`MacroWrapper` implements them on top of :class:`~traine
 
 * ``--More--`` pages are dismissed with SPACE, and each page's text is kept as a caption
   (NLE's own auto-skip, and the reference code, drop them);
-* "What do you want to eat/drink? [fg or ?*]" is answered with the first offered letter (the
-  reference code instead turns the agent's next ``y`` into that letter, any other key into SPACE);
+* "What do you want to eat/drink? [fg or ?*]" waits for the agent, as in the authors' env
+  (reference notes §3.3 (a)): its ``y`` (compass NW) picks the first offered letter, any other
+  key is SPACE, which cancels;
 * every other single-character question (yes/no questions, "In what direction?", item prompts)
   is answered the authors' way (reference notes §3.3 (d)): ESC, unless its message contains one
   of :data:`LEFT_TO_AGENT` (NLE 1.0.0's ``SKIP_EXCEPTIONS`` "eat", "attack", "direction?",
@@ -50,6 +51,7 @@ _ITEM_PROMPT = re.compile(r"What do you want to (?:eat|drink)\? \[([^\]]*)\]")
 _MORE = b"--More--"
 _PICK_SKILL = b"Pick a skill to advance"
 _ENTER = ord("\r")
+_YES = ord("y")
 _FIRST = ord("a")
 
 # Menus that a policy action opens on purpose and how the macro fills them in.
@@ -65,15 +67,24 @@ def answer_prompt(prompt: str) -> int | None:
     ``prompt`` is the whole message line of the question, earlier messages included: NLE and the
     reference code look for :data:`LEFT_TO_AGENT` in all of it.
     """
-    item = _ITEM_PROMPT.search(prompt)
-    if item:
-        # "[fg or ?*]" lists letters, maybe as ranges ("a-cf"); "?*" only open menus.
-        offered = item.group(1).split(" or ", 1)[0]
-        letter = next((ch for ch in offered if ch.isascii() and ch.isalpha()), None)
-        return ord(letter) if letter else ESC
     if any(word in prompt for word in LEFT_TO_AGENT):
         return None
     return ESC
+
+
+def item_prompt_key(prompt: str, key: int) -> int:
+    """The key sent for the agent's ``key`` while ``prompt`` is the game's open question.
+
+    At "What do you want to eat/drink? [...]" (reference notes §3.3 (a)) the agent's ``y`` is the
+    first offered letter and any other key SPACE; elsewhere the key goes through unchanged.
+    """
+    item = _ITEM_PROMPT.search(prompt)
+    if not item:
+        return key
+    # "[fg or ?*]" lists letters, maybe as ranges ("a-cf"); "?*" only open menus.
+    offered = item.group(1).split(" or ", 1)[0]
+    letter = next((ch for ch in offered if ch.isascii() and ch.isalpha()), None)
+    return ord(letter) if key == _YES and letter else SPACE
 
 
 class MacroWrapper(gym.Wrapper):
@@ -111,6 +122,8 @@ class MacroWrapper(gym.Wrapper):
         self, action: int | np.integer
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         key = EXTENDED_ACTIONS[int(action)]
+        if self._obs["misc"][0]:  # in_yn_function: the agent answers the open question
+            key = item_prompt_key(self._message, key)
         self._begin_step()
         self._menu_keys = list(_MENU_KEYS.get(key, ()))
         self._press(key)

@@ -1,18 +1,18 @@
-"""The Chaotic-Dwarven-GPT-5 encoder the ONI paper uses (appendix A.1), written for Sample Factory.
+"""The Chaotic-Dwarven-GPT-5 encoder the ONI paper uses (appendix A.1), as the authors ran it.
 
-Three branches, concatenated, then one fully-connected layer; Sample Factory's GRU core
-(``rnn_size``) and linear actor/critic heads follow:
-- map: the top-down view centred on the agent -> 3 conv layers (32, 64, 128 maps, ELU);
-- message: the 256 message bytes -> 2-layer MLP (128, 128);
-- bottom line (blstats) -> 2-layer MLP (128, 128);
-- concat -> FC 512 (ELU).
-
-One departure from the authors' code: they render the crop as RGB pixels (12x12 cells of 6x6 px)
-before the convolutions. We embed each cell's character and colour instead, which keeps the same
-information and spatial layout without a rendering step in the rollout workers.
+Three branches, concatenated, straight into Sample Factory's GRU core (``rnn_size``), which the
+linear actor and critic heads follow (reference notes §3.1):
+- screen: the 12x12 terminal cells around the cursor as RGB pixels (6x6 px per cell, see
+  :mod:`trainer.policy.tiles`) -> Conv 8/4, 4/2, 3/2 (32, 64, 128 maps, ELU) -> FC 512 (ELU).
+  Pixels enter unscaled (0-255): the authors' runs kept Sample Factory 1's ``obs_scale`` 1;
+- message: the 256 message bytes / 255 -> MLP (128, 128), ELU;
+- blstats: each of the 27 values times a hand-set scale, clipped to ±5 -> MLP (128, 128), ELU,
+  with the scaled vector itself concatenated too.
+The output is 512 + 128 + 128 + 27 = 795 wide for ``cdgpt5``.
 """
 
 import torch
+from nle import nethack
 from sample_factory.algo.utils.torch_utils import calc_num_elements
 from sample_factory.model.encoder import Encoder
 from sample_factory.utils.typing import Config, ObsSpace
@@ -20,20 +20,39 @@ from torch import Tensor, nn
 
 from trainer.lifetime import die_with_parent_if_worker
 from trainer.policy.presets import PRESETS
+from trainer.policy.tiles import NUM_COLORS, TILE, glyph_tiles
 
-# blstats layout (nle.nethack.NLE_BL_X / NLE_BL_Y): the agent's map column and row.
-BL_X, BL_Y = 0, 1
-NUM_CHARS, NUM_COLORS = 256, 16
+# The Chaos-Dwarf baseline's hand-set blstats scales; the fields left out (strength percentage,
+# score, depth, monster level, dungeon number and level, condition and alignment flags) are 0.
+_SCALES = {
+    nethack.NLE_BL_X: 1 / 79,
+    nethack.NLE_BL_Y: 1 / 21,
+    **{field: 1 / 10 for field in range(nethack.NLE_BL_STR125, nethack.NLE_BL_CHA + 1)},
+    nethack.NLE_BL_HP: 1 / 10,
+    nethack.NLE_BL_HPMAX: 1 / 10,
+    nethack.NLE_BL_GOLD: 1 / 1000,
+    nethack.NLE_BL_ENE: 1 / 10,
+    nethack.NLE_BL_ENEMAX: 1 / 10,
+    nethack.NLE_BL_AC: 1 / 10,
+    nethack.NLE_BL_XP: 1 / 10,
+    nethack.NLE_BL_EXP: 1 / 100,
+    nethack.NLE_BL_TIME: 1 / 1000,
+    nethack.NLE_BL_HUNGER: 1.0,
+    nethack.NLE_BL_CAP: 1 / 10,
+}
+BLSTATS_SCALES = tuple(_SCALES.get(field, 0.0) for field in range(nethack.NLE_BLSTATS_SIZE))
+BLSTATS_CLIP = 5.0
 
 
-def crop_around_agent(grid: Tensor, x: Tensor, y: Tensor, size: int) -> Tensor:
-    """Square ``size`` crop of ``grid`` (B, H, W) centred on (x, y); outside the map is 0."""
+def crop_around_cursor(grid: Tensor, row: Tensor, col: Tensor, size: int) -> Tensor:
+    """``size`` x ``size`` cells of ``grid`` (B, H, W) from (row - size//2, col - size//2);
+    cells outside the terminal are 0 (a blank tile)."""
     batch, height, width = grid.shape
     half = size // 2
     padded = nn.functional.pad(grid, (half, half, half, half))
     offsets = torch.arange(size, device=grid.device) - half
-    rows = (y.long().clamp(0, height - 1) + half)[:, None] + offsets[None, :]
-    cols = (x.long().clamp(0, width - 1) + half)[:, None] + offsets[None, :]
+    rows = (row.long().clamp(0, height - 1) + half)[:, None] + offsets[None, :]
+    cols = (col.long().clamp(0, width - 1) + half)[:, None] + offsets[None, :]
     batch_index = torch.arange(batch, device=grid.device)[:, None, None]
     return padded[batch_index, rows[:, :, None], cols[:, None, :]]
 
@@ -50,38 +69,49 @@ class NetHackEncoder(Encoder):
         super().__init__(cfg)
         preset = PRESETS[cfg.policy_preset]
         self.crop = preset.crop
-        self.chars = nn.Embedding(NUM_CHARS, preset.cell_embedding)
-        self.colors = nn.Embedding(NUM_COLORS, preset.cell_embedding)
+        # Buffers move with the module to the learner's device and are not trained.
+        self.register_buffer("tiles", torch.from_numpy(glyph_tiles()), persistent=False)
+        self.register_buffer("blstats_scales", torch.tensor(BLSTATS_SCALES), persistent=False)
         c1, c2, c3 = preset.conv_channels
         self.conv = nn.Sequential(
-            nn.Conv2d(2 * preset.cell_embedding, c1, kernel_size=3, padding=1),
+            nn.Conv2d(3, c1, kernel_size=8, stride=4),
             nn.ELU(),
-            nn.Conv2d(c1, c2, kernel_size=3, stride=2, padding=1),
+            nn.Conv2d(c1, c2, kernel_size=4, stride=2),
             nn.ELU(),
-            nn.Conv2d(c2, c3, kernel_size=3, stride=2, padding=1),
+            nn.Conv2d(c2, c3, kernel_size=3, stride=2),
             nn.ELU(),
             nn.Flatten(),
         )
-        conv_out = calc_num_elements(self.conv, (2 * preset.cell_embedding, self.crop, self.crop))
+        pixels = self.crop * TILE
+        conv_out = calc_num_elements(self.conv, (3, pixels, pixels))
+        self.screen = mlp([conv_out, preset.screen_hidden])
         hidden = preset.branch_hidden
+        blstats_size = obs_space["blstats"].shape[0]
+        if blstats_size != len(BLSTATS_SCALES):
+            raise ValueError(f"blstats has {blstats_size} fields, expected {len(BLSTATS_SCALES)}")
         self.message = mlp([obs_space["message"].shape[0], hidden, hidden])
-        self.blstats = mlp([obs_space["blstats"].shape[0], hidden, hidden])
-        self.fc = mlp([conv_out + 2 * hidden, preset.out_size])
-        self.out_size = preset.out_size
+        self.blstats = mlp([blstats_size, hidden, hidden])
+        self.out_size = preset.screen_hidden + 2 * hidden + blstats_size
+
+    def render(self, obs: dict[str, Tensor]) -> Tensor:
+        """(B, 3, crop*6, crop*6) float pixels of the cells around the cursor."""
+        cursor = obs["tty_cursor"]
+        row, col = cursor[:, 0], cursor[:, 1]
+        chars = crop_around_cursor(obs["tty_chars"].long(), row, col, self.crop)
+        colors = crop_around_cursor(obs["tty_colors"].long(), row, col, self.crop) % NUM_COLORS
+        cells = self.tiles[chars, colors]  # (B, crop, crop, 3, 6, 6)
+        batch, size = cells.shape[0], self.crop * TILE
+        return cells.permute(0, 3, 1, 4, 2, 5).reshape(batch, 3, size, size).float()
 
     def forward(self, obs: dict[str, Tensor]) -> Tensor:
-        blstats = obs["blstats"]
-        x, y = blstats[:, BL_X], blstats[:, BL_Y]
-        chars = crop_around_agent(obs["chars"].long(), x, y, self.crop)
-        colors = crop_around_agent(obs["colors"].long(), x, y, self.crop) % NUM_COLORS
-        cells = torch.cat([self.chars(chars), self.colors(colors)], dim=-1).permute(0, 3, 1, 2)
+        blstats = (obs["blstats"].float() * self.blstats_scales).clamp(-BLSTATS_CLIP, BLSTATS_CLIP)
         features = [
-            self.conv(cells),
+            self.screen(self.conv(self.render(obs))),
             self.message(obs["message"].float() / 255.0),
-            # Log-scaling tames blstats' ranges (gold and score reach thousands; flags are 0/1).
-            self.blstats(torch.sign(blstats) * torch.log1p(blstats.abs())),
+            self.blstats(blstats),
+            blstats,
         ]
-        return self.fc(torch.cat(features, dim=1))
+        return torch.cat(features, dim=1)
 
     def get_out_size(self) -> int:
         return self.out_size
