@@ -15,6 +15,7 @@ from backend import __version__
 from backend.api import (
     captions,
     defaults,
+    exports,
     goals,
     groups,
     health,
@@ -104,7 +105,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (
         health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
-        overrides, defaults, run_labels,
+        overrides, defaults, run_labels, exports,
     ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 
