@@ -1,4 +1,5 @@
-"""Runs: launch (a seed group), list, read, cancel; their events and log."""
+"""Runs: launch (a seed group), search and page, read, edit, archive, delete, cancel, resume;
+their events and log."""
 
 from collections import deque
 from pathlib import Path
@@ -7,30 +8,33 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query, Request, status
 from sqlalchemy import func, select
 
-from backend.api.deps import AutomationToken, SessionDep, get_run_or_404
-from backend.db.models import Event, Label, Metric, Run
+from backend.api.deps import AdminToken, AutomationToken, SessionDep, get_run_or_404
+from backend.db.models import Event, Label, Run
 from backend.schemas.common import Id, Offset
 from backend.schemas.runs import (
     EventOut,
     LogTail,
     RunCreate,
+    RunDeleted,
     RunDetail,
+    RunListQuery,
     RunOut,
+    RunPage,
+    RunPatch,
     RunsLaunched,
-    RunStatus,
 )
 from backend.services.groups import group_out
-from backend.services.runs import cancel_run, create_runs, resume_run
+from backend.services.run_search import list_runs as search_runs
+from backend.services.runs import (
+    cancel_run,
+    create_runs,
+    delete_run,
+    delete_run_files,
+    edit_run,
+    resume_run,
+)
 
 router = APIRouter(prefix="/runs", tags=["runs"])
-
-SORTS = {
-    "created": Run.id,
-    "status": Run.status,
-    "env_steps": Run.env_steps,
-    "task": Run.task,
-    "method": Run.method,
-}
 
 
 @router.post("", response_model=RunsLaunched, status_code=status.HTTP_201_CREATED)
@@ -43,30 +47,10 @@ def launch(
     return RunsLaunched(group=group_out(session, group), runs=run_outs(session, runs))
 
 
-@router.get("", response_model=list[RunOut])
-def list_runs(
-    session: SessionDep,
-    status_: Annotated[list[RunStatus] | None, Query(alias="status")] = None,
-    group_id: Annotated[Id | None, Query()] = None,
-    task: Annotated[str | None, Query(max_length=64)] = None,
-    method: Annotated[str | None, Query(max_length=64)] = None,
-    sort: Literal["created", "status", "env_steps", "task", "method"] = "created",
-    order: Literal["asc", "desc"] = "desc",
-    limit: Annotated[int, Query(ge=1, le=1000)] = 200,
-    offset: Annotated[Offset, Query()] = 0,
-) -> list[RunOut]:
-    query = select(Run)
-    if status_:
-        query = query.where(Run.status.in_(status_))
-    if group_id is not None:
-        query = query.where(Run.group_id == group_id)
-    if task is not None:
-        query = query.where(Run.task == task)
-    if method is not None:
-        query = query.where(Run.method == method)
-    column = SORTS[sort]
-    query = query.order_by(column.desc() if order == "desc" else column.asc(), Run.id.desc())
-    return run_outs(session, list(session.scalars(query.limit(limit).offset(offset))))
+@router.get("", response_model=RunPage)
+def list_runs(query: Annotated[RunListQuery, Query()], session: SessionDep) -> RunPage:
+    runs, next_cursor = search_runs(session, query)
+    return RunPage(items=run_outs(session, runs), next_cursor=next_cursor)
 
 
 @router.get("/{run_id}", response_model=RunDetail)
@@ -74,6 +58,34 @@ def get_run(run_id: Id, session: SessionDep) -> RunDetail:
     run = get_run_or_404(session, run_id)
     out = run_outs(session, [run])[0]
     return RunDetail(**out.model_dump(), script=run.script)
+
+
+@router.patch("/{run_id}", response_model=RunOut)
+def patch_run(run_id: Id, body: RunPatch, session: SessionDep, _token: AutomationToken) -> RunOut:
+    """Rename, tag, annotate, archive or unarchive; the fields left out keep their value."""
+    run = get_run_or_404(session, run_id)
+    edit_run(run, body)
+    session.commit()
+    return run_outs(session, [run])[0]
+
+
+@router.delete("/{run_id}", response_model=RunDeleted)
+def delete(
+    run_id: Id,
+    request: Request,
+    session: SessionDep,
+    _token: AdminToken,
+    files: Annotated[
+        Literal["keep", "delete"],
+        Query(description="What to do with the run directory (checkpoints, logs, spool)."),
+    ] = "keep",
+) -> RunDeleted:
+    """Delete a finished run and its rows (admin); its labels stay, without their run."""
+    run = get_run_or_404(session, run_id)
+    deleted = delete_run(session, run, request.app.state.settings, files == "delete")
+    session.commit()
+    delete_run_files(deleted)
+    return deleted
 
 
 @router.post("/{run_id}/cancel", response_model=RunOut)
@@ -130,7 +142,7 @@ def log_tail(
 
 
 def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
-    """The page's label counts and newest FPS in one query each, not one per run."""
+    """The page's label counts in one query, not one per run; the rest is on the run rows."""
     ids = [run.id for run in runs]
     if not ids:
         return []
@@ -139,20 +151,12 @@ def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
             select(Label.run_id, func.count()).where(Label.run_id.in_(ids)).group_by(Label.run_id)
         ).all()
     )
-    newest = (
-        select(Metric.run_id, func.max(Metric.id).label("id"))
-        .where(Metric.run_id.in_(ids), Metric.key == "fps")
-        .group_by(Metric.run_id)
-        .subquery()
-    )
-    fps = dict(
-        session.execute(
-            select(Metric.run_id, Metric.value).join(newest, Metric.id == newest.c.id)
-        ).all()
-    )
-    return [
-        RunOut.model_validate(run).model_copy(
-            update={"labels": labels.get(run.id, 0), "fps": fps.get(run.id)}
+    outs = []
+    for run in runs:
+        fps = run.summary.get("fps")
+        outs.append(
+            RunOut.model_validate(run).model_copy(
+                update={"labels": labels.get(run.id, 0), "fps": fps["last"] if fps else None}
+            )
         )
-        for run in runs
-    ]
+    return outs

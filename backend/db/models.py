@@ -102,6 +102,9 @@ class RunGroup(Base):
     name: Mapped[str] = mapped_column(String(128))
     config: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    # The researcher's own words about the sweep (migration 0006), edited with PATCH.
+    tags: Mapped[list[str]] = mapped_column(JSON, default=list, server_default="[]")
+    note: Mapped[str] = mapped_column(Text, default="", server_default="")
 
     runs: Mapped[list[Run]] = relationship(back_populates="group", order_by="Run.seed")
 
@@ -141,6 +144,13 @@ class Run(Base):
     # Newest env step ingested: the runs list shows progress without scanning metrics.
     env_steps: Mapped[int] = mapped_column(BigInteger, default=0)
     updated_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow, onupdate=utcnow)
+    tags: Mapped[list[str]] = mapped_column(JSON, default=list, server_default="[]")
+    note: Mapped[str] = mapped_column(Text, default="", server_default="")
+    # Hidden from the runs table until unarchived; nothing else changes.
+    archived_at: Mapped[datetime | None] = mapped_column(Timestamp)
+    # Per summary key (services.runs.SUMMARY_KEYS): {"last", "step" (of the last), "best"},
+    # kept by ingest, so a page of the runs table (and its sort) reads no metric rows.
+    summary: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict, server_default="{}")
 
     group: Mapped[RunGroup | None] = relationship(back_populates="runs")
     prompt_version: Mapped[PromptVersion | None] = relationship(lazy="joined")

@@ -1,7 +1,10 @@
 """Runs, seed groups and their events."""
 
+import base64
+import binascii
+import json
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -115,6 +118,124 @@ class RunCreate(InputModel):
         return self
 
 
+MAX_TAGS = 32
+MAX_QUERY_CHARS = 1000
+MAX_CURSOR_CHARS = 1024
+# The runs table's sort keys and the type of their values (a cursor carries one). The float
+# sorts put a run without the value last in descending order (first in ascending).
+RUN_SORTS: dict[str, type] = {
+    "created": int, "name": str, "status": str, "task": str, "method": str, "env_steps": int,
+    "progress": float, "reward_last": float, "reward_best": float, "success_last": float,
+    "fps": float,
+}  # fmt: skip
+RunSort = Literal[tuple(RUN_SORTS)]  # type: ignore[valid-type]
+
+
+def encode_cursor(sort: str, order: str, key: int | float | str, run_id: int) -> str:
+    """The opaque position after a row: its sort key and id (keyset pagination)."""
+    raw = json.dumps([sort, order, key, run_id], separators=(",", ":")).encode()
+    return base64.urlsafe_b64encode(raw).decode()
+
+
+def decode_cursor(cursor: str, sort: str, order: str) -> tuple[int | float | str, int]:
+    """The (sort key, id) of a cursor; ValueError when it is not one of this sort and order."""
+    try:
+        decoded = json.loads(base64.urlsafe_b64decode(cursor.encode("ascii")))
+    except (UnicodeEncodeError, binascii.Error, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError("not a cursor returned by this endpoint") from err
+    allowed = (int, float) if RUN_SORTS[sort] is float else RUN_SORTS[sort]
+    if (
+        not isinstance(decoded, list)
+        or len(decoded) != 4
+        or decoded[:2] != [sort, order]
+        or not isinstance(decoded[2], allowed)
+        or isinstance(decoded[2], bool)
+        or type(decoded[3]) is not int
+    ):
+        raise ValueError(f"not a cursor of sort={sort!r}, order={order!r} from this endpoint")
+    return decoded[2], decoded[3]
+
+
+Tag = Annotated[
+    str,
+    Field(min_length=1, max_length=64, pattern=r"^[\w.:/+=@-]+$",
+          description="Letters, digits and _ . : / + = @ - (no spaces or commas)."),
+]  # fmt: skip
+Note = Annotated[str, Field(max_length=10_000)]
+
+
+class GroupPatch(InputModel):
+    """``PATCH /api/groups/{id}``: only the fields given change."""
+
+    name: str | None = Field(default=None, min_length=1, max_length=128)
+    tags: list[Tag] | None = Field(default=None, max_length=MAX_TAGS)
+    note: Note | None = None
+
+    @field_validator("tags")
+    @classmethod
+    def _distinct(cls, tags: list[str] | None) -> list[str] | None:
+        # The order the user gave, once each: a tag typed twice is one tag.
+        return None if tags is None else list(dict.fromkeys(tags))
+
+
+class RunPatch(GroupPatch):
+    """``PATCH /api/runs/{id}``: rename, tag, annotate, archive (true) or bring back (false)."""
+
+    archived: bool | None = None
+
+
+class RunListQuery(InputModel):
+    """``GET /api/runs``: the filters compose (AND); keyset pages like the captions'."""
+
+    q: str | None = Field(
+        default=None, max_length=MAX_QUERY_CHARS,
+        description="Search terms, all must match: a bare word is in the name or is a tag; "
+        "name:, tag:, task:, method:, status:, prompt:, model:, group:, seed: a field; "
+        "key=value, key!=value, key>0.1 (>=, <, <=) a config field (e.g. beta>0.1, "
+        "preset=small); quote values with spaces: name:\"my run\".",
+    )  # fmt: skip
+    status: list[RunStatus] | None = None
+    group_id: int | None = Field(default=None, ge=1, le=SQL_INT_MAX)
+    task: str | None = Field(default=None, max_length=64)
+    method: str | None = Field(default=None, max_length=64)
+    tag: list[Tag] | None = Field(default=None, max_length=MAX_TAGS)
+    archived: Literal["hide", "include", "only"] = Field(
+        default="hide", description="Archived runs are hidden unless asked for."
+    )
+    sort: RunSort = "created"
+    order: Literal["asc", "desc"] = "desc"  # before cursor: its validator reads both
+    cursor: str | None = Field(default=None, max_length=MAX_CURSOR_CHARS)
+    limit: int = Field(default=100, ge=1, le=1000)
+
+    @field_validator("cursor")
+    @classmethod
+    def _cursor_decodes(cls, cursor: str | None, info: ValidationInfo) -> str | None:
+        if cursor is not None:
+            decode_cursor(cursor, info.data.get("sort", "created"), info.data.get("order", "desc"))
+        return cursor
+
+
+class GroupListQuery(InputModel):
+    """``GET /api/groups``: newest first; ``q`` is in the name or is a tag."""
+
+    q: str | None = Field(default=None, min_length=1, max_length=256)
+    cursor: str | None = Field(default=None, max_length=MAX_CURSOR_CHARS)
+    limit: int = Field(default=100, ge=1, le=1000)
+
+    @field_validator("cursor")
+    @classmethod
+    def _cursor_decodes(cls, cursor: str | None) -> str | None:
+        if cursor is not None:
+            decode_cursor(cursor, "created", "desc")
+        return cursor
+
+
+class SummaryValue(BaseModel):
+    last: float = Field(description="The value at the largest env step reported.")
+    step: int = Field(description="That env step.")
+    best: float = Field(description="The largest value reported.")
+
+
 class RunOut(BaseModel):
     model_config = ConfigDict(from_attributes=True)
 
@@ -138,8 +259,31 @@ class RunOut(BaseModel):
     finished_at: datetime | None
     exit_code: int | None
     exit_reason: str | None
+    tags: list[str]
+    note: str
+    archived_at: datetime | None
+    summary: dict[str, SummaryValue] = Field(
+        description="Per headline metric (reward, success, fps): last, its step, best."
+    )
     labels: int = 0  # LLM labels this run stored
     fps: float | None = None  # the newest reported training speed
+
+
+class RunPage(BaseModel):
+    items: list[RunOut]
+    next_cursor: str | None
+
+
+class RunDeleted(BaseModel):
+    run_id: int
+    rows: dict[str, int] = Field(description="Rows deleted, per table.")
+    labels_kept: int = Field(
+        description="LLM labels (and pair labels) the run made: kept, they belong to the caption, "
+        "prompt version and model; their run is now empty."
+    )
+    group_deleted: bool = Field(description="The run was its seed group's last run.")
+    files: Literal["deleted", "kept", "none"]
+    run_dir: str | None = Field(description="The run directory, deleted or left on disk.")
 
 
 class RunDetail(RunOut):
@@ -153,8 +297,15 @@ class RunGroupOut(BaseModel):
     name: str
     config: dict[str, Any]
     created_at: datetime
+    tags: list[str]
+    note: str
     run_ids: list[int]
     statuses: dict[str, int] = Field(description="How many of its runs are in each status.")
+
+
+class RunGroupPage(BaseModel):
+    items: list[RunGroupOut]
+    next_cursor: str | None
 
 
 class RunsLaunched(BaseModel):

@@ -102,7 +102,7 @@ def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
                 for e in batch.events
             ],
         )  # fmt: skip
-    note_progress(session, run, max((p.env_step for p in batch.metrics), default=None))
+    note_progress(session, run, batch.metrics)
     return IngestResult(batch_id=batch.batch_id, applied=True, rows=rows)
 
 

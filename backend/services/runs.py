@@ -4,15 +4,33 @@ Every status change goes through ``transition``, which refuses moves the lifecyc
 and writes an event in the same transaction.
 """
 
-from collections.abc import Mapping
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import Session
 
-from backend.db.models import FINAL_STATUSES, Event, PromptVersion, Run, RunGroup, utcnow
+from backend.db.models import (
+    FINAL_STATUSES,
+    Caption,
+    CaptionStat,
+    Event,
+    IngestBatch,
+    Label,
+    Metric,
+    MetricRollup,
+    PairLabel,
+    PromptVersion,
+    Run,
+    RunGroup,
+    Token,
+    utcnow,
+)
 from backend.scheduler.base import Scheduler, SchedulerError
-from backend.schemas.runs import RunCreate
+from backend.schemas.ingest import MetricPoint
+from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
 from backend.services.errors import FieldError
 from backend.services.prompts import newest_version
 from backend.settings import Settings
@@ -56,12 +74,31 @@ def transition(session: Session, run: Run, status: str, message: str = "", **pay
               previous=previous, status=status)  # fmt: skip
 
 
-def note_progress(session: Session, run: Run, env_step: int | None) -> None:
-    """The trainer reported in (an ingest batch): it is alive and has trained ``env_step`` steps."""
+# The metrics the runs table summarises (last value, its step, best value) from ingest on.
+SUMMARY_KEYS = ("reward", "success", "fps")
+
+
+def note_progress(session: Session, run: Run, points: Sequence[MetricPoint]) -> None:
+    """The trainer reported in (an ingest batch): it is alive, has trained to its newest point,
+    and its summary takes in the batch's points of the summary keys."""
     if run.status == "starting":
         transition(session, run, "running", "the trainer reported in")
+    env_step = max((p.env_step for p in points), default=None)
     if env_step is not None and env_step > run.env_steps:
         run.env_steps = env_step
+    summary = {key: dict(value) for key, value in (run.summary or {}).items()}
+    for point in points:
+        if point.key not in SUMMARY_KEYS:
+            continue
+        entry = summary.get(point.key)
+        if entry is None:
+            summary[point.key] = {"last": point.value, "step": point.env_step, "best": point.value}
+            continue
+        if point.env_step >= entry["step"]:  # a later point at the same step replaces the last
+            entry["last"], entry["step"] = point.value, point.env_step
+        entry["best"] = max(entry["best"], point.value)
+    if summary != run.summary:
+        run.summary = summary  # a new object: the JSON column sees a change only on assignment
 
 
 class RunRequestError(FieldError):
@@ -151,14 +188,138 @@ def cancel_run(session: Session, run: Run, schedulers: Mapping[str, Scheduler]) 
 
 
 def resume_run(session: Session, run: Run) -> None:
-    """Queue a failed or cancelled run again; it continues from its last checkpoint."""
+    """Queue a failed or cancelled run again; it continues from its last checkpoint.
+
+    A run that trained but left no checkpoint (stopped before its first save) is refused: its
+    trainer would start again from step 0 in the same series, and its curves would mix two
+    attempts' steps into one zig-zag under the old maximum. A run that never reported a step has
+    nothing to mix and starts from 0."""
     if run.status not in ("failed", "cancelled"):
         raise RunRequestError("run_id", f"run {run.id} is {run.status}; only a failed or "
                               "cancelled run can be resumed", 409)  # fmt: skip
+    checkpoint = last_checkpoint_step(run)
+    trained = (
+        run.env_steps > 0
+        or session.scalar(select(Metric.id).where(Metric.run_id == run.id).limit(1)) is not None
+    )
+    if checkpoint is None and trained:
+        every = run.config.get("save_every_sec", "save_every_sec")
+        raise RunRequestError(
+            "run_id",
+            f"run {run.id} has no checkpoint to resume from: it stopped at "
+            f"{run.env_steps:,} env steps, before its first checkpoint (one every {every} s). "
+            "Resuming would train again from step 0 into the same curves; launch a new run "
+            "with the same config instead.",
+            409,
+        )
     previous = {"exit_code": run.exit_code, "exit_reason": run.exit_reason}
     run.scheduler_id = None
     run.exit_code = run.exit_reason = run.finished_at = None
-    transition(session, run, "queued", "resumed: continues from its last checkpoint", **previous)
+    message = (
+        "resumed: starts from step 0 (it had not trained yet)"
+        if checkpoint is None
+        else f"resumed: continues from its checkpoint at {checkpoint:,} env steps"
+    )
+    transition(session, run, "queued", message, **previous, checkpoint_step=checkpoint)
+
+
+def last_checkpoint_step(run: Run) -> int | None:
+    """The env steps of the run's newest Sample Factory checkpoint
+    (``train/<experiment>/checkpoint_p<policy>/checkpoint_<train step>_<env steps>.pth``), or
+    None without one."""
+    if run.run_dir is None:
+        return None
+    steps = []
+    for path in Path(run.run_dir, "train").glob("*/checkpoint_p*/checkpoint_*_*.pth"):
+        tail = path.stem.rsplit("_", 1)[-1]
+        if tail.isdigit():
+            steps.append(int(tail))
+    return max(steps, default=None)
+
+
+def edit(target: Run | RunGroup, patch: GroupPatch) -> None:
+    """Apply the name, tags and note a PATCH gave; a field left out is kept."""
+    for field, value in patch.model_dump(exclude_unset=True, exclude={"archived"}).items():
+        if value is None:
+            raise RunRequestError(field, f"{field} cannot be null; leave it out to keep it")
+        setattr(target, field, value)
+
+
+def edit_run(run: Run, patch: RunPatch) -> None:
+    edit(run, patch)
+    if "archived" not in patch.model_fields_set:
+        return
+    if patch.archived is None:
+        raise RunRequestError("archived", "archived is true or false")
+    if not patch.archived:
+        run.archived_at = None
+    elif run.archived_at is None:  # archiving twice keeps the first date
+        run.archived_at = utcnow()
+
+
+def delete_run(session: Session, run: Run, settings: Settings, delete_files: bool) -> RunDeleted:
+    """Remove a finished run's rows (the commit, then the files, are the caller's: see
+    ``delete_run_files``). Its labels stay: they are the caption's, prompt version's and model's,
+    reused by later runs; only their run becomes empty. Caption counts lose the run's share."""
+    if run.status not in FINAL_STATUSES:
+        raise RunRequestError(
+            "run_id", f"run {run.id} is {run.status}; cancel it before deleting it", 409
+        )
+    rows: dict[str, int] = {}
+    # Its share of how often each caption was seen, before its caption_stats go.
+    share = (
+        select(CaptionStat.count)
+        .where(CaptionStat.run_id == run.id, CaptionStat.caption_id == Caption.id)
+        .scalar_subquery()
+    )
+    seen_by_run = select(CaptionStat.caption_id).where(CaptionStat.run_id == run.id)
+    session.execute(
+        update(Caption).where(Caption.id.in_(seen_by_run)).values(seen=Caption.seen - share),
+        execution_options={"synchronize_session": False},
+    )
+    for name, model in (("metrics", Metric), ("metric_rollups", MetricRollup),
+                        ("caption_stats", CaptionStat), ("events", Event),
+                        ("ingest_batches", IngestBatch), ("tokens", Token)):  # fmt: skip
+        result = session.execute(
+            delete(model).where(model.run_id == run.id),
+            execution_options={"synchronize_session": False},
+        )
+        rows[name] = result.rowcount
+    kept = 0
+    for model in (Label, PairLabel):
+        result = session.execute(
+            update(model).where(model.run_id == run.id).values(run_id=None),
+            execution_options={"synchronize_session": False},
+        )
+        kept += result.rowcount
+    group_id = run.group_id
+    session.delete(run)
+    session.flush()
+    group_deleted = False
+    if group_id is not None:
+        left = session.scalar(select(func.count()).where(Run.group_id == group_id))
+        if left == 0:
+            session.execute(delete(RunGroup).where(RunGroup.id == group_id))
+            group_deleted = True
+    rows["runs"] = 1
+    rows["run_groups"] = int(group_deleted)
+    run_dir = Path(run.run_dir).resolve() if run.run_dir else None
+    if run_dir is None or not run_dir.is_dir():
+        files = "none"
+    elif delete_files and run_dir.is_relative_to(settings.runs_dir.resolve()):
+        files = "deleted"
+    else:  # asked to keep them, or a directory outside this backend's runs (never deleted)
+        files = "kept"
+    return RunDeleted(
+        run_id=run.id, rows=rows, labels_kept=kept, group_deleted=group_deleted, files=files,
+        run_dir=str(run_dir) if run_dir else None,
+    )  # fmt: skip
+
+
+def delete_run_files(deleted: RunDeleted) -> None:
+    """After the rows' commit: a failed delete of files must not bring the rows back."""
+    if deleted.files == "deleted" and deleted.run_dir:
+        shutil.rmtree(deleted.run_dir)
 
 
 def available_schedulers(settings: Settings) -> set[str]:

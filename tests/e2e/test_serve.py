@@ -24,7 +24,7 @@ def test_serve_health_seed_and_no_token_in_logs(tmp_path: Path) -> None:
         assert health.json()["database"] == "sqlite"
         assert len(httpx.get(f"{backend.url}/api/goals").json()) == 3
         assert len(httpx.get(f"{backend.url}/api/prompt-versions").json()) == 6
-        assert httpx.get(f"{backend.url}/api/runs").json() == []  # --no-demo
+        assert httpx.get(f"{backend.url}/api/runs").json()["items"] == []  # --no-demo
 
         auth = {"Authorization": f"Bearer {secret}"}
         created = httpx.post(
@@ -58,7 +58,7 @@ def test_serve_runs_the_embedded_llm_and_the_demo_run(tmp_path: Path) -> None:
         models = httpx.get(f"{llm_url}/models", timeout=5).json()
         assert models["data"][0]["id"] == "SmolLM2-135M-Instruct"
 
-        (demo,) = httpx.get(f"{backend.url}/api/runs", timeout=5).json()
+        (demo,) = httpx.get(f"{backend.url}/api/runs", timeout=5).json()["items"]
         assert (demo["name"], demo["llm_url"]) == ("demo", llm_url)
         deadline = time.monotonic() + DEMO_START_TIMEOUT_S
         while demo["status"] in ("queued", "starting") or demo["env_steps"] == 0:

@@ -35,7 +35,8 @@ def test_launch_a_seed_group(client: TestClient) -> None:
     assert group["run_ids"] == body["group"]["run_ids"]
     listed = client.get("/api/runs", params={"group_id": group["id"], "sort": "created",
                                              "order": "asc"}).json()  # fmt: skip
-    assert [r["id"] for r in listed] == group["run_ids"]
+    assert [r["id"] for r in listed["items"]] == group["run_ids"]
+    assert listed["next_cursor"] is None
     detail = client.get(f"/api/runs/{runs[0]['id']}").json()
     assert detail["config"]["steps"] == 2000 and detail["script"] is None
     events = client.get(f"/api/runs/{runs[0]['id']}/events").json()
@@ -71,8 +72,8 @@ def test_bad_launches_name_the_field_and_write_nothing(client: TestClient) -> No
         response = client.post("/api/runs", json=body, headers=headers)
         assert 400 <= response.status_code < 500, (field, response.text)
         assert _field(response.json(), field), (field, response.json())
-    assert client.get("/api/runs").json() == []
-    assert client.get("/api/groups").json() == []
+    assert client.get("/api/runs").json() == {"items": [], "next_cursor": None}
+    assert client.get("/api/groups").json() == {"items": [], "next_cursor": None}
 
 
 def _trainer_cfg(client: TestClient, run_id: int) -> tuple[list[str], Any]:
@@ -146,9 +147,10 @@ def test_cancel_a_queued_run(client: TestClient) -> None:
 def test_list_filters_and_log(client: TestClient) -> None:
     create_run_row(client, status="running", method="classification")
     create_run_row(client, status="failed", method="retrieval")
-    running = client.get("/api/runs", params={"status": "running"}).json()
+    running = client.get("/api/runs", params={"status": "running"}).json()["items"]
     assert [r["method"] for r in running] == ["classification"]
-    assert len(client.get("/api/runs", params={"status": ["running", "failed"]}).json()) == 2
+    both = client.get("/api/runs", params={"status": ["running", "failed"]}).json()["items"]
+    assert len(both) == 2
     assert client.get("/api/runs", params={"status": "bogus"}).status_code == 422
     assert client.get("/api/runs", params={"limit": 0}).status_code == 422
     log = client.get(f"/api/runs/{running[0]['id']}/log").json()
