@@ -84,15 +84,18 @@ def test_blstats_scales_are_the_baselines() -> None:
     assert sum(1 for s in BLSTATS_SCALES if s) == 19
 
 
-def test_cdgpt5_has_the_authors_shape() -> None:
+def test_cdgpt5_has_the_papers_shape() -> None:
     encoder = encoder_for("cdgpt5")
-    assert encoder.get_out_size() == 795  # 512 + 128 + 128 + 27 (reference notes §3.1)
     convs = [m for m in encoder.conv if isinstance(m, torch.nn.Conv2d)]
     assert [(c.in_channels, c.out_channels, c.kernel_size[0], c.stride[0]) for c in convs] == [
         (3, 32, 8, 4),
         (32, 64, 4, 2),
         (64, 128, 3, 2),
-    ]
+    ]  # the authors' kernels and strides, the paper's 32, 64, 128 maps
+    # Conv output 128 x 3 x 3, message 128, blstats 128 + the 27 scaled values -> FC 512.
+    (fc,) = [m for m in encoder.fc if isinstance(m, torch.nn.Linear)]
+    assert (fc.in_features, fc.out_features) == (1152 + 128 + 128 + 27, 512)
+    assert encoder.get_out_size() == 512
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
@@ -106,9 +109,9 @@ def test_encoder_output_and_gradients(preset: str) -> None:
     assert out.shape == (3, encoder.get_out_size())
     out.sum().backward()
     assert all(p.grad is not None for p in encoder.parameters())
-    # Clipped at ±5 before the MLP, whatever the game reports.
+    # A huge value is clipped (at ±5), not passed on.
     obs["blstats"][:, nethack.NLE_BL_GOLD] = 10**9
-    assert encoder(obs)[:, -27:].abs().max() <= 5
+    assert torch.isfinite(encoder(obs)).all() and encoder(obs).abs().max() < 100
 
 
 def test_small_preset_is_much_cheaper() -> None:

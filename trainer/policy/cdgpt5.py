@@ -1,14 +1,17 @@
-"""The Chaotic-Dwarven-GPT-5 encoder the ONI paper uses (appendix A.1), as the authors ran it.
+"""The Chaotic-Dwarven-GPT-5 encoder the ONI paper uses (appendix A.1).
 
-Three branches, concatenated, straight into Sample Factory's GRU core (``rnn_size``), which the
-linear actor and critic heads follow (reference notes §3.1):
+Three branches, concatenated, then one fully-connected layer; Sample Factory's GRU core
+(``rnn_size``) and linear actor and critic heads follow:
 - screen: the 12x12 terminal cells around the cursor as RGB pixels (6x6 px per cell, see
-  :mod:`trainer.policy.tiles`) -> Conv 8/4, 4/2, 3/2 (32, 64, 128 maps, ELU) -> FC 512 (ELU).
-  Pixels enter unscaled (0-255): the authors' runs kept Sample Factory 1's ``obs_scale`` 1;
+  :mod:`trainer.policy.tiles`) -> Conv 8/4, 4/2, 3/2 (32, 64, 128 maps, ELU);
 - message: the 256 message bytes / 255 -> MLP (128, 128), ELU;
 - blstats: each of the 27 values times a hand-set scale, clipped to ±5 -> MLP (128, 128), ELU,
-  with the scaled vector itself concatenated too.
-The output is 512 + 128 + 128 + 27 = 795 wide for ``cdgpt5``.
+  with the scaled vector itself concatenated too;
+- concat -> FC 512 (ELU), "a single-layer MLP with 512 hidden units" (paper, appendix A.1).
+The paper is silent on the input pipeline, which is the authors' (reference notes §3.1): the
+rendered crop, the blstats scales and the extra raw vector; pixels enter unscaled (0-255), as
+their runs kept Sample Factory 1's ``obs_scale`` 1. Their code puts its 512-unit layer on the
+conv output alone and feeds the 795-wide concatenation to the GRU; the paper's text wins.
 """
 
 import torch
@@ -84,14 +87,14 @@ class NetHackEncoder(Encoder):
         )
         pixels = self.crop * TILE
         conv_out = calc_num_elements(self.conv, (3, pixels, pixels))
-        self.screen = mlp([conv_out, preset.screen_hidden])
         hidden = preset.branch_hidden
         blstats_size = obs_space["blstats"].shape[0]
         if blstats_size != len(BLSTATS_SCALES):
             raise ValueError(f"blstats has {blstats_size} fields, expected {len(BLSTATS_SCALES)}")
         self.message = mlp([obs_space["message"].shape[0], hidden, hidden])
         self.blstats = mlp([blstats_size, hidden, hidden])
-        self.out_size = preset.screen_hidden + 2 * hidden + blstats_size
+        self.fc = mlp([conv_out + 2 * hidden + blstats_size, preset.out_size])
+        self.out_size = preset.out_size
 
     def render(self, obs: dict[str, Tensor]) -> Tensor:
         """(B, 3, crop*6, crop*6) float pixels of the cells around the cursor."""
@@ -106,12 +109,12 @@ class NetHackEncoder(Encoder):
     def forward(self, obs: dict[str, Tensor]) -> Tensor:
         blstats = (obs["blstats"].float() * self.blstats_scales).clamp(-BLSTATS_CLIP, BLSTATS_CLIP)
         features = [
-            self.screen(self.conv(self.render(obs))),
+            self.conv(self.render(obs)),
             self.message(obs["message"].float() / 255.0),
             self.blstats(blstats),
             blstats,
         ]
-        return torch.cat(features, dim=1)
+        return self.fc(torch.cat(features, dim=1))
 
     def get_out_size(self) -> int:
         return self.out_size

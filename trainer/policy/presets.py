@@ -7,16 +7,14 @@ from dataclasses import dataclass
 class EncoderPreset:
     crop: int  # side of the square terminal crop around the hero, in cells (6x6 px each)
     conv_channels: tuple[int, int, int]
-    screen_hidden: int  # the FC layer after the convolutions
     branch_hidden: int  # message and blstats MLP widths
+    out_size: int  # the FC layer over all branches, before the GRU
 
 
 PRESETS = {
-    "cdgpt5": EncoderPreset(
-        crop=12, conv_channels=(32, 64, 128), screen_hidden=512, branch_hidden=128
-    ),
+    "cdgpt5": EncoderPreset(crop=12, conv_channels=(32, 64, 128), branch_hidden=128, out_size=512),
     # For CPU tests and the demo: the same network, a fraction of the arithmetic.
-    "small": EncoderPreset(crop=9, conv_channels=(8, 16, 16), screen_hidden=64, branch_hidden=32),
+    "small": EncoderPreset(crop=9, conv_channels=(8, 16, 16), branch_hidden=32, out_size=64),
 }
 # The GRU width Sample Factory builds after the encoder, per preset (cfg.rnn_size).
 RNN_SIZES = {"cdgpt5": 512, "small": 64}
