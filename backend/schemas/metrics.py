@@ -3,9 +3,15 @@
 Values that are not finite (a NaN loss, an infinite ratio) are sent as null: JSON has no NaN.
 """
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel
+
+# env steps; seconds since each run's first point; the clock (Unix seconds)
+Axis = Literal["env_step", "relative_time", "wall_time"]
+# 95% t interval of the mean, standard error, standard deviation, min-max, IQM with a stratified
+# bootstrap 95% interval (backend/services/bands.py)
+BandKind = Literal["ci95", "se", "sd", "minmax", "iqm"]
 
 
 class MetricSeries(BaseModel):
@@ -16,6 +22,7 @@ class MetricSeries(BaseModel):
     value: list[float | None]  # mean of each bucket (the point itself when not downsampled)
     min: list[float | None]
     max: list[float | None]
+    wall_time: list[float] | None = None  # mean Unix time of each bucket, when asked for
 
 
 class RunMetrics(BaseModel):
@@ -28,19 +35,47 @@ class MetricKey(BaseModel):
     count: int
 
 
+class Stat(BaseModel):
+    """One value per run (its final or best value) summarised as the band is: centre, interval."""
+
+    value: float | None
+    lo: float | None
+    hi: float | None
+
+
+class CompareRun(BaseModel):
+    run_id: int
+    name: str
+    seed: int
+    status: str  # a failed (crashed) run's curve ends where it stopped
+    stored: int  # its points of the key; 0: it reported none and is not in the statistics
+    x_last: float | None  # the last x its curve reaches
+    final: float | None  # its last value (smoothed when smoothing is on)
+    best: float | None  # its largest value (smallest with best=min)
+    y: list[float | None]  # on the series' grid; null outside the run's own range
+    config: dict[str, Any]  # its values of the fields in which the compared runs differ
+
+
 class CompareSeries(BaseModel):
     label: str
     run_ids: list[int]
-    n: int  # runs that have the key and made the band
+    n: int  # runs that have the key (the most that any grid point can count)
     x: list[float]
-    mean: list[float | None]
-    lo: list[float | None]  # 95% Student-t interval of the mean over the n runs
+    mean: list[float | None]  # the centre: the mean, or the interquartile mean with band=iqm
+    lo: list[float | None]  # the band's edges at each x, over the runs present there
     hi: list[float | None]
+    count: list[int]  # runs present at each x: the band narrows and ends where runs end
+    final: Stat | None  # each run's final value, summarised by the band's statistic
+    best: Stat | None
+    runs: list[CompareRun]
 
 
 class Compare(BaseModel):
     key: str
-    axis: Literal["env_step", "wall_time"]
+    axis: Axis
+    band: BandKind
+    by: list[str]  # the config fields the runs were grouped by (empty: by selection)
+    differing: list[str]  # the config fields in which the compared runs differ
     series: list[CompareSeries]
     points_stored: int
     points_shown: int

@@ -6,9 +6,11 @@ arithmetic (the same in SQLite and PostgreSQL), and each bucket returns its min,
 and its mean env step. Keeping min and max means a one-step spike survives any zoom level; the
 mean at the mean step is exact for a curve that is linear within the bucket.
 
-Comparison resamples each run's downsampled curve on a grid that every run covers, by linear
-interpolation, then gives the mean over the runs of a selection and a 95% Student-t confidence
-interval (DESIGN §1: "compare methods with confidence bands").
+Comparison resamples each run's downsampled curve on a grid over the whole range the runs of a
+selection cover, by linear interpolation inside each run's own range, and gives at each grid point
+the centre and interval of the runs that reach it (``backend/services/bands.py``: 95% t interval,
+standard error, standard deviation, min-max, or the IQM with a stratified bootstrap interval), with
+their count: a band narrows and ends where runs end, and a group is never cut to its shortest run.
 
 Long series read rollups instead of points: ingest adds every batch into ``metric_rollups``
 (count, min, max and sums of the points with ``env_step >> level == bucket``, for each level of
@@ -21,7 +23,6 @@ rollup row (a 1/``ROLLUP_FACTOR``-th of the series or less) otherwise. A series 
 (written outside ingest) is read from its points.
 """
 
-import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -30,6 +31,8 @@ from sqlalchemy import Connection, Float, cast, func, select, text
 from sqlalchemy.orm import Session
 
 from backend.db.models import Metric, MetricRollup, Run, RunGroup
+from backend.schemas.metrics import Axis, BandKind
+from backend.services.bands import band, summary
 
 DEFAULT_MAX_POINTS = 2000
 MAX_MAX_POINTS = 10_000
@@ -42,19 +45,6 @@ MAX_SELECTIONS = 50
 LEVELS = (10, 12, 14, 16, 18, 20, 22, 24)
 RAW_FACTOR = 4  # a series of at most this x max_points points is read from its points (exact)
 ROLLUP_FACTOR = 8  # rows of the chosen level in the range: at most this x max_points
-
-Axis = Literal["env_step", "wall_time"]
-
-# Two-sided 95% quantiles of Student's t, t(0.975, df) for df = 1..30. Beyond 30 the Cornish-Fisher
-# expansion below is accurate to better than 1e-6 (scipy is not a dependency of the backend).
-_T975 = (
-    12.706204736, 4.302652730, 3.182446305, 2.776445105, 2.570581836, 2.446911849, 2.364624251,
-    2.306004135, 2.262157163, 2.228138852, 2.200985160, 2.178812830, 2.160368656, 2.144786688,
-    2.131449546, 2.119905299, 2.109815578, 2.100922040, 2.093024054, 2.085963447, 2.079613845,
-    2.073873068, 2.068657610, 2.063898562, 2.059538553, 2.055529439, 2.051830516, 2.048407142,
-    2.045229642, 2.042272456,
-)  # fmt: skip
-_Z975 = 1.959963984540054
 
 
 @dataclass(frozen=True)
@@ -74,26 +64,6 @@ class Series:
     @property
     def shown(self) -> int:
         return len(self.env_step)
-
-
-@dataclass(frozen=True)
-class Selection:
-    """What one compared curve is made of: a single run, or the runs of a group."""
-
-    label: str
-    run_ids: list[int]
-
-
-@dataclass(frozen=True)
-class Band:
-    label: str
-    run_ids: list[int]
-    n: int
-    x: np.ndarray
-    mean: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
-    stored: int
 
 
 class NotFoundError(LookupError):
@@ -328,77 +298,167 @@ def ema(values: np.ndarray, weight: float) -> np.ndarray:
     return smoothed
 
 
-def common_grid(curves: list[tuple[np.ndarray, np.ndarray]], points: int) -> np.ndarray:
-    """``points`` evenly spaced x values inside the range every curve covers; empty when the
-    ranges do not overlap (or there is no curve)."""
-    if not curves or any(len(x) == 0 for x, _ in curves):
+def whole_grid(curves: list[tuple[np.ndarray, np.ndarray]], points: int) -> np.ndarray:
+    """``points`` evenly spaced x values from the first x of any curve to the last x of any: the
+    whole range, not the part every curve covers. Empty without a point."""
+    curves = [(x, y) for x, y in curves if len(x)]
+    if not curves:
         return np.empty(0)
-    start = max(float(x[0]) for x, _ in curves)
-    stop = min(float(x[-1]) for x, _ in curves)
-    if start > stop:
-        return np.empty(0)
+    start = min(float(x[0]) for x, _ in curves)
+    stop = max(float(x[-1]) for x, _ in curves)
     if start == stop:
         return np.array([start])
     return np.linspace(start, stop, points)
 
 
 def resample(x: np.ndarray, y: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """Linear interpolation of one curve at the grid's x values (inside the curve's range)."""
-    return np.interp(grid, x, y)
+    """Linear interpolation of one curve at the grid's x values; NaN outside the curve's own
+    range (before its first point, after its last), where the run says nothing."""
+    if len(x) == 0:
+        return np.full(len(grid), np.nan)
+    # Rounding must not end a run early: two runs that stop 9.9 s after their start can differ
+    # in the last bit once their start times are subtracted.
+    slack = 1e-9 * (x[-1] - x[0]) + 1e-12 * max(abs(x[0]), abs(x[-1]))
+    inside = (grid >= x[0] - slack) & (grid <= x[-1] + slack)
+    return np.where(inside, np.interp(grid, x, y), np.nan)
 
 
-def t_critical(df: int) -> float:
-    """t(0.975, df): the half-width factor of a two-sided 95% interval."""
-    if df < 1:
-        raise ValueError("a confidence interval needs at least two samples")
-    if df <= len(_T975):
-        return _T975[df - 1]
-    z = _Z975
-    g1 = (z**3 + z) / 4
-    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
-    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
-    g4 = (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160
-    return z + g1 / df + g2 / df**2 + g3 / df**3 + g4 / df**4
+# Run columns that count as config fields for grouping and for "where the runs differ", beside
+# the run's stored config (what it was launched with).
+RUN_FIELDS = ("task", "method", "llm_model", "prompt_version_id", "scheduler", "group_id")
 
 
-def mean_ci(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean and 95% Student-t interval over the rows (runs) of ``samples`` (runs x points).
-    One run: its curve, with lo = hi = mean."""
-    mean = samples.mean(axis=0)
-    runs = samples.shape[0]
-    if runs < 2:
-        return mean, mean.copy(), mean.copy()
-    half = t_critical(runs - 1) * samples.std(axis=0, ddof=1) / math.sqrt(runs)
-    return mean, mean - half, mean + half
+@dataclass(frozen=True)
+class RunInfo:
+    id: int
+    name: str
+    seed: int
+    status: str
+    config: dict[str, Any]  # the launch config with RUN_FIELDS, for grouping and diffs
+
+    @classmethod
+    def of(cls, run: Run) -> "RunInfo":
+        fields = {name: getattr(run, name) for name in RUN_FIELDS}
+        config = {k: v for k, v in {**run.config, **fields}.items() if not k.startswith("_")}
+        return cls(run.id, run.name, run.seed, run.status, config)
 
 
-def resolve(session: Session, run_ids: list[int], group_ids: list[int]) -> list[Selection]:
-    """One selection per requested run and per requested group; NotFoundError for an unknown id."""
+@dataclass(frozen=True)
+class Selection:
+    """What one compared curve is made of: a single run, the runs of a group, or the selected
+    runs that share the values of the grouping fields."""
+
+    label: str
+    runs: list[RunInfo]
+
+    @property
+    def run_ids(self) -> list[int]:
+        return [run.id for run in self.runs]
+
+
+@dataclass(frozen=True)
+class Stat:
+    value: float
+    lo: float
+    hi: float
+
+
+@dataclass(frozen=True)
+class RunCurve:
+    """One run of a band on the band's grid (NaN outside its range), with its final and best
+    values (of the curve as drawn: smoothed when smoothing is on)."""
+
+    run: RunInfo
+    stored: int
+    y: np.ndarray
+    x_last: float | None
+    final: float | None
+    best: float | None
+
+
+@dataclass(frozen=True)
+class Band:
+    label: str
+    run_ids: list[int]
+    n: int
+    x: np.ndarray
+    centre: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    count: np.ndarray
+    final: Stat | None
+    best: Stat | None
+    runs: list[RunCurve]
+    stored: int
+
+
+def resolve(
+    session: Session, run_ids: list[int], group_ids: list[int], by: list[str] | None = None
+) -> list[Selection]:
+    """One selection per requested run and per requested group; with ``by`` (config fields),
+    every selected run pooled once and split by its values of those fields, whatever launch it
+    came from. NotFoundError for an unknown id."""
     selections = []
     for run_id in run_ids:
         run = session.get(Run, run_id)
         if run is None:
             raise NotFoundError("run", run_id)
-        selections.append(Selection(f"{run.name} (run {run.id})", [run.id]))
+        selections.append(Selection(f"{run.name} (run {run.id})", [RunInfo.of(run)]))
     for group_id in group_ids:
         group = session.get(RunGroup, group_id)
         if group is None:
             raise NotFoundError("group", group_id)
-        ids = list(
-            session.scalars(
-                select(Run.id).where(Run.group_id == group_id).order_by(Run.seed, Run.id)
-            )
+        runs = session.scalars(
+            select(Run).where(Run.group_id == group_id).order_by(Run.seed, Run.id)
         )
-        selections.append(Selection(f"{group.name} (group {group.id})", ids))
-    return selections
+        selections.append(
+            Selection(f"{group.name} (group {group.id})", [RunInfo.of(r) for r in runs])
+        )
+    if not by:
+        return selections
+    pooled = {run.id: run for s in selections for run in s.runs}
+    split: dict[str, list[RunInfo]] = {}
+    for run in sorted(pooled.values(), key=lambda r: (r.seed, r.id)):
+        label = " · ".join(f"{field}={_text(run.config.get(field))}" for field in by)
+        split.setdefault(label, []).append(run)
+    return [Selection(label, runs) for label, runs in sorted(split.items())]
+
+
+def _text(value: object) -> str:
+    return "—" if value is None else str(value)
+
+
+def differing_fields(runs: list[RunInfo]) -> list[str]:
+    """The config fields in which the runs differ (a field some runs lack counts), sorted; the
+    seed is left out: it differs within every seed group."""
+    fields = sorted({field for run in runs for field in run.config} - {"seed", "seeds"})
+    return [field for field in fields if len({repr(run.config.get(field)) for run in runs}) > 1]
 
 
 def _curve(series: Series, axis: Axis, smooth: float) -> tuple[np.ndarray, np.ndarray]:
-    if axis == "wall_time":
+    if axis == "relative_time":
         x = series.wall_time - series.first_wall_time
+    elif axis == "wall_time":
+        x = series.wall_time
     else:
         x = series.env_step.astype(np.float64)
-    return x, ema(series.value, smooth)
+    # Buckets of equal mean wall time would make the curve a vertical jump; keep x increasing.
+    order = np.argsort(x, kind="stable")
+    return x[order], ema(series.value[order], smooth)
+
+
+def _run_curve(
+    run: RunInfo, series: Series, curve: tuple[np.ndarray, np.ndarray], grid: np.ndarray,
+    best: Literal["max", "min"],
+) -> RunCurve:  # fmt: skip
+    x, y = curve
+    finite = y[np.isfinite(y)]
+    if len(finite) == 0 or len(grid) == 0:
+        return RunCurve(run, series.stored, resample(x, y, grid), None, None, None)
+    top = finite.max() if best == "max" else finite.min()
+    return RunCurve(
+        run, series.stored, resample(x, y, grid), float(x[-1]), float(finite[-1]), float(top)
+    )
 
 
 def compare(
@@ -408,9 +468,12 @@ def compare(
     grid: int = DEFAULT_GRID,
     axis: Axis = "env_step",
     smooth: float = 0.0,
+    kind: BandKind = "ci95",
+    best: Literal["max", "min"] = "max",
 ) -> list[Band]:
-    """Per selection: its runs' curves of ``key`` on a common grid, their mean and 95% CI. Runs
-    without a point of ``key`` are left out (``n`` counts the runs that made the band)."""
+    """Per selection: its runs' curves of ``key`` on a grid over the whole range they cover,
+    and at each grid point the centre and interval of the runs that reach it (``count``). Runs
+    without a point of ``key`` are left out of the statistics (``n`` counts the others)."""
     cache: dict[int, Series] = {}
     # Each run's curve only feeds an interpolation at ``grid`` points: 4 buckets per grid step
     # (800 at least, so that runs of up to RAW_FACTOR x 800 points stay exact) keep its shape
@@ -418,18 +481,48 @@ def compare(
     max_points = min(DEFAULT_MAX_POINTS, max(4 * grid, 800))
     bands = []
     for selection in selections:
-        for run_id in selection.run_ids:
-            if run_id not in cache:
-                cache[run_id] = downsample(
-                    session, run_id, key, max_points, with_wall_time=axis == "wall_time"
+        for run in selection.runs:
+            if run.id not in cache:
+                cache[run.id] = downsample(
+                    session, run.id, key, max_points, with_wall_time=axis != "env_step"
                 )
-        used = [cache[run_id] for run_id in selection.run_ids if cache[run_id].stored]
-        curves = [_curve(series, axis, smooth) for series in used]
-        x = common_grid(curves, grid)
-        if len(x):
-            mean, lo, hi = mean_ci(np.vstack([resample(cx, cy, x) for cx, cy in curves]))
+        # Runs without a point stay listed (a seed that crashed before reporting is visible)
+        # with an all-NaN curve, which no statistic counts.
+        used = [run for run in selection.runs if cache[run.id].stored]
+        curves = [_curve(cache[run.id], axis, smooth) for run in selection.runs]
+        x = whole_grid(curves, grid)
+        runs = [
+            _run_curve(run, cache[run.id], curve, x, best)
+            for run, curve in zip(selection.runs, curves, strict=True)
+        ]
+        strata = np.array([str(run.config.get("task")) for run in selection.runs], dtype=object)
+        if runs:
+            centre, lo, hi, count = band(np.vstack([r.y for r in runs]), kind, strata)
         else:
-            mean = lo = hi = np.empty(0)
-        stored = sum(series.stored for series in used)
-        bands.append(Band(selection.label, selection.run_ids, len(used), x, mean, lo, hi, stored))
+            centre = lo = hi = np.empty(0)
+            count = np.empty(0, dtype=np.int64)
+        bands.append(
+            Band(
+                label=selection.label,
+                run_ids=selection.run_ids,
+                n=len(used),
+                x=x,
+                centre=centre,
+                lo=lo,
+                hi=hi,
+                count=count,
+                final=_stat([r.final for r in runs], kind, strata),
+                best=_stat([r.best for r in runs], kind, strata),
+                runs=runs,
+                stored=sum(cache[run.id].stored for run in used),
+            )  # fmt: skip
+        )
     return bands
+
+
+def _stat(values: list[float | None], kind: BandKind, strata: np.ndarray) -> Stat | None:
+    """The band statistic over one value per run (each run's final or best value)."""
+    if not values:
+        return None
+    samples = np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+    return Stat(*summary(samples, kind, strata))

@@ -1,11 +1,9 @@
-"""The numpy side of curve comparison: smoothing, the common grid, interpolation, the 95% CI."""
-
-import math
+"""The numpy side of curve comparison: smoothing, the grid over the whole range, interpolation
+(the statistics over the runs are tests/unit/test_bands.py)."""
 
 import numpy as np
-import pytest
 
-from backend.services.metrics import common_grid, ema, mean_ci, resample, t_critical
+from backend.services.metrics import ema, resample, whole_grid
 
 
 def test_ema_weight_zero_is_identity_and_debiased_constant_stays_constant() -> None:
@@ -28,19 +26,26 @@ def test_ema_lags_behind_a_step() -> None:
     assert 0 < smoothed[10] < 1 and smoothed[-1] > 0.99
 
 
-def test_common_grid_is_clipped_to_the_range_every_curve_covers() -> None:
+def test_whole_grid_spans_every_curve_not_only_their_overlap() -> None:
     curves = [(np.array([0.0, 100.0]), np.zeros(2)), (np.array([20.0, 50.0, 80.0]), np.zeros(3))]
-    grid = common_grid(curves, 7)
-    np.testing.assert_allclose(grid, np.linspace(20, 80, 7))
-
-
-def test_common_grid_empty_without_overlap_and_single_point_when_touching() -> None:
+    np.testing.assert_allclose(whole_grid(curves, 11), np.linspace(0, 100, 11))
     apart = [(np.array([0.0, 1.0]), np.zeros(2)), (np.array([2.0, 3.0]), np.zeros(2))]
-    assert len(common_grid(apart, 10)) == 0
-    assert len(common_grid([], 10)) == 0
-    assert len(common_grid([(np.empty(0), np.empty(0))], 10)) == 0
-    touching = [(np.array([0.0, 1.0]), np.zeros(2)), (np.array([1.0, 3.0]), np.zeros(2))]
-    np.testing.assert_array_equal(common_grid(touching, 10), [1.0])
+    np.testing.assert_allclose(whole_grid(apart, 4), [0.0, 1.0, 2.0, 3.0])
+
+
+def test_whole_grid_empty_without_points_and_single_point_for_one_x() -> None:
+    assert len(whole_grid([], 10)) == 0
+    assert len(whole_grid([(np.empty(0), np.empty(0))], 10)) == 0
+    one = [(np.array([5.0]), np.zeros(1)), (np.empty(0), np.empty(0))]
+    np.testing.assert_array_equal(whole_grid(one, 10), [5.0])
+
+
+def test_resample_is_nan_outside_the_curves_own_range() -> None:
+    x, y = np.array([10.0, 20.0]), np.array([1.0, 3.0])
+    got = resample(x, y, np.array([0.0, 10.0, 15.0, 20.0, 30.0]))
+    np.testing.assert_array_equal(np.isnan(got), [True, False, False, False, True])
+    np.testing.assert_allclose(got[1:4], [1.0, 2.0, 3.0])
+    assert np.isnan(resample(np.empty(0), np.empty(0), np.array([1.0]))).all()
 
 
 def test_resample_is_exact_for_piecewise_linear_curves() -> None:
@@ -48,44 +53,3 @@ def test_resample_is_exact_for_piecewise_linear_curves() -> None:
     y = np.array([0.0, 20.0, 50.0])  # slope 2, then slope 1
     np.testing.assert_allclose(resample(x, y, np.array([0.0, 5.0, 10.0, 25.0, 40.0])),
                                [0.0, 10.0, 20.0, 35.0, 50.0])  # fmt: skip
-
-
-@pytest.mark.parametrize(
-    ("df", "expected"),
-    [(1, 12.7062), (2, 4.3027), (4, 2.7764), (10, 2.2281), (30, 2.0423), (40, 2.0211),
-     (60, 2.0003), (120, 1.9799), (10_000, 1.9602)],
-)  # fmt: skip
-def test_t_critical_matches_tables(df: int, expected: float) -> None:
-    assert t_critical(df) == pytest.approx(expected, abs=1e-4)
-
-
-def test_t_critical_expansion_joins_the_table() -> None:
-    values = [t_critical(df) for df in range(1, 200)]
-    assert all(a > b for a, b in zip(values, values[1:], strict=False))
-    with pytest.raises(ValueError):
-        t_critical(0)
-
-
-def test_mean_ci_known_data() -> None:
-    x = np.array([0.0, 1.0, 2.0])
-    samples = np.vstack([x, 2 * x, 3 * x])  # mean 2x, sample std x
-    mean, lo, hi = mean_ci(samples)
-    half = 4.302652730 * x / math.sqrt(3)
-    np.testing.assert_allclose(mean, 2 * x)
-    np.testing.assert_allclose(lo, 2 * x - half)
-    np.testing.assert_allclose(hi, 2 * x + half)
-
-
-def test_mean_ci_single_run_has_no_width() -> None:
-    mean, lo, hi = mean_ci(np.array([[1.0, 2.0, 4.0]]))
-    np.testing.assert_array_equal(mean, [1.0, 2.0, 4.0])
-    np.testing.assert_array_equal(lo, mean)
-    np.testing.assert_array_equal(hi, mean)
-
-
-def test_mean_ci_covers_the_true_mean_95_percent_of_the_time() -> None:
-    rng = np.random.default_rng(0)
-    # 4000 independent groups of 5 seeds, as columns: a 95% interval misses about 200 of them.
-    _, lo, hi = mean_ci(rng.normal(3.0, 2.0, size=(5, 4000)))
-    coverage = np.mean((lo <= 3.0) & (hi >= 3.0))
-    assert 0.935 <= coverage <= 0.965
