@@ -278,11 +278,15 @@ export function fetchCompare(query: CompareQuery, signal?: AbortSignal): Promise
 // ---- live streams (Server-Sent Events) --------------------------------------------------------
 
 export interface RunStreamHandlers {
+  /** A fresh stream's first message: the points of each key stored where it starts
+   * (plots/liveMerge.ts). A reconnect resumes after the last message instead (Last-Event-ID). */
+  position?: (position: { counts: Record<string, number> }) => void;
   status?: (run: Run) => void;
   metrics?: (points: MetricPoint[]) => void;
   labels?: (labels: LabelPoint[]) => void;
   events?: (events: RunEvent[]) => void;
-  /** The connection dropped (EventSource retries by itself unless the run ended). */
+  /** The connection dropped (EventSource retries by itself unless the run ended, sending the
+   * last message's id so the stream resumes right after it). */
   error?: () => void;
   open?: () => void;
 }

@@ -2,6 +2,7 @@
 // with the LLM's labels and raw answers, and correct a label with a note (CaptionsDetail).
 import { useEffect, useState, type FormEvent } from "react";
 import { errorMessage, fetchCaptions } from "../api";
+import Downloads from "../components/Downloads";
 import ErrorBanner from "../components/ErrorBanner";
 import { useRoute } from "../components/route";
 import type { Caption, CaptionQuery, CaptionSort, LabelClass, ParseStatus, PromptVersion } from "../types";
@@ -175,6 +176,7 @@ export default function CaptionsPage() {
           <option value="text">A–Z</option>
         </select>
       </form>
+      <Downloads tables={["caption-search"]} params={{ ...captionQuery(filters) }} />
       <ErrorBanner message={versions.error && `Could not load prompt versions — ${versions.error}`} />
       <ErrorBanner message={listing.error && `Could not load captions — ${listing.error}`} />
 

@@ -1,5 +1,6 @@
 import { useEffect, useMemo, useState } from "react";
 import { fetchCompare, fetchGroups, fetchMetricKeys, fetchRuns } from "../api";
+import Downloads, { type ExportTable } from "../components/Downloads";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
 import Plot from "../components/Plot";
@@ -10,6 +11,8 @@ import { pointsShownText } from "../plots/downsample";
 import type { Axis } from "../types";
 import { useApi } from "../useApi";
 
+/** Every point and episode of the compared runs, at full resolution. */
+const COMPARE_TABLES: readonly ExportTable[] = ["metrics", "episodes"];
 const KEY_SUGGESTIONS = ["reward", "success", "true_objective", "experience_level", "dungeon_level", "scout", "gold", "fps"];
 
 function ids(params: URLSearchParams, name: string): number[] {
@@ -104,6 +107,7 @@ export default function ComparePage({ params }: { params: URLSearchParams }) {
               />
             </label>
             <span className="spacer" />
+            {selection > 0 && <Downloads tables={COMPARE_TABLES} params={{ run: runs, group: groups }} />}
             {result.data && (
               <span className="small muted" data-testid="compare-points">
                 {pointsShownText(result.data.points_shown, result.data.points_stored)}

@@ -4,19 +4,23 @@ import {
   cancelRun, errorMessage, fetchCaptions, fetchMetricKeys, fetchRun, fetchRunEvents, fetchRunLog,
   fetchRunMetrics, openRunStream, resumeRun,
 } from "../api";
+import Downloads, { type ExportTable } from "../components/Downloads";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
 import Plot from "../components/Plot";
 import StatusBadge from "../components/StatusBadge";
 import { formatDuration, formatNumber, formatTime, parseTime, runDuration } from "../components/format";
 import { href } from "../components/route";
-import { appendLivePoints, emptySeries, pointsShownText } from "../plots/downsample";
+import { pointsShownText } from "../plots/downsample";
+import { addLive, historyBehind, liveCurves, NO_LIVE, startLive, trimLive, type LiveCurves } from "../plots/liveMerge";
 import { panelKeys, panelTraces, resolvePanels, type ResolvedPanel } from "../plots/panels";
 import { latestRewardModel, rewardModelStatus, STATUS_KEYS } from "../plots/rewardModel";
-import { FINAL_STATUSES, type MetricPoint, type MetricSeries, type RunDetail, type RunEvent } from "../types";
+import { FINAL_STATUSES, type MetricSeries, type RunDetail, type RunEvent } from "../types";
 import { useApi } from "../useApi";
 
 const MAX_POINTS = 1000;
+/** A run's downloads; ranking runs add their pair labels. */
+const RUN_TABLES: readonly ExportTable[] = ["metrics", "episodes", "labels", "captions"];
 const POLL_MS = 5000;
 /** Keys one metrics request may ask for (backend/services/metrics.py MAX_KEYS). */
 const KEYS_PER_REQUEST = 20;
@@ -44,7 +48,9 @@ function usePoll(active: boolean, ms: number, fn: () => void) {
 export default function RunDetailPage({ runId }: { runId: number }) {
   const initial = useApi(`run-${runId}`, (signal) => fetchRun(runId, signal));
   const [run, setRun] = useState<RunDetail | null>(null);
-  const [series, setSeries] = useState<Record<string, MetricSeries>>({});
+  const [history, setHistory] = useState<Record<string, MetricSeries>>({});
+  const [live, setLive] = useState<LiveCurves>(NO_LIVE);
+  const series = useMemo(() => liveCurves(history, live), [history, live]);
   const [keys, setKeys] = useState<string[] | null>(null);
   const [curveError, setCurveError] = useState<string | null>(null);
   const [events, setEvents] = useState<RunEvent[]>([]);
@@ -70,16 +76,11 @@ export default function RunDetailPage({ runId }: { runId: number }) {
       const loaded = wanted.length ? await fetchSeries(runId, wanted, controller.signal) : [];
       if (controller.signal.aborted) return;
       setKeys(available.map((k) => k.key));
-      setSeries((live) => {
-        const next: Record<string, MetricSeries> = {};
-        for (const s of loaded) {
-          // Points that streamed in while the history loaded are kept.
-          const pending = live[s.key];
-          next[s.key] = pending ? appendLivePoints(s, pendingPoints(pending)) : s;
-        }
-        for (const [key, s] of Object.entries(live)) next[key] ??= s;
-        return next;
-      });
+      // The live points stay apart from the history and are merged by count (plots/liveMerge.ts):
+      // whatever streamed in while this loaded is drawn once.
+      const next = Object.fromEntries(loaded.map((s) => [s.key, s]));
+      setHistory(next);
+      setLive((current) => trimLive(current, next));
       setCurveError(null);
     })().catch((err: unknown) => {
       if (!controller.signal.aborted) setCurveError(errorMessage(err));
@@ -107,8 +108,9 @@ export default function RunDetailPage({ runId }: { runId: number }) {
           close(); // the server ended the stream; without this EventSource would reconnect
         }
       },
+      position: ({ counts }) => setLive(startLive(counts)),
       metrics: (points) => {
-        setSeries((current) => withLivePoints(current, points));
+        setLive((current) => addLive(current, points));
         setKeys((k) => (k ? [...new Set([...k, ...points.map((p) => p.key)])] : k));
       },
       events: (fresh) => setEvents((current) => mergeEvents(current, fresh)),
@@ -117,10 +119,13 @@ export default function RunDetailPage({ runId }: { runId: number }) {
     return () => close();
   }, [runId, initial.data]);
 
-  // Live points pile up beyond the downsampled history: fetch a fresh summary now and then.
+  // Live points pile up beyond the downsampled history: fetch a fresh summary now and then; and
+  // again when the history predates the stream's start (the points between would be missing).
   useEffect(() => {
-    if (Object.values(series).some((s) => s.shown > 2 * MAX_POINTS)) setRefetch((n) => n + 1);
-  }, [series]);
+    if (Object.values(series).some((s) => s.shown > 2 * MAX_POINTS) || historyBehind(history, live)) {
+      setRefetch((n) => n + 1);
+    }
+  }, [series, history, live]);
 
   const act = async (what: string, call: (id: number) => Promise<Partial<RunDetail>>) => {
     if (!run) return;
@@ -168,18 +173,6 @@ export default function RunDetailPage({ runId }: { runId: number }) {
   );
 }
 
-function pendingPoints(s: MetricSeries): MetricPoint[] {
-  return s.env_step.map((step, i) => ({ key: s.key, env_step: step, wall_time: 0, value: s.value[i] ?? NaN }));
-}
-
-function withLivePoints(current: Record<string, MetricSeries>, points: MetricPoint[]): Record<string, MetricSeries> {
-  const next = { ...current };
-  for (const key of new Set(points.map((p) => p.key))) {
-    next[key] = appendLivePoints(next[key] ?? emptySeries(key), points);
-  }
-  return next;
-}
-
 function mergeEvents(current: RunEvent[], fresh: RunEvent[]): RunEvent[] {
   const seen = new Set(current.map((e) => e.id));
   return [...current, ...fresh.filter((e) => !seen.has(e.id))];
@@ -211,6 +204,7 @@ function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
           {streamState === "live" ? "● live" : streamState === "ended" ? "final" : streamState === "dropped" ? "○ reconnecting…" : "connecting…"}
         </span>
         <span className="spacer" />
+        <Downloads tables={run.method === "ranking" ? [...RUN_TABLES, "pairs"] : RUN_TABLES} params={{ run: run.id }} />
         {run.group_id !== null && (
           <a className="button" href={href("compare", { group: run.group_id })}>
             Compare seed group {run.group_id}

@@ -46,17 +46,17 @@ describe("seriesTraces", () => {
 describe("appendLivePoints", () => {
   const point = (env_step: number, value: number, key = "reward") => ({ key, env_step, wall_time: 0, value });
 
-  it("appends newer points of its key as single-point buckets and counts them", () => {
-    const next = appendLivePoints(downsampled, [point(500, 5), point(400, 4), point(450, 9, "fps")]);
-    expect(next.env_step).toEqual([100, 200, 300, 400, 500]);
-    expect(next.value.slice(3)).toEqual([4, 5]);
-    expect(next.min.slice(3)).toEqual([4, 5]);
-    expect(next.max.slice(3)).toEqual([4, 5]);
-    expect([next.shown, next.stored]).toEqual([5, 1_000_002]);
+  it("appends the points of its key as single-point buckets, in the order given, and counts them", () => {
+    const next = appendLivePoints(downsampled, [point(400, 4), point(450, 9, "fps"), point(500, 5), point(500, 6)]);
+    expect(next.env_step).toEqual([100, 200, 300, 400, 500, 500]); // two at one step stay two
+    expect(next.value.slice(3)).toEqual([4, 5, 6]);
+    expect(next.min.slice(3)).toEqual([4, 5, 6]);
+    expect(next.max.slice(3)).toEqual([4, 5, 6]);
+    expect([next.shown, next.stored]).toEqual([6, 1_000_003]);
   });
 
-  it("drops points the history already covers (the stream may overlap the fetch)", () => {
-    expect(appendLivePoints(downsampled, [point(300, 7), point(250, 1)])).toBe(downsampled);
+  it("is the series itself when none of the points is of its key", () => {
+    expect(appendLivePoints(downsampled, [point(400, 7, "fps")])).toBe(downsampled);
   });
 
   it("grows a series that had no history yet", () => {

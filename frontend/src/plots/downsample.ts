@@ -46,15 +46,12 @@ export function withAlpha(hex: string, alpha: number): string {
 }
 
 /**
- * The series with live points of its key appended (each its own bucket), in env-step order.
- * Points at or before the last bucket's step are already covered by the REST history (a stream
- * starts at "now" but may overlap the fetch) and are dropped; `stored` counts the new ones.
+ * The series with live points of its key appended (each its own bucket) in the order given, the
+ * order stored: the caller hands over only points the history does not hold (plots/liveMerge.ts
+ * knows which), ties at one env step included; `stored` counts them.
  */
 export function appendLivePoints(series: MetricSeries, points: readonly MetricPoint[]): MetricSeries {
-  const last = series.env_step.length ? series.env_step[series.env_step.length - 1] : -Infinity;
-  const fresh = points
-    .filter((p) => p.key === series.key && p.env_step > last)
-    .sort((a, b) => a.env_step - b.env_step);
+  const fresh = points.filter((p) => p.key === series.key);
   if (fresh.length === 0) return series;
   const values = fresh.map((p) => p.value);
   return {
