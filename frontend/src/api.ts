@@ -2,9 +2,10 @@
 import { getAdminToken } from "./auth";
 import type {
   CaptionPage, CaptionQuery, Caption, ChangedLabelsPage, ChangedLabelsQuery, Compare, CompareQuery,
-  Defaults, Goal, GoalCreate, Health, LabelPoint, LogTail, MetricKey, MetricPoint, Override,
-  OverrideCreate, OverrideQuery, PromptDiff, PromptKind, PromptVersion, PromptVersionCreate, Role,
-  Run, RunCreate, RunDetail, RunEvent, RunGroup, RunMetrics, RunQuery, RunsLaunched, TokenCreated,
+  Defaults, Goal, GoalCreate, GroupQuery, Health, LabelPoint, LogTail, MetricKey, MetricPoint,
+  Override, OverrideCreate, OverrideQuery, Page, PromptDiff, PromptKind, PromptVersion,
+  PromptVersionCreate, Role, Run, RunCreate, RunDeleted, RunDetail, RunEvent, RunGroup, RunMetrics,
+  RunPatch, RunQuery, RunsLaunched, TokenCreated,
 } from "./types";
 
 /** One FastAPI validation error: where (`loc`, e.g. ["body", "beta"]) and why. */
@@ -212,8 +213,17 @@ export function fetchOverrides(query: OverrideQuery, signal?: AbortSignal): Prom
 
 // ---- runs -------------------------------------------------------------------------------------
 
-export function fetchRuns(query: RunQuery = {}, signal?: AbortSignal): Promise<Run[]> {
-  return getJson<Run[]>(`/api/runs${queryString({ ...query })}`, opts(signal));
+export function fetchRuns(query: RunQuery = {}, signal?: AbortSignal): Promise<Page<Run>> {
+  return getJson<Page<Run>>(`/api/runs${queryString({ ...query })}`, opts(signal));
+}
+
+export function patchRun(id: number, patch: RunPatch): Promise<Run> {
+  return request<Run>("PATCH", `/api/runs/${id}`, patch);
+}
+
+/** Admin only; a finished run. `files`: keep or delete its run directory. */
+export function deleteRun(id: number, files: "keep" | "delete"): Promise<RunDeleted> {
+  return request<RunDeleted>("DELETE", `/api/runs/${id}${queryString({ files })}`);
 }
 
 export function fetchRun(id: number, signal?: AbortSignal): Promise<RunDetail> {
@@ -241,8 +251,12 @@ export function fetchRunLog(id: number, lines = 200, signal?: AbortSignal): Prom
   return getJson<LogTail>(`/api/runs/${id}/log${queryString({ lines })}`, opts(signal));
 }
 
-export function fetchGroups(signal?: AbortSignal): Promise<RunGroup[]> {
-  return getJson<RunGroup[]>("/api/groups", opts(signal));
+export function fetchGroups(query: GroupQuery = {}, signal?: AbortSignal): Promise<Page<RunGroup>> {
+  return getJson<Page<RunGroup>>(`/api/groups${queryString({ ...query })}`, opts(signal));
+}
+
+export function patchGroup(id: number, patch: Omit<RunPatch, "archived">): Promise<RunGroup> {
+  return request<RunGroup>("PATCH", `/api/groups/${id}`, patch);
 }
 
 export function fetchGroup(id: number, signal?: AbortSignal): Promise<RunGroup> {

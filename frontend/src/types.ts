@@ -117,8 +117,43 @@ export interface Run {
   finished_at: string | null;
   exit_code: number | null;
   exit_reason: string | null;
+  tags: string[];
+  note: string;
+  archived_at: string | null;
+  /** Per headline metric (reward, success, fps): the last value, its env step, the best. */
+  summary: Partial<Record<"reward" | "success" | "fps", SummaryValue>>;
   labels: number;
   fps: number | null;
+}
+
+export interface SummaryValue {
+  last: number;
+  step: number;
+  best: number;
+}
+
+/** One keyset page, as the captions' and the runs' list endpoints answer. */
+export interface Page<T> {
+  items: T[];
+  next_cursor: string | null;
+}
+
+/** PATCH /api/runs/{id} (and /api/groups/{id}, without `archived`): fields left out are kept. */
+export interface RunPatch {
+  name?: string;
+  tags?: string[];
+  note?: string;
+  archived?: boolean;
+}
+
+/** DELETE /api/runs/{id}: what was removed, and what became of the run's directory. */
+export interface RunDeleted {
+  run_id: number;
+  rows: Record<string, number>;
+  labels_kept: number;
+  group_deleted: boolean;
+  files: "deleted" | "kept" | "none";
+  run_dir: string | null;
 }
 
 export interface RunDetail extends Run {
@@ -131,6 +166,8 @@ export interface RunGroup {
   name: string;
   config: Record<string, unknown>;
   created_at: string;
+  tags: string[];
+  note: string;
   run_ids: number[];
   statuses: Record<string, number>;
 }
@@ -156,17 +193,30 @@ export interface LogTail {
   truncated: boolean;
 }
 
-export type RunSort = "created" | "status" | "env_steps" | "task" | "method";
+export type RunSort =
+  | "created" | "name" | "status" | "task" | "method" | "env_steps" | "progress"
+  | "reward_last" | "reward_best" | "success_last" | "fps";
+export type ArchivedFilter = "hide" | "include" | "only";
 
 export interface RunQuery {
+  /** Search terms (name, tag:, task:, method:, status:, prompt:, model:, beta>0.1, ...). */
+  q?: string;
   status?: RunStatus[];
   group_id?: number;
   task?: string;
   method?: string;
+  tag?: string[];
+  archived?: ArchivedFilter;
   sort?: RunSort;
   order?: "asc" | "desc";
   limit?: number;
-  offset?: number;
+  cursor?: string;
+}
+
+export interface GroupQuery {
+  q?: string;
+  limit?: number;
+  cursor?: string;
 }
 
 /** GET /api/defaults: what the launch form offers and the paper's defaults. */

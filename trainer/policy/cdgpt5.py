@@ -102,8 +102,12 @@ class NetHackEncoder(Encoder):
         row, col = cursor[:, 0], cursor[:, 1]
         chars = crop_around_cursor(obs["tty_chars"].long(), row, col, self.crop)
         colors = crop_around_cursor(obs["tty_colors"].long(), row, col, self.crop) % NUM_COLORS
-        cells = self.tiles[chars, colors]  # (B, crop, crop, 3, 6, 6)
-        batch, size = cells.shape[0], self.crop * TILE
+        # One flat gather is several times faster than indexing (chars, colors) pairwise.
+        flat = self.tiles.view(-1, 3 * TILE * TILE).index_select(
+            0, (chars * NUM_COLORS + colors).view(-1)
+        )
+        batch, size = chars.shape[0], self.crop * TILE
+        cells = flat.view(batch, self.crop, self.crop, 3, TILE, TILE)
         return cells.permute(0, 3, 1, 4, 2, 5).reshape(batch, 3, size, size).float()
 
     def forward(self, obs: dict[str, Tensor]) -> Tensor:

@@ -1,5 +1,6 @@
 import { useEffect, useMemo, useState } from "react";
-import { fetchCompare, fetchGroups, fetchMetricKeys, fetchRuns } from "../api";
+import { fetchCompare, fetchGroup, fetchMetricKeys } from "../api";
+import { GroupPicker, RunPicker } from "../components/ComparePickers";
 import Downloads, { type ExportTable } from "../components/Downloads";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
@@ -33,9 +34,8 @@ export default function ComparePage({ params }: { params: URLSearchParams }) {
   };
   const toggle = (list: number[], id: number) => (list.includes(id) ? list.filter((x) => x !== id) : [...list, id]);
 
-  const allGroups = useApi("groups", fetchGroups);
-  const allRuns = useApi("runs-for-compare", (signal) => fetchRuns({ limit: 200 }, signal));
-  const firstRun = runs[0] ?? allGroups.data?.find((g) => groups.includes(g.id))?.run_ids[0] ?? null;
+  const firstGroup = useApi(runs.length || !groups.length ? null : `group-${groups[0]}`, (signal) => fetchGroup(groups[0] ?? 0, signal));
+  const firstRun = runs[0] ?? firstGroup.data?.run_ids[0] ?? null;
   const keys = useApi(firstRun === null ? null : `keys-${firstRun}`, (signal) => fetchMetricKeys(firstRun ?? 0, signal));
   const selection = runs.length + groups.length;
   const compareKey = selection ? JSON.stringify({ runs, groups, key, axis, smooth }) : null;
@@ -54,32 +54,9 @@ export default function ComparePage({ params }: { params: URLSearchParams }) {
       <div className="compare-layout">
         <aside className="panel compare-picker">
           <h3>Seed groups</h3>
-          <ErrorBanner message={allGroups.error && `Could not load groups — ${allGroups.error}`} />
-          {allGroups.loading && <Loading what="groups" />}
-          {allGroups.data?.length === 0 && <p className="small muted">No groups yet.</p>}
-          <ul className="pick-list" data-testid="group-picker">
-            {allGroups.data?.map((g) => (
-              <li key={g.id}>
-                <label>
-                  <input type="checkbox" checked={groups.includes(g.id)} onChange={() => update({ group: toggle(groups, g.id) })} />
-                  #{g.id} {g.name} <span className="small muted">({g.run_ids.length} runs)</span>
-                </label>
-              </li>
-            ))}
-          </ul>
+          <GroupPicker selected={groups} onToggle={(id) => update({ group: toggle(groups, id) })} />
           <h3>Runs</h3>
-          <ErrorBanner message={allRuns.error && `Could not load runs — ${allRuns.error}`} />
-          {allRuns.loading && <Loading what="runs" />}
-          <ul className="pick-list" data-testid="run-picker">
-            {allRuns.data?.map((r) => (
-              <li key={r.id}>
-                <label>
-                  <input type="checkbox" checked={runs.includes(r.id)} onChange={() => update({ run: toggle(runs, r.id) })} />
-                  #{r.id} {r.name} <span className="small muted">seed {r.seed} · {r.status}</span>
-                </label>
-              </li>
-            ))}
-          </ul>
+          <RunPicker selected={runs} onToggle={(id) => update({ run: toggle(runs, id) })} />
         </aside>
         <div className="panel compare-main">
           <div className="toolbar">

@@ -24,6 +24,7 @@ const finished = (method: string): RunDetail => ({
   scheduler: "local", scheduler_id: null, config: {}, prompt_version_id: 1, llm_url: null, llm_model: null,
   warm_start: false, env_steps: 300000, created_at: "2026-01-01T00:00:00", started_at: "2026-01-01T00:00:00",
   finished_at: "2026-01-01T01:00:00", exit_code: 0, exit_reason: null, labels: 500, fps: 100, script: null,
+  tags: [], note: "", archived_at: null, summary: {},
 });
 
 /** A run page's backend: the run, its metric keys with the given newest values (two points each). */

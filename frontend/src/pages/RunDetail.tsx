@@ -8,6 +8,7 @@ import Downloads, { type ExportTable } from "../components/Downloads";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
 import Plot from "../components/Plot";
+import RunStudy from "../components/RunStudy";
 import StatusBadge from "../components/StatusBadge";
 import { formatDuration, formatNumber, formatTime, parseTime, runDuration } from "../components/format";
 import { href } from "../components/route";
@@ -156,6 +157,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
         <div className="panel">
           <h3>Events</h3>
           <EventList events={events} />
+      <RunStudy run={run} onChange={(updated) => setRun({ ...run, ...updated })} />
         </div>
         <div className="panel">
           <h3>Config</h3>

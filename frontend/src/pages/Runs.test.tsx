@@ -1,5 +1,5 @@
 import { afterEach, describe, expect, it } from "vitest";
-import { cleanup, fireEvent, render, screen, within } from "@testing-library/react";
+import { cleanup, fireEvent, render, screen, waitFor, within } from "@testing-library/react";
 import { setAdminToken } from "../auth";
 import { jsonResponse, mockFetch } from "../testUtils";
 import type { Run } from "../types";
@@ -8,21 +8,25 @@ import RunsPage from "./Runs";
 afterEach(() => {
   cleanup();
   setAdminToken(null);
+  window.location.hash = "";
 });
 
 const running: Run = {
   id: 4, group_id: 2, name: "score-retrieval", task: "score", method: "retrieval", seed: 0,
-  status: "running", scheduler: "local", scheduler_id: "1:2", config: {}, prompt_version_id: 1,
+  status: "running", scheduler: "local", scheduler_id: "1:2", config: { steps: 100000 }, prompt_version_id: 1,
   llm_url: null, llm_model: null, warm_start: false, env_steps: 20000, created_at: "2026-01-01T00:00:00",
-  started_at: "2026-01-01T00:00:00", finished_at: null, exit_code: null, exit_reason: null, labels: 7, fps: 180.4,
+  started_at: "2026-01-01T00:00:00", finished_at: null, exit_code: null, exit_reason: null,
+  tags: ["paper"], note: "", archived_at: null,
+  summary: { reward: { last: 1.5, step: 20000, best: 2.25 } }, labels: 7, fps: 180.4,
 };
 const defaults = { tasks: ["score"], methods: ["retrieval"] };
+const FIRST = "/api/runs?sort=created&order=desc&limit=100";
 
 describe("RunsPage", () => {
   it("shows the error of a failed load", async () => {
     mockFetch({
       "/api/defaults": () => jsonResponse(defaults),
-      "/api/runs?sort=created&order=desc": () => jsonResponse({ detail: "database locked" }, 503, "Service Unavailable"),
+      [FIRST]: () => jsonResponse({ detail: "database locked" }, 503, "Service Unavailable"),
     });
     render(<RunsPage />);
     expect(screen.getByRole("status").textContent).toContain("Loading runs");
@@ -33,7 +37,7 @@ describe("RunsPage", () => {
     setAdminToken("wrong-token");
     const fetchMock = mockFetch({
       "/api/defaults": () => jsonResponse(defaults),
-      "/api/runs?sort=created&order=desc": () => jsonResponse([running]),
+      [FIRST]: () => jsonResponse({ items: [running], next_cursor: null }),
       "/api/runs/4/cancel": () => jsonResponse({ detail: "a valid API token is required" }, 401, "Unauthorized"),
     });
     render(<RunsPage />);
@@ -45,5 +49,40 @@ describe("RunsPage", () => {
     const cancel = fetchMock.mock.calls.find(([url]) => url === "/api/runs/4/cancel") as unknown as [string, RequestInit];
     expect(cancel[1].method).toBe("POST");
     expect((cancel[1].headers as Record<string, string>).Authorization).toBe("Bearer wrong-token");
+  });
+
+  it("shows tags and summary metrics, and loads the next page from the cursor", async () => {
+    const later = { ...running, id: 3, name: "older", tags: [], summary: {} };
+    mockFetch({
+      "/api/defaults": () => jsonResponse(defaults),
+      [FIRST]: () => jsonResponse({ items: [running], next_cursor: "C1" }),
+      [`${FIRST}&cursor=C1`]: () => jsonResponse({ items: [later], next_cursor: null }),
+    });
+    render(<RunsPage />);
+    const row = (await screen.findByText("#4 score-retrieval")).closest("tr") as HTMLElement;
+    expect(within(row).getByRole("button", { name: "paper" })).toBeTruthy();
+    expect(row.querySelector('[data-col="reward_last"]')?.textContent).toBe("1.50");
+    expect(row.querySelector('[data-col="progress"]')?.textContent).toBe("20%");
+    // (100000 - 20000) steps at 180.4 steps/s
+    expect(row.querySelector('[data-col="eta"]')?.textContent).toBe("7m 23s");
+    fireEvent.click(screen.getByRole("button", { name: "Load more" }));
+    expect(await screen.findByText("#3 older")).toBeTruthy();
+    expect(screen.queryByRole("button", { name: "Load more" })).toBeNull();
+  });
+
+  it("keeps the search in the URL and names a bad term", async () => {
+    window.location.hash = "#/runs?q=colour%3Ared";
+    mockFetch({
+      "/api/defaults": () => jsonResponse(defaults),
+      "/api/runs?q=colour%3Ared&sort=created&order=desc&limit=100": () =>
+        jsonResponse({ detail: [{ loc: ["query", "q"], msg: "unknown field 'colour'", type: "value_error" }] }, 422, "Unprocessable Entity"),
+    });
+    render(<RunsPage />);
+    expect((await screen.findByTestId("search-error")).textContent).toContain("unknown field 'colour'");
+    const box = screen.getByRole("searchbox", { name: "Search runs" }) as HTMLInputElement;
+    expect(box.value).toBe("colour:red");
+    fireEvent.change(box, { target: { value: "tag:paper" } });
+    fireEvent.submit(box.closest("form") as HTMLFormElement);
+    await waitFor(() => expect(window.location.hash).toBe("#/runs?q=tag%3Apaper"));
   });
 });
