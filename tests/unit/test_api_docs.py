@@ -103,7 +103,10 @@ def test_the_python_example_runs_against_the_api(app_client: TestClient) -> None
     assert group["statuses"] == {"succeeded": 3}
     first = runs[0]
     events = list(oni_api.follow(api, first["id"]))
-    assert events[0][0] == "status" and events[0][1]["status"] == "succeeded"
+    # A fresh stream says where it starts (the points stored per key), then the run's status.
+    assert [event for event, _data in events] == ["position", "status"]
+    assert events[0][1] == {"counts": {"reward": 10}}
+    assert events[1][1]["status"] == "succeeded"
 
     reward = oni_api.curves(api, first["id"], "reward")["reward"]
     assert reward["stored"] == 10 and reward["env_step"][-1] == 9000
