@@ -223,7 +223,8 @@ class Label(Base):
     __table_args__ = (
         UniqueConstraint("caption_id", "prompt_version_id", "model"),
         Index("ix_labels_prompt_version_model", "prompt_version_id", "model"),
-        Index("ix_labels_run", "run_id"),
+        # The caption browser's run filter probes (run_id, caption_id) from the index alone (0007).
+        Index("ix_labels_run_caption", "run_id", "caption_id"),
     )
 
     id: Mapped[int] = mapped_column(primary_key=True)

@@ -6,36 +6,25 @@ overrides (caption_id, prompt_version_id), caption_stats (run_id, caption_id)), 
 captions in sort order and stops after ``limit`` matches; nothing aggregates per request.
 
 Text search (a literal, case-insensitive substring) picks one of two plans per page. Both sort
-indexes hold the text, so a walk tests LIKE on index entries. If a page of matches lies within
-the next ``DENSE_WINDOW`` captions in sort order, the term is common there and the walk finds the
-page at once. Otherwise the text index (SQLite: the FTS5 trigram table of migration 0005;
-PostgreSQL: the pg_trgm GIN index) is asked for up to ``CANDIDATE_CAP + 1`` matches: if that
-many are not there, only they are filtered and sorted (a rare term, which a walk would look for
-in every caption); if they are, the walk runs anyway (a common term thinned out by selective
-filters or clustered in text order), since its filters cost only on rows that match the text.
-The literal LIKE is the exact check in every plan; terms shorter than a trigram always walk.
+indexes hold the text, so a walk tests LIKE on index entries. If the next ``DENSE_WINDOW``
+captions in sort order hold at least ``1 / WALK_REACH`` of a page of matches, the term is common
+there and the walk finds the page soon. Otherwise the text index (SQLite: the FTS5 trigram table
+of migration 0005; PostgreSQL: the pg_trgm GIN index) is asked for up to a cap of matches
+(``CANDIDATE_CAP``, less on PostgreSQL: ``dialect.candidate_cap``): if that many are not there,
+only they are filtered and sorted (a rare term, which a walk would look for in every caption);
+if they are, the walk runs anyway (a common term thinned out by selective filters or clustered
+in text order), since its filters cost only on rows that match the text. The literal LIKE is the
+exact check in every plan; terms shorter than a trigram always walk. What the two databases do
+differently is in ``backend.db.dialect``.
 """
 
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import (
-    ColumnElement,
-    Select,
-    and_,
-    case,
-    column,
-    exists,
-    func,
-    literal_column,
-    or_,
-    select,
-    table,
-    text,
-    tuple_,
-)
+from sqlalchemy import ColumnElement, Select, and_, case, exists, func, or_, select, tuple_
 from sqlalchemy.orm import Session, aliased
 
+from backend.db import dialect
 from backend.db.models import Caption, CaptionStat, Label, LabelOverride
 from backend.schemas.captions import (
     CaptionOut,
@@ -56,12 +45,14 @@ from backend.schemas.captions import (
 HELPFUL = 0.5
 # How many captions ahead in sort order a search looks for a page of matches of its term.
 DENSE_WINDOW = 5000
+# A window holding half a page walks on: a page is then about two windows away, which costs less
+# than the text index's candidates (q=newt&sort=text: 49 matches in the first window, 6,642
+# captions walked for a page; the text index had 12k matches to fetch first).
+WALK_REACH = 2
 # Up to this many text matches, fetching them all and sorting beats walking the sort index.
 CANDIDATE_CAP = 5000
 # Trigram indexes cannot look up shorter terms.
 MIN_INDEXED_CHARS = 3
-# SQLite's FTS5 trigram index of captions.text (migration 0005); rowid is the caption id.
-_caption_search = table("caption_search", column("rowid"))
 
 
 def label_class(value: ColumnElement[float | None]) -> ColumnElement[int]:
@@ -69,24 +60,8 @@ def label_class(value: ColumnElement[float | None]) -> ColumnElement[int]:
     return case((value.is_(None), -1), (value >= HELPFUL, 1), else_=0)
 
 
-def contains_pattern(text: str) -> str:
-    """A LIKE pattern (escape character ``\\``) matching ``text`` literally, anywhere."""
-    escaped = text.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
-    return f"%{escaped}%"
-
-
-def fts_phrase(term: str) -> str:
-    """An FTS5 query matching ``term`` as one phrase: with the trigram tokenizer, a substring."""
-    return '"' + term.replace('"', '""') + '"'
-
-
 def search_captions(session: Session, query: CaptionQuery) -> CaptionPage:
-    if session.get_bind().dialect.name == "postgresql":
-        # A page is a LIMIT walk: parallel workers each run ahead of their Gather Merge and
-        # together scan far more than one walk needs (q=door&label=unlabelled over 1M captions:
-        # 26,670 label probes instead of ~1,600, 700-970 ms instead of 36-58 ms). SET LOCAL
-        # ends with the request's transaction.
-        session.execute(text("SET LOCAL max_parallel_workers_per_gather = 0"))
+    dialect.for_page_queries(session)
     stmt = select(Caption)
     if query.run_id is not None:
         stmt = stmt.where(_seen_or_labelled_by(query.run_id))
@@ -166,51 +141,32 @@ def changed_labels(
     )
 
 
-def _contains(dialect: str, caption_text: ColumnElement[str], q: str) -> ColumnElement[bool]:
-    """The exact search: ILIKE on PostgreSQL; LIKE on SQLite, which folds ASCII case as the
-    ``lower() LIKE lower()`` that SQLAlchemy's ilike writes there does, at half the cost."""
-    pattern = contains_pattern(q)
-    if dialect == "sqlite":
-        return caption_text.like(pattern, escape="\\")
-    return caption_text.ilike(pattern, escape="\\")
-
-
 def _search_page(
     session: Session, stmt: Select[tuple[Caption]], page: Page, q: str
 ) -> tuple[Sequence[Caption], str | None]:
-    dialect = session.get_bind().dialect.name
-    stmt = stmt.where(_contains(dialect, Caption.text, q))
-    if len(q) < MIN_INDEXED_CHARS or _dense(session, dialect, page, q):
+    name = dialect.name(session)
+    stmt = stmt.where(dialect.contains(name, Caption.text, q))
+    if len(q) < MIN_INDEXED_CHARS or _near(session, name, page, q):
         return _page(session, stmt, page)
-    ids = _text_matches(session, dialect, q, CANDIDATE_CAP + 1)
-    if len(ids) > CANDIDATE_CAP:
+    cap = dialect.candidate_cap(name, CANDIDATE_CAP)
+    ids = session.scalars(dialect.text_index_matches(name, q, cap + 1)).all()
+    if len(ids) > cap:
         # Common but not near the cursor: clustered in text order, or thinned out by filters.
         return _page(session, stmt, page)
-    return _page(session, stmt.where(Caption.id.in_(ids)), page)
+    return _page(session, stmt.where(dialect.id_in(name, Caption.id, ids)), page)
 
 
-def _dense(session: Session, dialect: str, page: Page, q: str) -> bool:
-    """Whether a page of captions containing ``q`` lies within the next ``DENSE_WINDOW`` in sort
-    order: then walking the sort index finds it at once and the text index is not worth asking.
-    Both sort indexes hold the text, so this reads index entries only."""
+def _near(session: Session, name: str, page: Page, q: str) -> bool:
+    """Whether walking the sort index from the cursor soon finds a page of captions containing
+    ``q``: the next ``DENSE_WINDOW`` captions in sort order hold at least a ``1 / WALK_REACH``
+    share of one. Then the walk costs less than asking the text index. Both sort indexes hold
+    the text, so this reads index entries only."""
     order, after = _order_and_after(page)
     window = select(Caption.text).where(*after).order_by(*order).limit(DENSE_WINDOW).subquery()
     found = session.scalar(
-        select(func.count()).where(_contains(dialect, window.c.text, q)).select_from(window)
+        select(func.count()).where(dialect.contains(name, window.c.text, q)).select_from(window)
     )
-    return bool(found and found > page.limit)
-
-
-def _text_matches(session: Session, dialect: str, q: str, limit: int) -> Sequence[int]:
-    """Up to ``limit`` ids of captions that may contain ``q``, from the text index: a superset
-    of the exact matches (FTS5 folds non-ASCII case too), never missing one."""
-    if dialect == "sqlite":
-        matches = select(_caption_search.c.rowid).where(
-            literal_column("caption_search").op("MATCH")(fts_phrase(q))
-        )
-    else:
-        matches = select(Caption.id).where(_contains(dialect, Caption.text, q))
-    return session.scalars(matches.limit(limit)).all()
+    return bool(found) and found * WALK_REACH > page.limit
 
 
 def _label_scope(prompt_version_id: int | None, model: str | None) -> list[ColumnElement[bool]]:
