@@ -7,6 +7,8 @@ interface Props {
   yTitle?: string;
   /** A fixed y range; autoscaled when left out. */
   yRange?: readonly [number, number];
+  /** A logarithmic y axis (Plotly leaves out values <= 0). */
+  logY?: boolean;
   height?: number;
   testId?: string;
 }
@@ -21,7 +23,7 @@ function loadPlotly(): Promise<PlotlyModule> {
 }
 
 /** A Plotly chart redrawn in place (Plotly.react) whenever its traces change. */
-export default function Plot({ traces, xTitle, yTitle, yRange, height = 240, testId }: Props) {
+export default function Plot({ traces, xTitle, yTitle, yRange, logY = false, height = 240, testId }: Props) {
   const ref = useRef<HTMLDivElement>(null);
   const [error, setError] = useState<string | null>(null);
 
@@ -34,9 +36,14 @@ export default function Plot({ traces, xTitle, yTitle, yRange, height = 240, tes
       height,
       margin: { l: 55, r: 10, t: 10, b: 40 },
       xaxis: { title: { text: xTitle ?? "" }, automargin: true },
-      yaxis: { title: { text: yTitle ?? "" }, automargin: true, ...(yLow !== undefined && yHigh !== undefined ? { range: [yLow, yHigh] } : {}) },
+      yaxis: {
+        title: { text: yTitle ?? "" }, automargin: true, type: logY ? "log" : "linear",
+        // A log axis takes its range in decades; a fixed linear range would not fit it.
+        ...(yLow !== undefined && yHigh !== undefined && !logY ? { range: [yLow, yHigh] } : {}),
+      },
       showlegend: traces.some((t) => t.showlegend !== false) && traces.length > 1,
-      legend: { orientation: "h", y: -0.25 },
+      // Below the x axis's title, never over it.
+      legend: { orientation: "h", y: -0.22, yanchor: "top" },
       uirevision: "keep", // zoom and pan survive live redraws
     };
     loadPlotly()
@@ -50,7 +57,7 @@ export default function Plot({ traces, xTitle, yTitle, yRange, height = 240, tes
     return () => {
       cancelled = true;
     };
-  }, [traces, xTitle, yTitle, yLow, yHigh, height]);
+  }, [traces, xTitle, yTitle, yLow, yHigh, logY, height]);
 
   useEffect(() => {
     const root = ref.current;
@@ -60,7 +67,7 @@ export default function Plot({ traces, xTitle, yTitle, yRange, height = 240, tes
   }, []);
 
   return (
-    <div className="plot" data-testid={testId} data-points={traces.reduce((n, t) => n + t.x.length, 0)}>
+    <div className="plot" data-testid={testId} data-points={traces.reduce((n, t) => n + t.x.length, 0)} data-log-y={logY}>
       {error && <p className="error-text small">Plot failed: {error}</p>}
       <div ref={ref} />
     </div>

@@ -3,10 +3,10 @@
 // trainer/rewards/reward_model.py for the reward model's oni_rm_* ones).
 // A panel shows the first of its keys the run has, and beside it the further curves of `also`
 // the run has; panels with none of their keys are listed as missing.
-import type { Trace } from "plotly.js-dist-min";
+import type { Datum, Trace } from "plotly.js-dist-min";
 import type { MetricSeries } from "../types";
 import { colorAt } from "./colors";
-import { seriesTraces } from "./downsample";
+import { seriesTraces, type SeriesView } from "./downsample";
 
 /** A further curve of a panel: its key, its legend name, and the methods it means something for
  * (every method when left out). */
@@ -121,25 +121,30 @@ export function panelKeys(panels: readonly ResolvedPanel[]): string[] {
 const REFERENCE_COLOR = "#7f7f7f";
 
 /**
- * The traces of one panel: each curve the run has points of (colours from `firstColor` on), then
- * its reference lines, dashed, across the env steps the curves cover. Empty until a curve has a
- * point.
+ * The traces of one panel: each curve the run has points of (colours from `firstColor` on), on
+ * the view's axis and smoothing, then its reference lines, dashed, across the x the curves cover.
+ * Empty until a curve has a point.
  */
 export function panelTraces(
   panel: ResolvedPanel,
   series: Readonly<Record<string, MetricSeries | undefined>>,
   firstColor = 0,
+  view: SeriesView = {},
 ): Trace[] {
   const traces: Trace[] = [];
-  const steps: number[] = [];
+  const ends: Datum[] = [];
   panel.curves.forEach((curve, i) => {
     const s = series[curve.key];
     if (!s || s.env_step.length === 0) return;
-    traces.push(...seriesTraces(s, colorAt(firstColor + i), curve.name));
-    steps.push(s.env_step[0], s.env_step[s.env_step.length - 1]);
+    const drawn = seriesTraces(s, colorAt(firstColor + i), curve.name, view);
+    traces.push(...drawn);
+    const x = drawn.length ? drawn[drawn.length - 1].x : [];
+    if (x.length) ends.push(x[0], x[x.length - 1]);
   });
-  if (steps.length === 0) return traces;
-  const x = [Math.min(...steps), Math.max(...steps)];
+  if (ends.length === 0) return traces;
+  // Numbers or ISO dates: either orders correctly by comparison.
+  const sorted = [...ends].sort((a, b) => ((a ?? 0) < (b ?? 0) ? -1 : (a ?? 0) > (b ?? 0) ? 1 : 0));
+  const x = [sorted[0], sorted[sorted.length - 1]];
   for (const line of panel.lines) {
     traces.push({
       x, y: [line.y, line.y], type: "scatter", mode: "lines", name: line.name,

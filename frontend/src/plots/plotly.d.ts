@@ -15,6 +15,11 @@ declare module "plotly.js-dist-min" {
     legendgroup?: string;
     hoverinfo?: string;
     connectgaps?: boolean;
+    opacity?: number;
+    customdata?: Datum[];
+    text?: string[];
+    hovertemplate?: string;
+    marker?: { color?: string; symbol?: string; size?: number; line?: { width?: number; color?: string } };
   }
 
   export interface Layout {
