@@ -1,11 +1,9 @@
 """The dashboard in a real browser (Debian's Chromium driven by playwright-core) against a real
-`oni serve`: launch a run from the form and watch its curves grow live, cancel it; compare two seed
-groups with their confidence bands. The flows are Node scripts in frontend/e2e/; they save a
+`oni serve`: launch a run from the form and watch its curves grow live, cancel it (the Compare page
+is tests/e2e/test_dashboard_compare.py). The flows are Node scripts in frontend/e2e/; they save a
 screenshot of each page to docs/screenshots/.
 """
 
-import math
-import random
 from pathlib import Path
 
 import httpx
@@ -47,46 +45,6 @@ def test_launch_a_run_from_the_form_and_watch_it_live(
         assert run["env_steps"] > 0
     for page in ("launch", "run-detail", "runs"):
         assert (SCREENSHOTS / f"{page}.png").stat().st_size > 10_000, page
-
-
-def _curve(run_id: int, offset: float, seed: int) -> list[dict[str, float | int | str]]:
-    """A rising return curve with per-seed noise: 300 points over 1M env steps."""
-    rng = random.Random(seed)
-    points: list[dict[str, float | int | str]] = []
-    for i in range(300):
-        step = (i + 1) * 3333
-        value = offset + 5 * math.log1p(step / 1e5) + rng.gauss(0, 0.8)
-        points.append({"key": "reward", "env_step": step, "wall_time": 10.0 + i, "value": value})
-    return points
-
-
-def test_compare_two_seed_groups(tmp_path: Path) -> None:
-    # The supervisor is off: the runs are rows whose metrics the test reports itself.
-    backend = BackendProcess(tmp_path, free_port(), "--no-demo", ONI_SUPERVISE="false")
-    with backend:
-        admin = backend.token("admin")
-        groups = []
-        for method, offset in (("retrieval", 5.0), ("none", 0.0)):
-            body = {"task": "score", "method": method, "seeds": [0, 1, 2], "label_source": "none"}
-            launched = httpx.post(f"{backend.url}/api/runs", json=body, headers=admin, timeout=10)
-            assert launched.status_code == 201, launched.text
-            groups.append(launched.json()["group"]["id"])
-            for run in launched.json()["runs"]:
-                batch = {
-                    "batch_id": f"seed-{run['id']}",
-                    "metrics": _curve(run["id"], offset, run["seed"]),
-                }
-                ingested = httpx.post(
-                    f"{backend.url}/api/runs/{run['id']}/ingest",
-                    json=batch,
-                    headers=admin,
-                    timeout=30,
-                )
-                assert ingested.status_code == 200, ingested.text
-        output = run_flow("compare_groups", backend, tmp_path, *map(str, groups))
-        assert "SERIES=2" in output
-        assert "smooth=0.6" in output
-    assert (SCREENSHOTS / "compare.png").stat().st_size > 10_000
 
 
 def test_the_run_table_as_the_home_of_a_study(tmp_path: Path) -> None:
