@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { ApiError, fetchGoals, fetchHealth, fetchPromptVersions, fieldErrors, getJson, launchRuns, queryString } from "./api";
+import { ApiError, errorMessage, fetchGoals, fetchHealth, fetchPromptVersions, fieldErrors, getJson, launchRuns, queryString } from "./api";
 import { setAdminToken } from "./auth";
 import { goals, health, promptVersion } from "./fixtures";
 import { jsonResponse, mockFetch } from "./testUtils";
@@ -46,6 +46,13 @@ describe("api client", () => {
     const detail = [{ loc: ["query", "goal"], msg: "Field required", type: "missing" }];
     mockFetch({ "/api/x": () => jsonResponse({ detail }, 422, "Unprocessable Entity") });
     await expect(getJson("/api/x")).rejects.toThrow(/422.*Field required/);
+  });
+
+  it("gives a refusal's reasons as the readable message", async () => {
+    const detail = [{ loc: ["body", "run_id"], msg: "run 4 has no checkpoint to resume from", type: "value_error" }];
+    mockFetch({ "/api/x": () => jsonResponse({ detail }, 409, "Conflict") });
+    const err = await getJson("/api/x").catch((e: unknown) => e);
+    expect(errorMessage(err)).toBe("run 4 has no checkpoint to resume from (HTTP 409)");
   });
 
   it("falls back to the status text when the error body is not JSON", async () => {

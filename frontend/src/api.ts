@@ -91,6 +91,8 @@ export function errorMessage(err: unknown): string {
     const why = err.detail ?? (err.status === 401 ? "token missing or invalid" : "forbidden");
     return `${err.status === 401 ? "Admin token required" : "Not allowed"} — ${why}. Enter an admin token at the top right.`;
   }
+  // A refusal that names its field (e.g. a resume without a checkpoint): its reasons, not JSON.
+  if (err instanceof ApiError && err.issues.length) return `${err.issues.map((i) => i.msg).join("; ")} (HTTP ${err.status})`;
   return err instanceof Error ? err.message : String(err);
 }
 
@@ -278,14 +280,15 @@ export function fetchRunMetrics(
   keys: readonly string[],
   maxPoints?: number,
   signal?: AbortSignal,
+  wallTime = false,
 ): Promise<RunMetrics> {
-  const query = queryString({ key: keys, max_points: maxPoints });
+  const query = queryString({ key: keys, max_points: maxPoints, wall_time: wallTime || undefined });
   return getJson<RunMetrics>(`/api/runs/${runId}/metrics${query}`, opts(signal));
 }
 
 export function fetchCompare(query: CompareQuery, signal?: AbortSignal): Promise<Compare> {
-  const { key, runs, groups, axis, grid, smooth } = query;
-  const text = queryString({ key, run: runs, group: groups, axis, grid, smooth });
+  const { key, runs, groups, axis, grid, smooth, band, by, best } = query;
+  const text = queryString({ key, run: runs, group: groups, axis, grid, smooth, band, by, best });
   return getJson<Compare>(`/api/compare${text}`, opts(signal));
 }
 

@@ -254,6 +254,8 @@ export interface MetricSeries {
   value: (number | null)[];
   min: (number | null)[];
   max: (number | null)[];
+  /** Mean Unix time of each bucket, when asked for (wall_time=true). */
+  wall_time?: number[] | null;
 }
 
 export interface RunMetrics {
@@ -266,21 +268,58 @@ export interface MetricKey {
   count: number;
 }
 
-export type Axis = "env_step" | "wall_time";
+/** Env steps; seconds since each run's first point; the clock (Unix seconds). */
+export type Axis = "env_step" | "relative_time" | "wall_time";
+
+/** 95% t interval of the mean, standard error, standard deviation, min–max, IQM + bootstrap. */
+export type BandKind = "ci95" | "se" | "sd" | "minmax" | "iqm";
+
+/** One value per run (final or best) summarised as the band is. */
+export interface Stat {
+  value: number | null;
+  lo: number | null;
+  hi: number | null;
+}
+
+export interface CompareRun {
+  run_id: number;
+  name: string;
+  seed: number;
+  status: RunStatus;
+  /** Its points of the key; 0: it reported none. */
+  stored: number;
+  x_last: number | null;
+  final: number | null;
+  best: number | null;
+  /** On the series' grid; null outside the run's own range. */
+  y: (number | null)[];
+  /** Its values of the fields in which the compared runs differ. */
+  config: Record<string, unknown>;
+}
 
 export interface CompareSeries {
   label: string;
   run_ids: number[];
+  /** Runs that have the key. */
   n: number;
   x: number[];
+  /** The centre: the mean, or the interquartile mean with band "iqm". */
   mean: (number | null)[];
   lo: (number | null)[];
   hi: (number | null)[];
+  /** Runs present at each x. */
+  count: number[];
+  final: Stat | null;
+  best: Stat | null;
+  runs: CompareRun[];
 }
 
 export interface Compare {
   key: string;
   axis: Axis;
+  band: BandKind;
+  by: string[];
+  differing: string[];
   series: CompareSeries[];
   points_stored: number;
   points_shown: number;
@@ -293,6 +332,9 @@ export interface CompareQuery {
   axis?: Axis;
   grid?: number;
   smooth?: number;
+  band?: BandKind;
+  by?: string[];
+  best?: "max" | "min";
 }
 
 // ---- live (SSE) -------------------------------------------------------------------------------

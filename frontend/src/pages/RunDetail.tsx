@@ -14,9 +14,10 @@ import { formatDuration, formatNumber, formatTime, parseTime, runDuration } from
 import { href } from "../components/route";
 import { pointsShownText } from "../plots/downsample";
 import { addLive, historyBehind, liveCurves, NO_LIVE, startLive, trimLive, type LiveCurves } from "../plots/liveMerge";
+import { AXIS_LABELS } from "../plots/smooth";
 import { panelKeys, panelTraces, resolvePanels, type ResolvedPanel } from "../plots/panels";
 import { latestRewardModel, rewardModelStatus, STATUS_KEYS } from "../plots/rewardModel";
-import { FINAL_STATUSES, type MetricSeries, type RunDetail, type RunEvent } from "../types";
+import { FINAL_STATUSES, type Axis, type MetricSeries, type RunDetail, type RunEvent } from "../types";
 import { useApi } from "../useApi";
 
 const MAX_POINTS = 1000;
@@ -26,11 +27,12 @@ const POLL_MS = 5000;
 /** Keys one metrics request may ask for (backend/services/metrics.py MAX_KEYS). */
 const KEYS_PER_REQUEST = 20;
 
-/** The downsampled curves of `keys`, in requests of at most KEYS_PER_REQUEST keys. */
-async function fetchSeries(runId: number, keys: readonly string[], signal: AbortSignal): Promise<MetricSeries[]> {
+/** The downsampled curves of `keys`, in requests of at most KEYS_PER_REQUEST keys; with their
+ * buckets' wall times for the time axes. */
+async function fetchSeries(runId: number, keys: readonly string[], signal: AbortSignal, wallTime: boolean): Promise<MetricSeries[]> {
   const chunks: string[][] = [];
   for (let i = 0; i < keys.length; i += KEYS_PER_REQUEST) chunks.push(keys.slice(i, i + KEYS_PER_REQUEST));
-  const replies = await Promise.all(chunks.map((chunk) => fetchRunMetrics(runId, chunk, MAX_POINTS, signal)));
+  const replies = await Promise.all(chunks.map((chunk) => fetchRunMetrics(runId, chunk, MAX_POINTS, signal, wallTime)));
   return replies.flatMap((r) => r.series);
 }
 
@@ -58,6 +60,8 @@ export default function RunDetailPage({ runId }: { runId: number }) {
   const [actionError, setActionError] = useState<string | null>(null);
   const [streamState, setStreamState] = useState<"connecting" | "live" | "ended" | "dropped">("connecting");
   const [refetch, setRefetch] = useState(0);
+  const [view, setView] = useState<CurveView>({ axis: "env_step", smooth: 0, logY: false });
+  const wallTime = view.axis !== "env_step";
 
   useEffect(() => {
     if (initial.data) setRun(initial.data);
@@ -74,7 +78,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
         ...panelKeys(resolvePanels(names).shown),
         ...STATUS_KEYS.filter((k) => names.includes(k)),
       ];
-      const loaded = wanted.length ? await fetchSeries(runId, wanted, controller.signal) : [];
+      const loaded = wanted.length ? await fetchSeries(runId, wanted, controller.signal, wallTime) : [];
       if (controller.signal.aborted) return;
       setKeys(available.map((k) => k.key));
       // The live points stay apart from the history and are merged by count (plots/liveMerge.ts):
@@ -87,7 +91,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
       if (!controller.signal.aborted) setCurveError(errorMessage(err));
     });
     return () => controller.abort();
-  }, [runId, refetch]);
+  }, [runId, refetch, wallTime]);
 
   useEffect(() => {
     fetchRunEvents(runId).then(setEvents, (err: unknown) => setActionError(`Could not load events — ${errorMessage(err)}`));
@@ -128,14 +132,17 @@ export default function RunDetailPage({ runId }: { runId: number }) {
     }
   }, [series, history, live]);
 
-  const act = async (what: string, call: (id: number) => Promise<Partial<RunDetail>>) => {
-    if (!run) return;
+  /** Whether the action went through; a refusal stays on the page with its reason. */
+  const act = async (what: string, call: (id: number) => Promise<Partial<RunDetail>>): Promise<boolean> => {
+    if (!run) return false;
     setActionError(null);
     try {
       const updated = await call(run.id);
       setRun({ ...run, ...updated });
+      return true;
     } catch (err) {
       setActionError(`Could not ${what} — ${errorMessage(err)}`);
+      return false;
     }
   };
 
@@ -147,11 +154,11 @@ export default function RunDetailPage({ runId }: { runId: number }) {
       <RunHeader
         run={run}
         onCancel={() => void act("cancel", cancelRun)}
-        onResume={() => void act("resume", resumeRun).then(() => window.location.reload())}
+        onResume={() => void act("resume", resumeRun).then((resumed) => resumed && window.location.reload())}
         streamState={streamState}
       />
       <ErrorBanner message={actionError} />
-      <Curves keys={keys} series={series} method={run.method} error={curveError} />
+      <Curves keys={keys} series={series} method={run.method} error={curveError} view={view} onView={setView} />
       <LatencyPanel runId={run.id} active={active} />
       <div className="two-columns">
         <div className="panel">
@@ -240,14 +247,23 @@ function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
   );
 }
 
+/** How the run page draws its curves: every panel alike. */
+interface CurveView {
+  axis: Axis;
+  smooth: number;
+  logY: boolean;
+}
+
 interface CurvesProps {
   keys: string[] | null;
   series: Record<string, MetricSeries>;
   method: string;
   error: string | null;
+  view: CurveView;
+  onView: (view: CurveView) => void;
 }
 
-function Curves({ keys, series, method, error }: CurvesProps) {
+function Curves({ keys, series, method, error, view, onView }: CurvesProps) {
   const { shown, missing } = useMemo(() => resolvePanels(keys ?? Object.keys(series), method), [keys, series, method]);
   const status = useMemo(() => rewardModelStatus(method, latestRewardModel(series)), [method, series]);
   if (error) return <ErrorBanner message={`Could not load curves — ${error}`} />;
@@ -255,7 +271,26 @@ function Curves({ keys, series, method, error }: CurvesProps) {
   let color = 0;
   return (
     <div className="panel">
-      <h3>Curves</h3>
+      <div className="toolbar">
+        <h3>Curves</h3>
+        <span className="spacer" />
+        <label>
+          X axis{" "}
+          <select aria-label="X axis" value={view.axis} onChange={(e) => onView({ ...view, axis: e.target.value as Axis })}>
+            {(Object.keys(AXIS_LABELS) as Axis[]).map((a) => <option key={a} value={a}>{AXIS_LABELS[a]}</option>)}
+          </select>
+        </label>
+        <label>
+          Smoothing {view.smooth.toFixed(2)}{" "}
+          <input
+            aria-label="Smoothing" type="range" min={0} max={0.95} step={0.05} value={view.smooth}
+            onChange={(e) => onView({ ...view, smooth: Number(e.target.value) })}
+          />
+        </label>
+        <label>
+          <input type="checkbox" checked={view.logY} onChange={(e) => onView({ ...view, logY: e.target.checked })} /> Log y
+        </label>
+      </div>
       {status && (
         <p className={`small ${status.tone === "ok" ? "ok-text" : status.tone === "bad" ? "error-text" : "muted"}`} data-testid="rm-status">
           {status.text}
@@ -266,7 +301,7 @@ function Curves({ keys, series, method, error }: CurvesProps) {
         {shown.map((panel) => {
           const first = color;
           color += panel.curves.length;
-          return <PanelCell key={panel.id} panel={panel} series={series} firstColor={first} />;
+          return <PanelCell key={panel.id} panel={panel} series={series} firstColor={first} view={view} />;
         })}
       </div>
       {missing.length > 0 && <p className="small muted">Not reported by this run: {missing.join(", ")}.</p>}
@@ -274,9 +309,16 @@ function Curves({ keys, series, method, error }: CurvesProps) {
   );
 }
 
-function PanelCell({ panel, series, firstColor }: { panel: ResolvedPanel; series: Record<string, MetricSeries>; firstColor: number }) {
+interface PanelCellProps {
+  panel: ResolvedPanel;
+  series: Record<string, MetricSeries>;
+  firstColor: number;
+  view: CurveView;
+}
+
+function PanelCell({ panel, series, firstColor, view }: PanelCellProps) {
   const s = series[panel.key];
-  const traces = usePanelTraces(panel, series, firstColor);
+  const traces = usePanelTraces(panel, series, firstColor, view);
   return (
     <div className="plot-cell" data-testid={`panel-${panel.id}`}>
       <div className="plot-title">
@@ -284,7 +326,7 @@ function PanelCell({ panel, series, firstColor }: { panel: ResolvedPanel; series
         {s && <span className="small muted points-shown">{pointsShownText(s.shown, s.stored)}</span>}
       </div>
       {s ? (
-        <Plot traces={traces} xTitle="env steps" yRange={panel.yRange} height={200} testId={`plot-${panel.id}`} />
+        <Plot traces={traces} xTitle={AXIS_LABELS[view.axis]} yRange={panel.yRange} logY={view.logY} height={200} testId={`plot-${panel.id}`} />
       ) : (
         <Loading what={panel.key} />
       )}
@@ -294,13 +336,13 @@ function PanelCell({ panel, series, firstColor }: { panel: ResolvedPanel; series
 
 /** The panel's traces, rebuilt only when one of its curves' series (or what it draws) changed:
  * a live point of one key redraws the panels of that key, not every panel. */
-function usePanelTraces(panel: ResolvedPanel, series: Record<string, MetricSeries>, firstColor: number): Trace[] {
+function usePanelTraces(panel: ResolvedPanel, series: Record<string, MetricSeries>, firstColor: number, view: CurveView): Trace[] {
   const cache = useRef<{ shape: string; drawn: (MetricSeries | undefined)[]; traces: Trace[] } | null>(null);
-  const shape = JSON.stringify([firstColor, panel.curves, panel.lines]);
+  const shape = JSON.stringify([firstColor, panel.curves, panel.lines, view.axis, view.smooth]);
   const drawn = panel.curves.map((c) => series[c.key]);
   const last = cache.current;
   if (last && last.shape === shape && last.drawn.every((s, i) => s === drawn[i])) return last.traces;
-  const traces = panelTraces(panel, series, firstColor);
+  const traces = panelTraces(panel, series, firstColor, { axis: view.axis, smooth: view.smooth });
   cache.current = { shape, drawn, traces };
   return traces;
 }
