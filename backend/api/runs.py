@@ -5,7 +5,7 @@ from collections import deque
 from pathlib import Path
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request, status
+from fastapi import APIRouter, Query, Request, Response, status
 from sqlalchemy import func, select
 
 from backend.api.deps import AdminToken, AutomationToken, SessionDep, get_run_or_404
@@ -48,9 +48,12 @@ def launch(
 
 
 @router.get("", response_model=RunPage)
-def list_runs(query: Annotated[RunListQuery, Query()], session: SessionDep) -> RunPage:
+def list_runs(query: Annotated[RunListQuery, Query()], session: SessionDep) -> Response:
     runs, next_cursor = search_runs(session, query)
-    return RunPage(items=run_outs(session, runs), next_cursor=next_cursor)
+    page = RunPage(items=run_outs(session, runs), next_cursor=next_cursor)
+    # Already a validated RunPage: FastAPI's response_model would dump, validate and encode it
+    # again, which was a third of a 100-run page.
+    return Response(page.model_dump_json(), media_type="application/json")
 
 
 @router.get("/{run_id}", response_model=RunDetail)
@@ -153,10 +156,8 @@ def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
     )
     outs = []
     for run in runs:
+        out = RunOut.model_validate(run)
         fps = run.summary.get("fps")
-        outs.append(
-            RunOut.model_validate(run).model_copy(
-                update={"labels": labels.get(run.id, 0), "fps": fps["last"] if fps else None}
-            )
-        )
+        out.labels, out.fps = labels.get(run.id, 0), fps["last"] if fps else None
+        outs.append(out)
     return outs

@@ -110,7 +110,8 @@ def test_search_by_field_tag_and_config(client: TestClient) -> None:
     (plain,) = _launch(client, headers, name="plain_run")
     (ranked,) = _launch(client, headers, name="my ranked run", method="ranking", beta=0.5)
     (free,) = _launch(client, headers, name="free", reward_free=True, preset="cdgpt5")
-    client.patch(f"/api/runs/{ranked['id']}", json={"tags": ["paper"]}, headers=headers)
+    tags = {"tags": ["paper", "β_1"]}
+    assert client.patch(f"/api/runs/{ranked['id']}", json=tags, headers=headers).status_code == 200
     with make_session_factory(client.app.state.engine)() as session:
         session.get(Run, plain["id"]).status = "running"
         session.get(Run, free["id"]).llm_model = "Llama-3.1-8B"
@@ -124,6 +125,9 @@ def test_search_by_field_tag_and_config(client: TestClient) -> None:
         "name:%": [],  # LIKE's wildcards match themselves
         "name:_": [plain["id"]],
         "tag:paper": [ranked["id"]],
+        "tag:β_1": [ranked["id"]],  # exact, whatever the letters
+        "tag:β": [],
+        "tag:pape": [],
         "tag!=paper": [free["id"], plain["id"]],
         "method:ranking": [ranked["id"]],
         "status:running": [plain["id"]],
