@@ -42,8 +42,8 @@ export default function Plot({ traces, xTitle, yTitle, yRange, logY = false, hei
         ...(yLow !== undefined && yHigh !== undefined && !logY ? { range: [yLow, yHigh] } : {}),
       },
       showlegend: traces.some((t) => t.showlegend !== false) && traces.length > 1,
-      // Below the x axis's title, never over it.
-      legend: { orientation: "h", y: -0.22, yanchor: "top" },
+      // Above the plot: below it, a legend of several rows runs into the x axis's title.
+      legend: { orientation: "h", x: 0, y: 1.02, yanchor: "bottom" },
       uirevision: "keep", // zoom and pan survive live redraws
     };
     loadPlotly()
