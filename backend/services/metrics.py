@@ -23,11 +23,12 @@ rollup row (a 1/``ROLLUP_FACTOR``-th of the series or less) otherwise. A series 
 (written outside ingest) is read from its points.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from sqlalchemy import Connection, Float, cast, func, select, text
+from sqlalchemy import BigInteger, Connection, Float, Row, Select, cast, func, select, text
 from sqlalchemy.orm import Session
 
 from backend.db.models import Metric, MetricRollup, Run, RunGroup
@@ -112,9 +113,11 @@ def downsample(
         .where(rollup.run_id == run_id, rollup.key == key, rollup.level == level)
         .subquery()
     )
-    count = cast(func.sum(rows.c.n), Float)
+    # A bigint: PostgreSQL's SUM of a bigint is a numeric (a Decimal per bucket in Python).
+    summed = cast(func.sum(rows.c.n), BigInteger)
+    count = cast(summed, Float)
     aggregates = [
-        func.sum(rows.c.n),
+        summed,
         func.sum(rows.c.step_sum) / count,
         func.sum(rows.c.value_sum) / count,
         func.min(rows.c.value_min),
@@ -123,7 +126,7 @@ def downsample(
     if with_wall_time:
         aggregates += [func.sum(rows.c.wall_sum) / count, func.min(rows.c.wall_min)]
     query = select(*aggregates).group_by(rows.c.bucket).order_by(rows.c.bucket)
-    return _series(key, int(stored), session.execute(query).all(), len(aggregates), with_wall_time)
+    return _series(key, int(stored), _rows(session, query), len(aggregates), with_wall_time)
 
 
 def rollup_level(stored: int, lo: int, hi: int, max_points: int) -> int | None:
@@ -229,11 +232,17 @@ def _from_points(
     # Grouping on the subquery's column, not on the expression: PostgreSQL would not see two
     # renderings of the expression (with separate bound parameters) as the same group key.
     query = select(*aggregates).group_by(rows.c.bucket).order_by(rows.c.bucket)
-    buckets = session.execute(query).all()
+    buckets = _rows(session, query)
     stored = sum(row[0] for row in buckets)
     if len(buckets) < stored <= max_points:
         return _raw(session, run_id, key, stored, with_wall_time)
     return _series(key, stored, buckets, len(aggregates), with_wall_time)
+
+
+def _rows(session: Session, query: Select[Any]) -> Sequence[Row[Any]]:
+    """The rows of a Core query, without the ORM's per-row processing (a tenth of a 10-series
+    request's time on PostgreSQL, for rows that are plain numbers)."""
+    return session.connection().execute(query).all()
 
 
 def _series(key: str, stored: int, buckets: list[Any], width: int, with_wall_time: bool) -> Series:
