@@ -35,9 +35,9 @@ from backend.db.models import (
     utcnow,
 )
 from backend.schemas.annotations import LabelRecord, PairLabelRecord
-from backend.schemas.ingest import IngestBatchIn, IngestResult
+from backend.schemas.ingest import IngestBatchIn, IngestResult, MetricPoint
 from backend.services.metrics import rollup_rows
-from backend.services.runs import note_progress
+from backend.services.runs import RESUME_FLOOR, note_progress
 
 # Bound parameters per IN (...) list: under SQLite's and psycopg's limits, whatever the batch.
 _CHUNK = 5_000
@@ -89,7 +89,11 @@ def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
     texts = {r.caption for r in labels} | set(batch.caption_counts)
     texts.update(c for r in pairs for c in (r.caption_a, r.caption_b))
     caption_ids = _caption_ids(session, texts, batch.caption_counts)
-    _insert_metrics(session, run, batch)
+    # A resumed run trains the steps after its checkpoint again: those points are the stopped
+    # attempt's already (services/runs.py resume_run).
+    floor = run.config.get(RESUME_FLOOR)
+    points = [p for p in batch.metrics if floor is None or p.env_step > floor]
+    _insert_metrics(session, run, points)
     _upsert_labels(session, run, prompt_version, labels, caption_ids)
     _insert_pairs(session, run, prompt_version, pairs, caption_ids)
     _add_counts(session, run, batch.caption_counts, caption_ids)
@@ -102,7 +106,7 @@ def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
                 for e in batch.events
             ],
         )  # fmt: skip
-    note_progress(session, run, batch.metrics)
+    note_progress(session, run, points)
     return IngestResult(batch_id=batch.batch_id, applied=True, rows=rows)
 
 
@@ -241,12 +245,11 @@ def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -
     return ids
 
 
-def _insert_metrics(session: Session, run: Run, batch: IngestBatchIn) -> None:
+def _insert_metrics(session: Session, run: Run, points: list[MetricPoint]) -> None:
     """The points, and their sums added into the series' rollups (metrics.rollup_rows): one
     statement each, in the batch's transaction, so the rollups always equal the points."""
-    if not batch.metrics:
+    if not points:
         return
-    points = batch.metrics
     _insert_rows(
         session,
         Metric.__table__,

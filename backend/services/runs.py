@@ -215,12 +215,24 @@ def resume_run(session: Session, run: Run) -> None:
     previous = {"exit_code": run.exit_code, "exit_reason": run.exit_reason}
     run.scheduler_id = None
     run.exit_code = run.exit_reason = run.finished_at = None
-    message = (
-        "resumed: starts from step 0 (it had not trained yet)"
-        if checkpoint is None
-        else f"resumed: continues from its checkpoint at {checkpoint:,} env steps"
-    )
+    if checkpoint is None:
+        message = "resumed: starts from step 0 (it had not trained yet)"
+    else:
+        message = f"resumed: continues from its checkpoint at {checkpoint:,} env steps"
+    if checkpoint is not None and checkpoint < run.env_steps:
+        # The steps between the checkpoint and the stop are trained again. As W&B does on a
+        # resume, the new attempt's points up to the old maximum are dropped at ingest, so each
+        # step of the series comes from one attempt (the stopped one's points there are kept).
+        run.config = {**run.config, RESUME_FLOOR: run.env_steps}
+        message += (
+            f"; its new points up to {run.env_steps:,} env steps, where the stopped attempt's "
+            "points are kept, are not stored"
+        )
     transition(session, run, "queued", message, **previous, checkpoint_step=checkpoint)
+
+
+# Run config key: ingest drops metric points at or below this env step (see resume_run).
+RESUME_FLOOR = "_resume_floor"
 
 
 def last_checkpoint_step(run: Run) -> int | None:
