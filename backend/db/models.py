@@ -19,6 +19,7 @@ from sqlalchemy import (
     UniqueConstraint,
     event,
 )
+from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 
@@ -38,6 +39,9 @@ RUN_STATUSES = ("queued", "starting", "running", "succeeded", "failed", "cancell
 FINAL_STATUSES = ("succeeded", "failed", "cancelled")
 SCHEDULERS = ("local", "slurm")
 Timestamp = DateTime(timezone=True)
+# JSON the runs table sorts and filters on (tags, summaries): PostgreSQL's json is text parsed
+# again on every read (a summary sort over 10k runs: 39 ms; jsonb: 15 ms).
+SearchedJSON = JSON().with_variant(JSONB(), "postgresql")
 
 
 def one_of(column: str, values: tuple[str, ...]) -> str:
@@ -103,7 +107,7 @@ class RunGroup(Base):
     config: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
     # The researcher's own words about the sweep (migration 0006), edited with PATCH.
-    tags: Mapped[list[str]] = mapped_column(JSON, default=list, server_default="[]")
+    tags: Mapped[list[str]] = mapped_column(SearchedJSON, default=list, server_default="[]")
     note: Mapped[str] = mapped_column(Text, default="", server_default="")
 
     runs: Mapped[list[Run]] = relationship(back_populates="group", order_by="Run.seed")
@@ -144,13 +148,13 @@ class Run(Base):
     # Newest env step ingested: the runs list shows progress without scanning metrics.
     env_steps: Mapped[int] = mapped_column(BigInteger, default=0)
     updated_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow, onupdate=utcnow)
-    tags: Mapped[list[str]] = mapped_column(JSON, default=list, server_default="[]")
+    tags: Mapped[list[str]] = mapped_column(SearchedJSON, default=list, server_default="[]")
     note: Mapped[str] = mapped_column(Text, default="", server_default="")
     # Hidden from the runs table until unarchived; nothing else changes.
     archived_at: Mapped[datetime | None] = mapped_column(Timestamp)
     # Per summary key (services.runs.SUMMARY_KEYS): {"last", "step" (of the last), "best"},
     # kept by ingest, so a page of the runs table (and its sort) reads no metric rows.
-    summary: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict, server_default="{}")
+    summary: Mapped[dict[str, Any]] = mapped_column(SearchedJSON, default=dict, server_default="{}")
 
     group: Mapped[RunGroup | None] = relationship(back_populates="runs")
     prompt_version: Mapped[PromptVersion | None] = relationship(lazy="joined")

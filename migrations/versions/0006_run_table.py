@@ -10,11 +10,11 @@ stored points of runs older than this revision. The keys are this revision's, fr
 purpose; they equal ``backend.services.runs.SUMMARY_KEYS`` at this revision.
 """
 
-import json
 from collections.abc import Sequence
 
 import sqlalchemy as sa
 from alembic import op
+from sqlalchemy.dialects import postgresql
 
 revision: str = "0006"
 down_revision: str | None = "0005"
@@ -22,15 +22,17 @@ branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 
 SUMMARY_KEYS = ("reward", "success", "fps")
+# jsonb on PostgreSQL: the runs table sorts and filters on these (models.SearchedJSON).
+SEARCHED_JSON = sa.JSON().with_variant(postgresql.JSONB(), "postgresql")
 
 
 def upgrade() -> None:
     # ADD COLUMN, not batch_alter_table: on SQLite a batch copy of a table drops its triggers.
     for table in ("runs", "run_groups"):
-        op.add_column(table, sa.Column("tags", sa.JSON(), server_default="[]", nullable=False))
+        op.add_column(table, sa.Column("tags", SEARCHED_JSON, server_default="[]", nullable=False))
         op.add_column(table, sa.Column("note", sa.Text(), server_default="", nullable=False))
     op.add_column("runs", sa.Column("archived_at", sa.DateTime(timezone=True), nullable=True))
-    op.add_column("runs", sa.Column("summary", sa.JSON(), server_default="{}", nullable=False))
+    op.add_column("runs", sa.Column("summary", SEARCHED_JSON, server_default="{}", nullable=False))
     _backfill_summaries()
 
 
@@ -56,8 +58,10 @@ def _backfill_summaries() -> None:
         summaries.setdefault(run_id, {})[key] = {"last": last, "step": step, "best": top}
     for run_id, summary in summaries.items():
         conn.execute(
-            sa.text("UPDATE runs SET summary = :summary WHERE id = :run"),
-            {"summary": json.dumps(summary), "run": run_id},
+            sa.text("UPDATE runs SET summary = :summary WHERE id = :run").bindparams(
+                sa.bindparam("summary", type_=SEARCHED_JSON)
+            ),
+            {"summary": summary, "run": run_id},
         )
 
 
