@@ -18,6 +18,8 @@ runs x 10 keys, their rollups by the backfill of migration 0004. Then, through t
 - curves: ``GET /api/runs/{id}/metrics`` of a typical series, the largest series, all 10 keys of
   a run, and ``GET /api/compare`` of the 20-run group; budget <= 200 ms and <= 2,000 points per
   series over 10M stored points;
+- runs table: ``GET /api/runs`` first pages of 100 (plain, sorted by a summary metric, three
+  searches, each one's second page) among 10,000 more runs; budget p95 <= 50 ms;
 - ingest: ``POST /api/runs/{id}/ingest`` with batches of 1,000 new label records, the run's own
   token; budget >= 10k label rows/s; and batches of 10,000 metric points (10 keys x 1,000 steps),
   reported as points/s (no budget: it must not collapse under the rollup upserts).
@@ -66,7 +68,7 @@ KEYS = ("reward", "len", "true_objective", "fps", "oni_intrinsic_reward_mean", "
         "value_loss", "entropy", "lr", "oni_labels")  # fmt: skip
 RUNS = 20
 CHUNK = 200_000
-BUDGETS = {"caption": 50.0, "curve": 200.0, "ingest": 10_000.0}
+BUDGETS = {"caption": 50.0, "curve": 200.0, "ingest": 10_000.0, "run_table": 50.0}
 
 
 def corpus() -> list[str]:
@@ -328,6 +330,64 @@ def post_all(client: TestClient, path: str, headers: dict[str, str], bodies: lis
     return time.perf_counter() - t0
 
 
+TABLE_RUNS = 10_000
+
+
+def measure_run_table(client: TestClient, repeats: int) -> dict[str, Any]:
+    """The runs table's first page (the dashboard's 100 runs) among TABLE_RUNS more runs with
+    tags, configs and summaries: plain, sorted by a summary metric, searched, and a second page."""
+    rng = random.Random(1)
+    methods = ("retrieval", "classification", "ranking", "ellm_bow", "none")
+    statuses = ("succeeded", "failed", "cancelled", "running", "queued")
+    with make_session_factory(client.app.state.engine)() as session:
+        session.add_all(
+            Run(name=f"table-{i}", task="score", method=methods[i % 5], seed=i % 5,
+                status=statuses[i % 5], env_steps=i * 1000, tags=["paper"] if i % 7 == 0 else [],
+                archived_at=datetime(2026, 12, 2, tzinfo=UTC) if i % 11 == 0 else None,
+                config={"steps": 10_000_000, "beta": rng.choice((0.05, 0.1, 0.5)),
+                        "preset": "small"},
+                summary={"reward": {"last": rng.gauss(5, 2), "step": i * 1000,
+                                    "best": rng.gauss(8, 2)}} if i % 3 else {})
+            for i in range(TABLE_RUNS)
+        )  # fmt: skip
+        session.commit()
+    cases = [
+        ("first page", {}),
+        ("sorted by best reward", {"sort": "reward_best"}),
+        ("search tag:paper", {"q": "tag:paper"}),
+        ("search beta>0.1 method:ranking", {"q": "beta>0.1 method:ranking"}),
+        ("search a name", {"q": "table-99"}),
+    ]
+    # Wall time, and this process's CPU time (app and client: all in-process), which a loaded
+    # shared machine inflates far less than the wall time.
+    times: list[tuple[float, float, str]] = []
+    for name, params in cases:
+        params = {"limit": 100, **params}
+        response = client.get("/api/runs", params=params)  # warm
+        if response.status_code != 200:
+            return {"missing": f"GET /api/runs answers {response.status_code}"}
+        cursor = response.json()["next_cursor"]
+        pages = [(name, params)] + (
+            [(f"{name}, page 2", {**params, "cursor": cursor})] if cursor else []
+        )
+        for label, page in pages:
+            for _ in range(repeats):
+                cpu = time.process_time()
+                ms, _response = timed(lambda p=page: client.get("/api/runs", params=p))
+                times.append((ms, (time.process_time() - cpu) * 1000, label))
+    by_case: dict[str, list[tuple[float, float]]] = {}
+    for ms, cpu_ms, name in times:
+        by_case.setdefault(name, []).append((ms, cpu_ms))
+    return {
+        "p95": float(np.percentile([t for t, _, _ in times], 95)), "n": len(times),
+        "p50": statistics.median(t for t, _, _ in times),
+        "cpu": statistics.median(c for _, c, _ in times),
+        "cases": {name: (float(np.percentile([m for m, _ in v], 95)),
+                         statistics.median(m for m, _ in v), statistics.median(c for _, c in v))
+                  for name, v in by_case.items()},
+    }  # fmt: skip
+
+
 def measure_ingest(client: TestClient, info: dict[str, Any], batches: int) -> dict[str, Any]:
     run_id = info["run_ids"][0]
     headers = run_headers(client, run_id)
@@ -434,6 +494,19 @@ def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
                 else:
                     rows.append((kind, f"ingest label rows/s ({ingest['rows']:,} rows)",
                                  ingest["rows_s"], BUDGETS["ingest"], ">="))  # fmt: skip
+                table_runs = measure_run_table(client, args.repeats * 4)
+                if "missing" in table_runs:
+                    rows.append((kind, "runs table page p95 (ms)", table_runs["missing"], "", ""))
+                else:
+                    rows.append((kind, f"runs table page p95 (ms), {TABLE_RUNS:,} runs, "
+                                 f"{table_runs['n']} requests", table_runs["p95"],
+                                 BUDGETS["run_table"], "<="))  # fmt: skip
+                    rows.append((kind, "runs table page p50 (ms)", table_runs["p50"], "", ""))
+                    rows.append((kind, "runs table page CPU per request, median (ms)",
+                                 table_runs["cpu"], "", ""))  # fmt: skip
+                    for name, (p95, p50, cpu) in table_runs["cases"].items():
+                        print(f"[{kind}] runs table, {name}: p95 {p95:.1f} ms, p50 {p50:.1f} ms, "
+                              f"CPU {cpu:.1f} ms")  # fmt: skip
                 points = measure_metric_ingest(client, info, args.ingest_batches // 2)
                 if "missing" in points:
                     rows.append((kind, "ingest metric points/s", points["missing"], "", ""))
