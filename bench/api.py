@@ -22,7 +22,10 @@ runs x 10 keys, their rollups by the backfill of migration 0004. Then, through t
   searches, each one's second page) among 10,000 more runs; budget p95 <= 50 ms;
 - ingest: ``POST /api/runs/{id}/ingest`` with batches of 1,000 new label records, the run's own
   token; budget >= 10k label rows/s; and batches of 10,000 metric points (10 keys x 1,000 steps),
-  reported as points/s (no budget: it must not collapse under the rollup upserts).
+  reported as points/s (no budget: it must not collapse under the rollup upserts);
+- exports: ``GET /api/exports/metrics`` of the 20-run group (CSV) and of the large series (JSON
+  lines), over a real socket: points/s and the growth of resident memory while streaming (an
+  export must not load into memory).
 
 An endpoint that is not there yet (404/405 on its path) is reported as such, not measured.
 """
@@ -34,9 +37,12 @@ import math
 import os
 import random
 import shutil
+import socket
 import statistics
+import subprocess
 import sys
 import tempfile
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -440,6 +446,61 @@ def measure_metric_ingest(client: TestClient, info: dict[str, Any], batches: int
 # --- databases -------------------------------------------------------------------------------
 
 
+def _rss_mib() -> float:
+    with open("/proc/self/status") as status:
+        line = next(line for line in status if line.startswith("VmRSS:"))
+    return int(line.split()[1]) / 1024
+
+
+def measure_exports(client: TestClient, info: dict[str, Any]) -> list[dict[str, Any]]:
+    """``GET /api/exports/metrics`` served by uvicorn (the same app, in a thread of this
+    process) and downloaded by curl in another process (TestClient would buffer the whole body,
+    and an in-process reader would share the server's GIL): the rate, and the growth of this
+    process's resident memory while it streams (an export must not load into memory)."""
+    import uvicorn
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    config = uvicorn.Config(client.app, port=port, lifespan="off", log_level="warning")
+    server = uvicorn.Server(config)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    while not server.started:
+        time.sleep(0.05)
+    base = f"http://127.0.0.1:{port}/api/exports/metrics"
+    group, big = f"{base}?group={info['group_id']}", f"{base}?run={info['big_run']}"
+    cases = [  # (name, url, header lines)
+        ("metrics of the 20-run group, CSV", f"{group}&format=csv", 1),
+        ("metrics of the 2M-point run, JSON lines", f"{big}&format=jsonl", 0),
+    ]
+    results = []
+    try:
+        for name, url, header_lines in cases:
+            before = peak = _rss_mib()
+            t0 = time.perf_counter()
+            # wc counts lines and bytes; curl fails (-f) on an HTTP error.
+            download = subprocess.Popen(
+                f"set -o pipefail; curl -sSf '{url}' | wc -l -c",
+                shell=True, executable="/bin/bash", stdout=subprocess.PIPE, text=True,
+            )  # fmt: skip
+            while download.poll() is None:
+                peak = max(peak, _rss_mib())
+                time.sleep(0.2)
+            seconds = time.perf_counter() - t0
+            out = download.stdout.read() if download.stdout else ""
+            if download.returncode != 0:
+                return [{"missing": f"GET /api/exports/metrics failed: curl {download.returncode}"}]
+            lines, size = (int(n) for n in out.split())
+            points = lines - header_lines
+            results.append({"name": name, "points": points, "points_s": points / seconds,
+                            "mib_s": size / 2**20 / seconds, "rss_mib": peak - before})  # fmt: skip
+    finally:
+        server.should_exit = True
+        thread.join(timeout=30)
+    return results
+
+
 @contextmanager
 def fresh_database(kind: str, work: Path, keep: bool) -> Iterator[str]:
     if kind == "sqlite":
@@ -507,6 +568,15 @@ def bench(kind: str, args: argparse.Namespace) -> list[tuple]:
                     for name, (p95, p50, cpu) in table_runs["cases"].items():
                         print(f"[{kind}] runs table, {name}: p95 {p95:.1f} ms, p50 {p50:.1f} ms, "
                               f"CPU {cpu:.1f} ms")  # fmt: skip
+                for export in measure_exports(client, info):
+                    if "missing" in export:
+                        rows.append((kind, "export points/s", export["missing"], "", ""))
+                        continue
+                    rows.append((kind, f"export {export['name']}: points/s ({export['points']:,} "
+                                 f"points, {export['mib_s']:.0f} MiB/s)", export["points_s"], "",
+                                 ""))  # fmt: skip
+                    rows.append((kind, f"export {export['name']}: resident memory growth (MiB)",
+                                 export["rss_mib"], "", ""))  # fmt: skip
                 points = measure_metric_ingest(client, info, args.ingest_batches // 2)
                 if "missing" in points:
                     rows.append((kind, "ingest metric points/s", points["missing"], "", ""))
