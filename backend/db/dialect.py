@@ -38,8 +38,13 @@ def for_page_queries(session: Session) -> None:
     as a share of a whole-index scan, which passes jit_above_cost for filtered walks, and then
     compiles the plan's expressions for every request (~30-100 ms of a 5-20 ms query)."""
     if name(session) == "postgresql":
-        session.execute(text("SET LOCAL max_parallel_workers_per_gather = 0"))
-        session.execute(text("SET LOCAL jit = off"))
+        # set_config(..., true) is SET LOCAL (undone at the transaction's end): one round trip.
+        session.execute(
+            text(
+                "SELECT set_config('max_parallel_workers_per_gather', '0', true), "
+                "set_config('jit', 'off', true)"
+            )
+        )
 
 
 def contains_pattern(term: str) -> str:
