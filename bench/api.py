@@ -357,6 +357,10 @@ def measure_run_table(client: TestClient, repeats: int) -> dict[str, Any]:
             for i in range(TABLE_RUNS)
         )  # fmt: skip
         session.commit()
+        # As after the fill (and as autovacuum soon would): PostgreSQL planned the empty table's
+        # statistics, a sort of every run, 39 ms, instead of a walk of the primary key.
+        session.execute(text("ANALYZE runs"))
+        session.commit()
     cases = [
         ("first page", {}),
         ("sorted by best reward", {"sort": "reward_best"}),
