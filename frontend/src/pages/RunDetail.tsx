@@ -157,6 +157,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
         onResume={() => void act("resume", resumeRun).then((resumed) => resumed && window.location.reload())}
         streamState={streamState}
       />
+      <RunStudy run={run} onChange={(updated) => setRun({ ...run, ...updated })} />
       <ErrorBanner message={actionError} />
       <Curves keys={keys} series={series} method={run.method} error={curveError} view={view} onView={setView} />
       <LatencyPanel runId={run.id} active={active} />
@@ -164,7 +165,6 @@ export default function RunDetailPage({ runId }: { runId: number }) {
         <div className="panel">
           <h3>Events</h3>
           <EventList events={events} />
-      <RunStudy run={run} onChange={(updated) => setRun({ ...run, ...updated })} />
         </div>
         <div className="panel">
           <h3>Config</h3>
