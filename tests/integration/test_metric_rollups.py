@@ -1,13 +1,15 @@
 """Metric rollups on SQLite and PostgreSQL: written by ingest (and by migration 0004's backfill),
 read by long curves, and equal to what the raw points give."""
 
+from datetime import UTC, datetime
+
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from sqlalchemy import func, insert, select
+from sqlalchemy import MetaData, Table, func, insert, select
 
 from backend.db import migrate
-from backend.db.models import Metric, MetricRollup, Run
+from backend.db.models import Metric, MetricRollup
 from backend.db.session import make_engine, make_session_factory
 from backend.services.metrics import LEVELS, rollup_level, rollup_rows
 from tests.conftest import create_run_row
@@ -158,13 +160,16 @@ def test_migration_backfills_rollups_of_runs_stored_before_it(database_url: str)
     points = _points("reward", np.arange(0, 5_000_000, 1234), rng.normal(size=4052))
     points += _points("len", [0, 1, 1 << 30], [1.0, 2.0, 3.0])
     try:
+        # The runs table as 0003 left it: today's model has columns later revisions add.
+        runs_0003 = Table("runs", MetaData(), autoload_with=engine)
         with make_session_factory(engine)() as session:
-            run = Run(name="old", task="score", method="none")
-            session.add(run)
-            session.flush()
-            session.execute(insert(Metric), [{"run_id": run.id, **p} for p in points])
+            run_id = session.execute(
+                insert(runs_0003).returning(runs_0003.c.id),
+                {"name": "old", "task": "score", "method": "none", "seed": 0, "config": {},
+                 "status": "succeeded", "scheduler": "local", "created_at": datetime.now(UTC)},
+            ).scalar_one()  # fmt: skip
+            session.execute(insert(Metric), [{"run_id": run_id, **p} for p in points])
             session.commit()
-            run_id = run.id
         migrate.upgrade(database_url)
         with make_session_factory(engine)() as session:
             rows = session.execute(
