@@ -476,7 +476,7 @@ def measure_exports(client: TestClient, info: dict[str, Any]) -> list[dict[str, 
     group, big = f"{base}?group={info['group_id']}", f"{base}?run={info['big_run']}"
     cases = [  # (name, url, header lines)
         ("metrics of the 20-run group, CSV", f"{group}&format=csv", 1),
-        ("metrics of the 2M-point run, JSON lines", f"{big}&format=jsonl", 0),
+        ("metrics of the large series (a fifth of all), JSON lines", f"{big}&format=jsonl", 0),
     ]
     results = []
     try:
