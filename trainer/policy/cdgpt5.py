@@ -102,7 +102,7 @@ class NetHackEncoder(Encoder):
         row, col = cursor[:, 0], cursor[:, 1]
         chars = crop_around_cursor(obs["tty_chars"].long(), row, col, self.crop)
         colors = crop_around_cursor(obs["tty_colors"].long(), row, col, self.crop) % NUM_COLORS
-        # One flat gather is several times faster than indexing (chars, colors) pairwise.
+        # One index_select over the flattened table rather than pairwise (chars, colors) indexing.
         flat = self.tiles.view(-1, 3 * TILE * TILE).index_select(
             0, (chars * NUM_COLORS + colors).view(-1)
         )

@@ -23,8 +23,9 @@ FONT_SIZE = 9
 TILE = 6  # px per cell side after resizing
 NUM_CHARS, NUM_COLORS = 256, 16
 
-# NetHack's 16 terminal colours (CLR_BLACK .. CLR_WHITE) as the authors' renderer paints them;
-# the two greys swapped so that 7 (CLR_GRAY, most of the map) is the brighter one.
+# NetHack's 16 terminal colours (CLR_BLACK .. CLR_WHITE) as the authors' renderer paints them,
+# the two greys swapped from the usual terminal palette: CLR_GRAY (7, most of the map) is the
+# darker #808080, NO_COLOR (8) the lighter #C0C0C0.
 COLORS: tuple[tuple[int, int, int], ...] = (
     (0x00, 0x00, 0x00),
     (0x80, 0x00, 0x00),
