@@ -122,11 +122,12 @@ MAX_TAGS = 32
 MAX_QUERY_CHARS = 1000
 MAX_CURSOR_CHARS = 1024
 # The runs table's sort keys and the type of their values (a cursor carries one). The float
-# sorts put a run without the value last in descending order (first in ascending).
+# sorts put a run without the value last in descending order (first in ascending), except
+# "eta", read soonest first: a run without one (not running, no FPS yet) comes last ascending.
 RUN_SORTS: dict[str, type] = {
     "created": int, "name": str, "status": str, "task": str, "method": str, "env_steps": int,
     "progress": float, "reward_last": float, "reward_best": float, "success_last": float,
-    "fps": float,
+    "fps": float, "eta": float,
 }  # fmt: skip
 RunSort = Literal[tuple(RUN_SORTS)]  # type: ignore[valid-type]
 
@@ -189,8 +190,9 @@ class RunListQuery(InputModel):
 
     q: str | None = Field(
         default=None, max_length=MAX_QUERY_CHARS,
-        description="Search terms, all must match: a bare word is in the name or is a tag; "
-        "name:, tag:, task:, method:, status:, prompt:, model:, group:, seed: a field; "
+        description="Search terms, all must match: a bare word is in the name or is a tag "
+        "(the run's or its seed group's); name:, tag:, task:, method:, status:, prompt:, "
+        "model:, group:, seed: a field; "
         "key=value, key!=value, key>0.1 (>=, <, <=) a config field (e.g. beta>0.1, "
         "preset=small); quote values with spaces: name:\"my run\".",
     )  # fmt: skip
@@ -267,6 +269,9 @@ class RunOut(BaseModel):
     )
     labels: int = 0  # LLM labels this run stored
     fps: float | None = None  # the newest reported training speed
+    group_tags: list[str] = Field(
+        default_factory=list, description="The seed group's tags (a tag search matches them too)."
+    )
 
 
 class RunPage(BaseModel):

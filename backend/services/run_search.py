@@ -29,14 +29,15 @@ from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.orm import Session, defer, lazyload
 from sqlalchemy.sql.elements import ColumnElement
 
-from backend.db.models import Run
+from backend.db.models import Run, RunGroup
 from backend.schemas.common import SQL_INT_MAX
 from backend.schemas.runs import RunListQuery, decode_cursor, encode_cursor
 from backend.services.errors import FieldError
 
 # A float sort's stand-in for "no value": below every finite value, so such runs come last in
-# descending order; a cursor carries it like any other value.
+# descending order; a cursor carries it like any other value. The ETA's is above every value.
 MISSING = -1e300
+NO_ETA = 1e300
 TERM = re.compile(
     r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z0-9_]+)*)(?P<op>:|!=|>=|<=|=|>|<)(?P<value>.*)$",
     re.S,
@@ -126,6 +127,14 @@ def has_tag(dialect: str, column: Any, tag: str) -> ColumnElement[bool]:
     return _JsonSql(dialect).has_tag(column, tag)
 
 
+def _tagged(sql: _JsonSql, tag: str) -> ColumnElement[bool]:
+    """The run or its seed group carries ``tag``: tagging a sweep once finds all its seeds."""
+    groups = select(RunGroup.id).where(sql.has_tag(RunGroup.tags, tag))
+    # IS NOT NULL first: a group-less run's IN is NULL, which NOT would keep NULL (unmatched).
+    in_group = and_(Run.group_id.is_not(None), Run.group_id.in_(groups))
+    return or_(sql.has_tag(Run.tags, tag), in_group)
+
+
 def _number(value: str) -> float | None:
     try:
         number = float(value)
@@ -143,7 +152,7 @@ def _field_term(sql: _JsonSql, key: str, op: str, value: str) -> ColumnElement[b
     if key == "tag":
         if op not in (":", "=", "!="):
             raise SearchError(f"tag takes : or !=, not {op}")
-        found = sql.has_tag(Run.tags, value)
+        found = _tagged(sql, value)
         return not_(found) if op == "!=" else found
     column, largest = FIELDS[key]
     op = "=" if op == ":" else op
@@ -187,7 +196,7 @@ def search_condition(dialect: str, q: str) -> ColumnElement[bool]:
         match = TERM.match(term)
         if match is None:  # a bare word: in the name, or a tag
             conditions.append(
-                or_(Run.name.ilike(like_pattern(term), escape="\\"), sql.has_tag(Run.tags, term))
+                or_(Run.name.ilike(like_pattern(term), escape="\\"), _tagged(sql, term))
             )
             continue
         key, op, value = match["key"], match["op"], match["value"]
@@ -210,6 +219,11 @@ def sort_key(dialect: str, sort: str) -> ColumnElement[Any]:
     if sort == "progress":
         steps = func.nullif(sql.number(Run.config, "steps"), 0)
         return func.coalesce(cast(Run.env_steps, Float) / steps, MISSING)
+    if sort == "eta":  # what the table shows: the steps left at the newest FPS, while running
+        fps = func.nullif(sql.stored_number(Run.summary, "fps.last"), 0)
+        left = sql.number(Run.config, "steps") - cast(Run.env_steps, Float)
+        eta = case((left < 0, 0.0), else_=left) / fps
+        return case((Run.status == "running", func.coalesce(eta, NO_ETA)), else_=NO_ETA)
     return {"created": Run.id, "name": Run.name, "status": Run.status, "task": Run.task,
             "method": Run.method, "env_steps": Run.env_steps}[sort]  # fmt: skip
 
@@ -232,7 +246,7 @@ def list_runs(session: Session, query: RunListQuery) -> tuple[list[Run], str | N
         stmt = stmt.where(Run.method == query.method)
     sql = _JsonSql(dialect)
     for tag in query.tag or []:
-        stmt = stmt.where(sql.has_tag(Run.tags, tag))
+        stmt = stmt.where(_tagged(sql, tag))
     if query.archived == "hide":
         stmt = stmt.where(Run.archived_at.is_(None))
     elif query.archived == "only":

@@ -104,6 +104,18 @@ def test_group_tags_note_pages_and_search(client: TestClient) -> None:
     assert [g["id"] for g in found] == [groups[3]]
     assert "cursor" in _loc(client.get("/api/groups", params={"cursor": "nope"}))
 
+    # A sweep tagged once is found, and shown tagged, through each of its seeds.
+    create_run_row(client, name="loner")  # no group: never a group's tag, always its negation
+    runs = client.get("/api/runs").json()["items"]
+    for r in runs:
+        assert r["group_tags"] == (["ablation"] if r["group_id"] == groups[1] else []), r
+    members = sorted(r["id"] for r in runs if r["group_id"] == groups[1])
+    assert len(members) == 2
+    assert sorted(_ids(client, q="tag:ablation")) == members == sorted(_ids(client, q="ablation"))
+    assert sorted(_ids(client, tag="ablation")) == members
+    seeds = {r["id"] for r in runs}
+    assert set(_ids(client, q="tag!=ablation")) == seeds - set(members)
+
 
 def test_search_by_field_tag_and_config(client: TestClient) -> None:
     headers = _issue_token(client, "automation")
@@ -185,7 +197,7 @@ def test_summary_metrics_sorts_and_pages(client: TestClient) -> None:
     assert by_reward == [ids[5], ids[2], ids[6], ids[0], ids[3], ids[4], ids[1]]
     assert _ids(client, sort="reward_last", order="asc") == by_reward[::-1]
     for sort in ("created", "name", "status", "env_steps", "progress", "reward_best",
-                 "success_last", "fps"):  # fmt: skip
+                 "success_last", "fps", "eta"):  # fmt: skip
         for order in ("asc", "desc"):
             whole = _ids(client, sort=sort, order=order)
             paged, cursor = [], None
@@ -204,6 +216,32 @@ def test_summary_metrics_sorts_and_pages(client: TestClient) -> None:
     assert "cursor" in _loc(response)
     assert "sort" in _loc(client.get("/api/runs", params={"sort": "colour"}))
     assert "limit" in _loc(client.get("/api/runs", params={"limit": 1001}))
+
+
+def test_sort_by_eta_soonest_first(client: TestClient) -> None:
+    """ETA = the target steps left at the newest FPS, as the table shows it; runs without one
+    (not running, no FPS, no target) come after every run with one."""
+    made = {
+        "slow": ({"steps": 1000}, "running", 5.0),  # (1000 - 30) / 5 = 194 s
+        "fast": ({"steps": 1000}, "running", 50.0),  # 19.4 s
+        "overshot": ({"steps": 10}, "running", 5.0),  # past its target: 0 s
+        "done": ({"steps": 1000}, "succeeded", 50.0),
+        "no_fps": ({"steps": 1000}, "running", None),
+        "no_target": ({}, "running", 50.0),
+    }
+    ids = {}
+    for name, (config, status, fps) in made.items():
+        run_id, headers = create_run_row(client, name=name, config=config, status="running")
+        points = [("reward", 30, 1.0)] + ([("fps", 30, fps)] if fps else [])
+        _report(client, run_id, headers, "a", points)
+        with make_session_factory(client.app.state.engine)() as session:
+            session.get(Run, run_id).status = status  # type: ignore[union-attr]
+            session.commit()
+        ids[run_id] = name
+    order = [ids[i] for i in _ids(client, sort="eta", order="asc")]
+    assert order[:3] == ["overshot", "fast", "slow"]
+    assert set(order[3:]) == {"done", "no_fps", "no_target"}
+    assert [ids[i] for i in _ids(client, sort="eta")][-3:] == ["slow", "fast", "overshot"]
 
 
 def test_paging_past_200_runs(client: TestClient) -> None:

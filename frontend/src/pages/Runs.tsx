@@ -34,11 +34,18 @@ function cell(id: string, run: Run, now: number, onTag: (tag: string) => void): 
     case "seed":
       return run.seed;
     case "tags":
-      return run.tags.map((t) => (
-        <button key={t} type="button" className="tag" title={`Show runs tagged ${t}`} onClick={() => onTag(t)}>
-          {t}
-        </button>
-      ));
+      return [
+        ...run.tags.map((t) => (
+          <button key={t} type="button" className="tag" title={`Show runs tagged ${t}`} onClick={() => onTag(t)}>
+            {t}
+          </button>
+        )),
+        ...run.group_tags.map((t) => (
+          <button key={`group:${t}`} type="button" className="tag group-tag" title={`The seed group's tag: show runs tagged ${t}`} onClick={() => onTag(t)}>
+            {t}
+          </button>
+        )),
+      ];
     case "note":
       return <span className="small note-cell" title={run.note}>{run.note}</span>;
     case "env_steps":

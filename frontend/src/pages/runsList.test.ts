@@ -8,7 +8,7 @@ function run(id: number, patch: Partial<Run> = {}): Run {
     scheduler: "local", scheduler_id: null, config: {}, prompt_version_id: 1, llm_url: null,
     llm_model: null, warm_start: false, env_steps: 0, created_at: "2026-01-01T00:00:00",
     started_at: null, finished_at: null, exit_code: null, exit_reason: null, tags: [], note: "",
-    archived_at: null, summary: {}, labels: 0, fps: null, ...patch,
+    archived_at: null, summary: {}, labels: 0, fps: null, group_tags: [], ...patch,
   };
 }
 
@@ -65,5 +65,10 @@ describe("the runs view", () => {
     expect(mergeRuns([run(5)], [archived], {}).runs).toEqual([]);
     expect(mergeRuns([run(1)], [run(9)], { q: "tag:paper" }).stale).toBe(false);
     expect(mergeRuns([run(1)], [run(1, { env_steps: 9 })], { q: "tag:paper" }).runs[0]?.env_steps).toBe(9);
+  });
+
+  it("counts the seed group's tags as the run's under a tag filter", () => {
+    expect(mergeRuns([], [run(4, { group_tags: ["paper"] })], { tag: ["paper"] }).stale).toBe(true);
+    expect(mergeRuns([], [run(4, { tags: ["other"] })], { tag: ["paper"] }).stale).toBe(false);
   });
 });

@@ -21,7 +21,7 @@ export const COLUMNS: readonly ColumnDef[] = [
   { id: "env_steps", label: "Env steps", sort: "env_steps", initial: true },
   { id: "progress", label: "% of target", sort: "progress", initial: true },
   { id: "fps", label: "FPS", sort: "fps", initial: true },
-  { id: "eta", label: "ETA", initial: true },
+  { id: "eta", label: "ETA", sort: "eta", initial: true },
   { id: "reward_last", label: "Reward (last)", sort: "reward_last", initial: true },
   { id: "reward_best", label: "Reward (best)", sort: "reward_best", initial: false },
   { id: "success_last", label: "Success rate", sort: "success_last", initial: false },
@@ -117,7 +117,7 @@ export function matchesQuery(run: Run, query: RunQuery): boolean | null {
   if (query.task && run.task !== query.task) return false;
   if (query.method && run.method !== query.method) return false;
   if (query.group_id && run.group_id !== query.group_id) return false;
-  if (query.tag?.some((t) => !run.tags.includes(t))) return false;
+  if (query.tag?.some((t) => !run.tags.includes(t) && !run.group_tags.includes(t))) return false;
   const archived = query.archived ?? "hide";
   if (archived === "hide" && run.archived_at !== null) return false;
   if (archived === "only" && run.archived_at === null) return false;
