@@ -7,11 +7,15 @@ import os
 import signal
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 from backend.settings import Settings, get_settings
 
 if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
+
     from trainer.llm_server import ServerProcess
 
 
@@ -120,28 +124,69 @@ def _db_downgrade(args: argparse.Namespace) -> int:
     return 0
 
 
-def _token_create(args: argparse.Namespace) -> int:
+@contextmanager
+def _database() -> Iterator[Session]:
+    """A session on the configured database, migrated to the newest schema first."""
     from backend.db import migrate
     from backend.db.session import make_engine, make_session_factory
-    from backend.services.tokens import create_token
 
     url = get_settings().resolved_database_url
     migrate.upgrade(url)
     engine = make_engine(url)
-    with make_session_factory(engine)() as session:
+    try:
+        with make_session_factory(engine)() as session:
+            yield session
+    finally:
+        engine.dispose()
+
+
+def _token_create(args: argparse.Namespace) -> int:
+    from backend.services.tokens import create_token
+
+    with _database() as session:
         token, secret = create_token(session, args.name, args.role)
         session.commit()
         print(
             f"created {args.role} token {token.id} ({args.name}); it is shown only once:",
             file=sys.stderr,
         )
-    engine.dispose()
     print(secret)
     return 0
 
 
+def _token_list(args: argparse.Namespace) -> int:
+    from backend.services.tokens import list_tokens
+
+    with _database() as session:
+        tokens = list_tokens(session, include_run_tokens=args.runs)
+        print(f"{'id':>5}  {'role':<10}  {'created (UTC)':<19}  {'revoked (UTC)':<19}  name")
+        for t in tokens:
+            revoked = f"{t.revoked_at:%Y-%m-%d %H:%M:%S}" if t.revoked_at else "-"
+            print(f"{t.id:>5}  {t.role:<10}  {t.created_at:%Y-%m-%d %H:%M:%S}  {revoked:<19}  "
+                  f"{t.name}")  # fmt: skip
+    return 0
+
+
+def _token_revoke(args: argparse.Namespace) -> int:
+    from backend.db.models import Token
+    from backend.services.tokens import revoke_token
+
+    with _database() as session:
+        token = session.get(Token, args.id)
+        if token is None:
+            print(f"oni token revoke: error: token {args.id} does not exist", file=sys.stderr)
+            return 2
+        revoke_token(session, token)
+        session.commit()
+        print(f"revoked {token.role} token {token.id} ({token.name}) at {token.revoked_at:%c}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from backend import __version__
+
     parser = argparse.ArgumentParser(prog="oni", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"oni {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
     serve = commands.add_parser("serve", help="run the backend and dashboard")
@@ -174,6 +219,12 @@ def build_parser() -> argparse.ArgumentParser:
     create.add_argument("--role", required=True, choices=["admin", "automation"])
     create.add_argument("--name", default="cli")
     create.set_defaults(func=_token_create)
+    listing = token.add_parser("list", help="list tokens (never their secrets)")
+    listing.add_argument("--runs", action="store_true", help="include the runs' own tokens")
+    listing.set_defaults(func=_token_list)
+    revoke = token.add_parser("revoke", help="revoke a token: refused from its next request on")
+    revoke.add_argument("id", type=int)
+    revoke.set_defaults(func=_token_revoke)
 
     from trainer.cli import add_train_parser
     from trainer.llm_server import add_llm_parser

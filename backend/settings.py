@@ -33,6 +33,11 @@ class Settings(BaseSettings):
     llm_model: str = Field(
         default=EMBEDDED_LLM_MODEL, description="Model name sent to the LLM server."
     )
+    llm_probe_timeout_s: float = Field(
+        default=5.0, gt=0, le=60,
+        description="How long a launch (and /api/health) waits for the LLM server's /models; "
+        "no answer in time is 'busy', not 'down'.",
+    )  # fmt: skip
 
     public_url: str | None = Field(
         default=None,

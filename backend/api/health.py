@@ -1,19 +1,30 @@
+from dataclasses import asdict
+
 from fastapi import APIRouter, Request
 from sqlalchemy import text
 
 from backend import __version__
 from backend.api.deps import SessionDep
-from backend.schemas.health import Health
+from backend.schemas.health import Health, LLMHealth
+from backend.services.llm_check import probe
 
 router = APIRouter(tags=["health"])
+# A health check answers fast: it waits less for a busy LLM server than a launch does.
+LLM_HEALTH_TIMEOUT_S = 2.0
 
 
 @router.get("/health", response_model=Health)
 def health(request: Request, session: SessionDep) -> Health:
     session.execute(text("SELECT 1"))
+    settings = request.app.state.settings
+    llm = None
+    if settings.llm_url:
+        timeout = min(settings.llm_probe_timeout_s, LLM_HEALTH_TIMEOUT_S)
+        llm = LLMHealth(**asdict(probe(settings.llm_url, timeout)))
     return Health(
         status="ok",
         version=__version__,
         database=request.app.state.engine.dialect.name,
-        llm_url=request.app.state.settings.llm_url,
+        llm_url=settings.llm_url,
+        llm=llm,
     )

@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query, Request, Response, status
 from sqlalchemy import func, select
 
 from backend.api.deps import AdminToken, AutomationToken, SessionDep, get_run_or_404
-from backend.db.models import Event, Label, Run
+from backend.db.models import Event, Label, Run, RunGroup
 from backend.schemas.common import Id, Offset
 from backend.schemas.runs import (
     EventOut,
@@ -26,7 +26,9 @@ from backend.schemas.runs import (
 from backend.services.groups import group_out
 from backend.services.run_search import list_runs as search_runs
 from backend.services.runs import (
+    add_event,
     cancel_run,
+    check_llm_for_launch,
     create_runs,
     delete_run,
     delete_run_files,
@@ -41,7 +43,13 @@ router = APIRouter(prefix="/runs", tags=["runs"])
 def launch(
     body: RunCreate, request: Request, session: SessionDep, _token: AutomationToken
 ) -> RunsLaunched:
-    group = create_runs(session, body, request.app.state.settings)
+    settings = request.app.state.settings
+    llm = check_llm_for_launch(body, settings)  # before any row: a refusal changes nothing
+    group = create_runs(session, body, settings)
+    if llm is not None and llm.state != "ok":
+        for run in group.runs:
+            add_event(session, run, f"llm_{llm.state}", f"model not checked at launch: "
+                      f"{llm.detail}; the run waits for the server")  # fmt: skip
     session.commit()
     runs = list(group.runs)
     return RunsLaunched(group=group_out(session, group), runs=run_outs(session, runs))
@@ -145,7 +153,8 @@ def log_tail(
 
 
 def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
-    """The page's label counts in one query, not one per run; the rest is on the run rows."""
+    """The page's label counts and group tags in one query each, not one per run; the rest is on
+    the run rows."""
     ids = [run.id for run in runs]
     if not ids:
         return []
@@ -154,10 +163,21 @@ def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
             select(Label.run_id, func.count()).where(Label.run_id.in_(ids)).group_by(Label.run_id)
         ).all()
     )
+    group_ids = {run.group_id for run in runs if run.group_id is not None}
+    group_tags: dict[int, list[str]] = (
+        dict(
+            session.execute(
+                select(RunGroup.id, RunGroup.tags).where(RunGroup.id.in_(group_ids))
+            ).all()
+        )
+        if group_ids
+        else {}
+    )
     outs = []
     for run in runs:
         out = RunOut.model_validate(run)
         fps = run.summary.get("fps")
         out.labels, out.fps = labels.get(run.id, 0), fps["last"] if fps else None
+        out.group_tags = group_tags.get(run.group_id, []) if run.group_id is not None else []
         outs.append(out)
     return outs

@@ -2,7 +2,15 @@
 
 from typing import Literal
 
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
+
+
+class LLMHealth(BaseModel):
+    state: Literal["ok", "busy", "down"] = Field(
+        description="busy: no answer to /models in time (llama.cpp answers between completions)."
+    )
+    models: list[str] = Field(description="The models it serves (when ok).")
+    detail: str = Field(description="Why it is busy or down.")
 
 
 class Health(BaseModel):
@@ -10,3 +18,6 @@ class Health(BaseModel):
     version: str
     database: str
     llm_url: str | None = None
+    llm: LLMHealth | None = Field(
+        default=None, description="The LLM server at llm_url, asked now; null without one."
+    )

@@ -1,6 +1,9 @@
 """API tokens."""
 
-from pydantic import BaseModel, Field
+from datetime import datetime
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
 
 from backend.schemas.common import InputModel, Role
 
@@ -15,3 +18,16 @@ class TokenCreated(BaseModel):
     name: str
     role: Role
     token: str = Field(description="The secret; shown only in this response.")
+
+
+class TokenOut(BaseModel):
+    """A token without its secret, which only its creation showed."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    role: Role | Literal["run"]
+    run_id: int | None = Field(description="The one run a run token reports into.")
+    created_at: datetime
+    revoked_at: datetime | None = Field(description="Refused since then; null: in use.")

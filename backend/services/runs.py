@@ -32,6 +32,7 @@ from backend.scheduler.base import Scheduler, SchedulerError
 from backend.schemas.ingest import MetricPoint
 from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
 from backend.services.errors import FieldError
+from backend.services.llm_check import LLMServerState, check_serves
 from backend.services.prompts import newest_version
 from backend.settings import Settings
 from trainer.envs.tasks import TASKS
@@ -117,7 +118,7 @@ def create_runs(session: Session, spec: RunCreate, settings: Settings) -> RunGro
             "scheduler", f"scheduler {spec.scheduler!r} is not configured on this backend"
         )
     version = _prompt_version(session, spec)
-    llm_url = str(spec.llm_url).rstrip("/") if spec.llm_url else settings.llm_url
+    llm_url, llm_model = llm_endpoint(spec, settings)
     if spec.label_source == "llm" and llm_url is None and not _slurm_starts_llm(spec, settings):
         raise RunRequestError(
             "llm_url", "no LLM server: give llm_url, or start the backend with one (ONI_LLM_URL)"
@@ -144,7 +145,7 @@ def create_runs(session: Session, spec: RunCreate, settings: Settings) -> RunGro
             status="queued",
             scheduler=spec.scheduler,
             llm_url=llm_url,
-            llm_model=spec.llm_model or settings.llm_model,
+            llm_model=llm_model,
             warm_start=spec.warm_start,
         )
         session.add(run)
@@ -152,6 +153,23 @@ def create_runs(session: Session, spec: RunCreate, settings: Settings) -> RunGro
         run.run_dir = str((settings.runs_dir / str(run.id)).resolve())
         add_event(session, run, "created", f"queued on {spec.scheduler}", group_id=group.id)
     return group
+
+
+def llm_endpoint(spec: RunCreate, settings: Settings) -> tuple[str | None, str]:
+    """The LLM server URL and model a launch's runs will use: its own, else the backend's."""
+    url = str(spec.llm_url).rstrip("/") if spec.llm_url else settings.llm_url
+    return url, spec.llm_model or settings.llm_model
+
+
+def check_llm_for_launch(spec: RunCreate, settings: Settings) -> LLMServerState | None:
+    """Ask the server a launch names whether it serves the launch's model (None: the launch
+    needs no server, or its Slurm job starts its own); FieldError when it does not, or when a
+    server the launch names itself is down (llm_check says why the backend's own may be)."""
+    url, model = llm_endpoint(spec, settings)
+    if spec.label_source != "llm" or url is None or _slurm_starts_llm(spec, settings):
+        return None
+    own = url == settings.llm_url
+    return check_serves(url, model, settings.llm_probe_timeout_s, refuse_down=not own)
 
 
 def _prompt_version(session: Session, spec: RunCreate) -> PromptVersion:

@@ -17,7 +17,8 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.db.models import Run
 from backend.scheduler.base import JobState, Scheduler, SchedulerError
-from backend.services.jobs import prepare_job
+from backend.services.failures import failure_reason
+from backend.services.jobs import LOG_FILE, prepare_job
 from backend.services.runs import add_event, transition
 from backend.settings import Settings
 
@@ -89,12 +90,21 @@ class RunSupervisor:
             run.config = {**run.config, "_restarts": state.restarts}
             add_event(session, run, "requeued", "the scheduler requeued the job; it resumes "
                       "from its checkpoint", restarts=state.restarts)  # fmt: skip
+        waiting = state.reason if state.status == "pending" else None
+        if waiting and waiting != run.config.get("_waiting"):
+            # Slurm's reason a job waits (Resources, Priority, QOSMaxJobsPerUserLimit...): said
+            # once per change, so a queue that does not move is one event, not one per tick.
+            run.config = {**run.config, "_waiting": waiting}
+            add_event(session, run, "waiting", f"{run.scheduler} job pending: {waiting}",
+                      reason=waiting)  # fmt: skip
         if state.status == "running" and run.status == "starting":
             transition(session, run, "running", "the job is running")
         elif state.status in FINAL_FROM_JOB:
             run.exit_code = state.exit_code
             run.exit_reason = state.reason
-            transition(session, run, FINAL_FROM_JOB[state.status], state.reason or "")
+            if state.status == "failed":
+                run.exit_reason = failure_reason(state.reason, Path(run.run_dir or ".") / LOG_FILE)
+            transition(session, run, FINAL_FROM_JOB[state.status], run.exit_reason or "")
         elif state.status == "unknown":
             run.exit_reason = state.reason or "the scheduler no longer knows the job"
             transition(session, run, "failed", run.exit_reason)

@@ -10,7 +10,7 @@ import secrets
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.db.models import ROLES, Token
+from backend.db.models import ROLES, Token, utcnow
 
 TOKEN_PREFIX = "oni_"
 
@@ -41,3 +41,18 @@ def find_token(session: Session, secret: str) -> Token | None:
     if token is None or token.revoked_at is not None:
         return None
     return token
+
+
+def list_tokens(session: Session, include_run_tokens: bool = False) -> list[Token]:
+    """Newest first; the runs' own tokens (one per run start) only when asked for."""
+    stmt = select(Token).order_by(Token.id.desc())
+    if not include_run_tokens:
+        stmt = stmt.where(Token.role != "run")
+    return list(session.scalars(stmt))
+
+
+def revoke_token(session: Session, token: Token) -> None:
+    """From the next request on the secret is refused (find_token); the row stays, for audits.
+    Revoking twice keeps the first time."""
+    if token.revoked_at is None:
+        token.revoked_at = utcnow()

@@ -27,6 +27,7 @@ describe("App", () => {
 
     expect(await screen.findByText(/backend ok · sqlite/)).toBeTruthy();
     expect(screen.getByTestId("health").textContent).toContain("LLM http://127.0.0.1:8081/v1");
+    expect(screen.getByTestId("health").textContent).not.toContain("(busy)");
     expect(await screen.findByText("Prefer agents that survive")).toBeTruthy();
 
     const template = await screen.findByTestId("template");
@@ -65,6 +66,15 @@ describe("App", () => {
     render(<App />);
     expect(await screen.findByText("backend unreachable")).toBeTruthy();
     expect((await screen.findByRole("alert")).textContent).toContain("Failed to fetch");
+  });
+
+  it("says when the LLM server is down, and marks the health bad", async () => {
+    const llm = { state: "down" as const, models: [], detail: "connection refused" };
+    mockFetch({ "/api/health": () => jsonResponse({ ...health, llm }), "/api/goals": () => jsonResponse([]) });
+    window.location.hash = "#/prompts";
+    render(<App />);
+    const shown = await screen.findByText(/LLM http:\/\/127.0.0.1:8081\/v1 \(down\)/);
+    expect(shown.className).toContain("health-bad");
   });
 
   it("routes by the location hash and marks the active tab", async () => {

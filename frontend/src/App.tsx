@@ -7,6 +7,7 @@ import LaunchPage from "./pages/Launch";
 import PromptsPage from "./pages/Prompts";
 import RunDetailPage from "./pages/RunDetail";
 import RunsPage from "./pages/Runs";
+import TokensPage from "./pages/Tokens";
 
 const TABS: Tab[] = [
   { id: "runs", label: "Runs", href: href("runs") },
@@ -14,6 +15,7 @@ const TABS: Tab[] = [
   { id: "compare", label: "Compare", href: href("compare") },
   { id: "captions", label: "Captions", href: href("captions") },
   { id: "prompts", label: "Prompts", href: href("prompts") },
+  { id: "tokens", label: "Tokens", href: href("tokens") },
 ];
 
 export default function App() {
@@ -37,6 +39,9 @@ export default function App() {
       break;
     case "prompts":
       page = <PromptsPage />;
+      break;
+    case "tokens":
+      page = <TokensPage />;
       break;
     default:
       page = <RunsPage />;

@@ -5,7 +5,7 @@ import type {
   Defaults, Goal, GoalCreate, GroupQuery, Health, LabelPoint, LogTail, MetricKey, MetricPoint,
   Override, OverrideCreate, OverrideQuery, Page, PromptDiff, PromptKind, PromptVersion,
   PromptVersionCreate, Role, Run, RunCreate, RunDeleted, RunDetail, RunEvent, RunGroup, RunMetrics,
-  RunPatch, RunQuery, RunsLaunched, TokenCreated,
+  RunPatch, RunQuery, RunsLaunched, ApiToken, TokenCreated,
 } from "./types";
 
 /** One FastAPI validation error: where (`loc`, e.g. ["body", "beta"]) and why. */
@@ -345,4 +345,15 @@ export function openRunsStream(
   onOpen?: () => void,
 ): () => void {
   return openStream("/api/stream/runs", { runs: onRuns }, onError, onOpen);
+}
+
+/** The API tokens (admin only, so the token goes with this GET too); never their secrets. */
+export function fetchTokens(signal?: AbortSignal): Promise<ApiToken[]> {
+  const token = getAdminToken();
+  return getJson<ApiToken[]>("/api/tokens", { signal, headers: token ? { Authorization: `Bearer ${token}` } : {} });
+}
+
+/** Revoke a token: the backend refuses it from its next request on. */
+export function revokeToken(id: number): Promise<ApiToken> {
+  return request<ApiToken>("DELETE", `/api/tokens/${id}`);
 }

@@ -5,6 +5,7 @@ export const health: Health = {
   version: "0.1.0",
   database: "sqlite",
   llm_url: "http://127.0.0.1:8081/v1",
+  llm: { state: "ok", models: ["SmolLM2-135M-Instruct"], detail: "" },
 };
 
 export const goals: Goal[] = [

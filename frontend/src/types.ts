@@ -6,6 +6,8 @@ export interface Health {
   database: string;
   /** The LLM server the annotators of launched runs talk to; null when none is configured. */
   llm_url: string | null;
+  /** The LLM server asked now: busy means no answer in time (llama.cpp answers between requests). */
+  llm: { state: "ok" | "busy" | "down"; models: string[]; detail: string } | null;
 }
 
 export interface Goal {
@@ -124,6 +126,8 @@ export interface Run {
   summary: Partial<Record<"reward" | "success" | "fps", SummaryValue>>;
   labels: number;
   fps: number | null;
+  /** The seed group's tags: a tag search finds the run through them too. */
+  group_tags: string[];
 }
 
 export interface SummaryValue {
@@ -195,7 +199,7 @@ export interface LogTail {
 
 export type RunSort =
   | "created" | "name" | "status" | "task" | "method" | "env_steps" | "progress"
-  | "reward_last" | "reward_best" | "success_last" | "fps";
+  | "reward_last" | "reward_best" | "success_last" | "fps" | "eta";
 export type ArchivedFilter = "hide" | "include" | "only";
 
 export interface RunQuery {
@@ -453,4 +457,14 @@ export interface TokenCreated {
   name: string;
   role: Role;
   token: string;
+}
+
+/** A token as listed: never its secret. */
+export interface ApiToken {
+  id: number;
+  name: string;
+  role: Role | "run";
+  run_id: number | null;
+  created_at: string;
+  revoked_at: string | null;
 }

@@ -3,6 +3,7 @@
 from fastapi.testclient import TestClient
 
 from tests.conftest import _issue_token
+from trainer.llm_server import ServerProcess
 
 
 def test_defaults_carry_the_papers_values(client: TestClient) -> None:
@@ -26,7 +27,9 @@ def test_defaults_carry_the_papers_values(client: TestClient) -> None:
     assert d["schedulers"] == ["local", "slurm"] and d["llm_modes"] == ["generate", "score"]
 
 
-def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(client: TestClient) -> None:
+def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(
+    client: TestClient, llm_server: ServerProcess
+) -> None:
     d = client.get("/api/defaults").json()
     headers = _issue_token(client, "automation")
     for method in d["methods"]:
@@ -35,7 +38,8 @@ def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(client: Tes
                 "task": task, "method": method, "goal": d["goal"], "preset": d["preset"],
                 "steps": d["steps"], "seeds": d["seeds"], "beta": d["paper_beta"][method][task],
                 "eta": d["eta"], "nu_quantile": d["nu_quantile"], "scheduler": "local",
-                "llm_mode": d["llm_modes"][0], "llm_url": "http://127.0.0.1:9/v1",
+                "llm_mode": d["llm_modes"][0], "llm_url": llm_server.url,
+                "llm_model": llm_server.model,
             }  # fmt: skip
             launched = client.post("/api/runs", json=body, headers=headers)
             assert launched.status_code == 201, (method, task, launched.text)

@@ -32,7 +32,13 @@ STREAMS = r"/stream"
 @pytest.fixture
 def app(database_url: str, tmp_path: Path) -> Iterator[FastAPI]:
     app = create_app(
-        make_settings(database_url, tmp_path, llm_url=f"http://127.0.0.1:{free_port()}/v1")
+        # A launch asks its LLM server for /models: generated URLs must not each cost seconds.
+        make_settings(
+            database_url,
+            tmp_path,
+            llm_url=f"http://127.0.0.1:{free_port()}/v1",
+            llm_probe_timeout_s=0.2,
+        )  # fmt: skip
     )
     try:
         yield app

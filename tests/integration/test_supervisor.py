@@ -3,6 +3,7 @@ that ended while it was down are settled with their exit codes, and an interrupt
 queued again. Real processes, real databases; a fresh ``LocalScheduler`` plays the restarted
 backend, which knows nothing but what SQL and the run directories hold."""
 
+import sys
 import time
 from pathlib import Path
 
@@ -10,8 +11,9 @@ from fastapi.testclient import TestClient
 from sqlalchemy import select
 
 from backend.db.models import Event, Run
-from backend.scheduler.base import JobSpec
+from backend.scheduler.base import JobSpec, JobState
 from backend.scheduler.local import LocalScheduler
+from backend.services.jobs import LOG_FILE
 from backend.services.supervisor import RunSupervisor
 from tests.conftest import create_run_row
 
@@ -66,6 +68,43 @@ def test_a_run_that_ended_while_the_backend_was_down(client: TestClient, tmp_pat
     run = _run(client, run_id)
     assert (run.status, run.exit_code) == ("failed", 4)
     assert run.finished_at is not None
+
+
+def test_a_failed_run_says_why_in_the_trainers_words(client: TestClient, tmp_path: Path) -> None:
+    """The reason is the trainer's last error line, the exit code after it, not the code alone."""
+    run_dir = tmp_path / "run"
+    crash = "import sys; print('step 10', flush=True); raise ValueError('no such task: lava')"
+    job_id = LocalScheduler().submit(
+        JobSpec(run_id=0, run_dir=run_dir, command=[sys.executable, "-c", crash],
+                log_path=run_dir / LOG_FILE)
+    )  # fmt: skip
+    run_id, _headers = create_run_row(
+        client, status="running", scheduler_id=job_id, run_dir=str(run_dir)
+    )
+    supervisor = _supervisor(client)
+    deadline = time.monotonic() + TIMEOUT_S
+    while _run(client, run_id).status == "running" and time.monotonic() < deadline:
+        time.sleep(0.2)
+        supervisor.tick()
+    run = _run(client, run_id)
+    assert (run.status, run.exit_code) == ("failed", 1)
+    assert run.exit_reason == "ValueError: no such task: lava (exit code 1)"
+
+
+def test_a_waiting_jobs_reason_is_said_once_per_change(client: TestClient) -> None:
+    run_id, _headers = create_run_row(client, status="starting", scheduler="slurm")
+    supervisor = _supervisor(client)
+    with client.app.state.session_factory() as session:
+        run = session.get(Run, run_id)
+        for reason in ("Priority", "Priority", "Resources", "Resources"):
+            supervisor._apply(session, run, JobState("pending", reason=reason))
+        supervisor._apply(session, run, JobState("running"))
+        session.commit()
+        said = list(session.scalars(
+            select(Event.message).where(Event.run_id == run_id, Event.kind == "waiting")
+        ))  # fmt: skip
+    assert said == ["slurm job pending: Priority", "slurm job pending: Resources"]
+    assert _run(client, run_id).status == "running"
 
 
 def test_an_interrupted_start_is_queued_and_started_once(

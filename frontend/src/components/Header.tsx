@@ -12,9 +12,10 @@ export default function Header() {
     status = "checking backend…";
     tone = "pending";
   } else if (health.data) {
-    const llm = health.data.llm_url ? `LLM ${health.data.llm_url}` : "no LLM server";
-    status = `backend ${health.data.status} · ${health.data.database} · v${health.data.version} · ${llm}`;
-    tone = health.data.status === "ok" ? "ok" : "bad";
+    const { llm_url: url, llm } = health.data;
+    const llmText = url ? `LLM ${url}${llm && llm.state !== "ok" ? ` (${llm.state})` : ""}` : "no LLM server";
+    status = `backend ${health.data.status} · ${health.data.database} · v${health.data.version} · ${llmText}`;
+    tone = health.data.status === "ok" && llm?.state !== "down" ? "ok" : "bad";
   } else {
     status = "backend unreachable";
     tone = "bad";

@@ -2,7 +2,7 @@
 // by the backend at `/`, so the path itself must stay `/` for every page and reload.
 import { useSyncExternalStore } from "react";
 
-export type PageId = "runs" | "launch" | "run" | "compare" | "captions" | "prompts";
+export type PageId = "runs" | "launch" | "run" | "compare" | "captions" | "prompts" | "tokens";
 
 export interface Route {
   page: PageId;
@@ -13,6 +13,7 @@ export interface Route {
 
 const PAGES: Record<string, PageId> = {
   runs: "runs", launch: "launch", compare: "compare", captions: "captions", prompts: "prompts",
+  tokens: "tokens",
 };
 
 export function parseRoute(hash: string): Route {
