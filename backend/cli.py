@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging.config
 import os
 import signal
 import sys
@@ -11,6 +12,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
+from backend.logs import log_config
 from backend.settings import Settings, get_settings
 
 if TYPE_CHECKING:
@@ -42,14 +44,17 @@ def _serve(args: argparse.Namespace) -> int:
     get_settings.cache_clear()
     settings = get_settings()
     print(f"ONI Lab dashboard: http://{host}:{port}/", flush=True)
+    logs = log_config(settings.log_level, settings.log_format)
+    logging.config.dictConfig(logs)  # ONI's loggers from here on; uvicorn applies it again
+    serve = {"host": host, "port": port, "log_config": logs}
     if llm is None:
-        uvicorn.run(create_app(settings), host=host, port=port, log_level=settings.log_level)
+        uvicorn.run(create_app(settings), **serve)
         return 0
     # uvicorn re-raises a SIGTERM after its graceful shutdown, which would kill us before the
     # `finally` below could stop the LLM server; turned into SystemExit, it unwinds normally.
     previous = signal.signal(signal.SIGTERM, _exit_on_signal)
     try:
-        uvicorn.run(create_app(settings), host=host, port=port, log_level=settings.log_level)
+        uvicorn.run(create_app(settings), **serve)
     finally:
         llm.stopping.set()
         llm.server.stop()

@@ -2,10 +2,12 @@
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from backend.logs import LogFormat
 from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_PORT
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -23,7 +25,18 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = 8000
     frontend_dist: Path = REPO_ROOT / "frontend" / "dist"
-    log_level: str = "info"
+    log_level: Literal["critical", "error", "warning", "info", "debug"] = Field(
+        default="info", description="ONI Lab's own loggers (oni.*) and uvicorn's."
+    )
+    log_format: LogFormat = Field(
+        default="text", description="text: readable lines; json: one JSON object a line."
+    )
+
+    @field_validator("log_level", mode="before")
+    @classmethod
+    def _lower(cls, level: object) -> object:
+        return level.lower() if isinstance(level, str) else level
+
     llm_url: str | None = Field(
         default=None,
         description="OpenAI-compatible base URL ending in /v1 (e.g. a vLLM server). Unset: "
