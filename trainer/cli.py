@@ -6,7 +6,7 @@ from typing import Any
 
 from trainer.annotator.options import ANNOTATOR_OPTIONS, REPORTING_OPTIONS
 from trainer.methods import REWARD_OPTIONS, TASK_OPTIONS
-from trainer.options import add_cli_options
+from trainer.options import DefaultsHelpFormatter, add_cli_options
 from trainer.policy.presets import PRESETS
 
 
@@ -17,7 +17,10 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def add_train_parser(commands: Any) -> None:
-    parser = commands.add_parser("train", help="train one APPO agent with an ONI reward")
+    parser = commands.add_parser(
+        "train", help="train one APPO agent with an ONI reward",
+        formatter_class=DefaultsHelpFormatter,
+    )  # fmt: skip
     parser.add_argument("--steps", type=float, default=1e6, help="env steps to train for")
     parser.add_argument("--preset", default="small", choices=sorted(PRESETS))
     parser.add_argument("--workers", type=int, default=None, help="rollout worker processes")

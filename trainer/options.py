@@ -8,6 +8,7 @@ open them, and ``config.json`` records which files a run used.
 """
 
 import argparse
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,13 @@ class Option:
     flag: str | None = None  # default --<name with dashes>
     metavar: str | None = None
     cli: bool = True  # False: a Sample Factory setting only
+    env: str | None = None  # an environment variable that, when set, is the CLI's default
+
+    @property
+    def cli_default(self) -> Any:
+        """The default shown and used by the CLI: the environment variable's value when set."""
+        given = os.environ.get(self.env) if self.env else None
+        return self.default if given in (None, "") else self.type(given)
 
     @property
     def sf_name(self) -> str:
@@ -43,9 +51,10 @@ class Option:
             action = "store_false" if self.default else "store_true"
             group.add_argument(self.cli_flag, dest=self.name, action=action, help=self.help)
             return
+        help = f"{self.help} (${self.env} when set)" if self.env else self.help
         group.add_argument(
-            self.cli_flag, dest=self.name, type=self.type, default=self.default,
-            choices=self.choices, metavar=self.metavar, help=self.help,
+            self.cli_flag, dest=self.name, type=self.type, default=self.cli_default,
+            choices=self.choices, metavar=self.metavar, help=help,
         )  # fmt: skip
 
     def add_to_sf(self, parser: Any) -> None:
@@ -57,6 +66,15 @@ class Option:
         if self.type is Path:
             return str(Path(value).resolve()) if value else ""
         return value
+
+
+class DefaultsHelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` shows each option's default, except where it has none or is a flag."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or isinstance(action.default, bool):
+            return action.help
+        return super()._get_help_string(action)
 
 
 def add_cli_options(parser: argparse.ArgumentParser, title: str, options: Iterable[Option]) -> None:

@@ -3,6 +3,8 @@ read) with the value the user gave, for every option in the one table that decla
 
 from pathlib import Path
 
+import pytest
+
 from backend.cli import build_parser
 from trainer.annotator.options import annotator_config
 from trainer.methods import is_reward_free, paper_beta
@@ -60,3 +62,23 @@ def test_ext_coeff_0_on_score_trains_with_the_reward_free_beta(tmp_path: Path) -
     given = _cfg(tmp_path, "--method", "retrieval", "--ext-coeff", "0", "--beta", "0.2")
     assert (given.oni_ext_coeff, given.oni_beta) == (0.0, 0.2)
     assert _cfg(tmp_path, "--method", "retrieval").oni_ext_coeff == 0.1
+
+
+def test_llm_server_from_the_environment_like_the_backend(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("ONI_LLM_URL", "http://vllm:8000/v1")
+    monkeypatch.setenv("ONI_LLM_MODEL", "Qwen/Qwen2.5-7B-Instruct")
+    annotator = annotator_config(_cfg(tmp_path))
+    assert (annotator.url, annotator.model) == ("http://vllm:8000/v1", "Qwen/Qwen2.5-7B-Instruct")
+    given = annotator_config(_cfg(tmp_path, "--llm-url", "http://other:1/v1"))
+    assert given.url == "http://other:1/v1"  # the flag wins over the environment
+
+
+def test_help_shows_each_default(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+    assert "--eta ETA classification threshold (default: 0.5)" in text
+    assert "($ONI_LLM_URL when set)" in text
+    assert "(default: None)" not in text and "(default: False)" not in text

@@ -13,8 +13,10 @@ from trainer.options import Option
 from trainer.reporter.client import BackendLink
 
 ANNOTATOR_OPTIONS = (
-    Option("llm_url", str, EMBEDDED_LLM_URL, "OpenAI-compatible base URL of the LLM server"),
-    Option("llm_model", str, EMBEDDED_LLM_MODEL, "model name the server serves"),
+    Option("llm_url", str, EMBEDDED_LLM_URL, "OpenAI-compatible base URL of the LLM server",
+           env="ONI_LLM_URL"),
+    Option("llm_model", str, EMBEDDED_LLM_MODEL, "model name the server serves",
+           env="ONI_LLM_MODEL"),
     Option("llm_goal", str, "default", "goal whose shipped prompt labels captions"),
     Option("llm_mode", str, "generate", "generate: reasoning, then <label>", ("generate", "score")),
     Option("llm_endpoint", str, "completions", "API used in generate mode",
