@@ -1,7 +1,6 @@
 """Runs: launch (a seed group), search and page, read, edit, archive, delete, cancel, resume;
 their events and log."""
 
-from collections import deque
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -24,6 +23,8 @@ from backend.schemas.runs import (
     RunsLaunched,
 )
 from backend.services.groups import group_out
+from backend.services.jobs import LOG_FILE
+from backend.services.run_log import tail
 from backend.services.run_search import list_runs as search_runs
 from backend.services.runs import (
     add_event,
@@ -138,18 +139,11 @@ def log_tail(
     run_id: Id, session: SessionDep, lines: Annotated[int, Query(ge=1, le=5000)] = 200
 ) -> LogTail:
     run = get_run_or_404(session, run_id)
-    path = Path(run.run_dir) / "train.log" if run.run_dir else None
+    path = Path(run.run_dir) / LOG_FILE if run.run_dir else None
     if path is None or not path.is_file():
         return LogTail(run_id=run_id, path=None, lines=[], truncated=False)
-    with path.open(errors="replace") as f:
-        tail = deque(f, maxlen=lines + 1)
-    truncated = len(tail) > lines
-    return LogTail(
-        run_id=run_id,
-        path=str(path),
-        lines=[line.rstrip("\n") for line in list(tail)[-lines:]],
-        truncated=truncated,
-    )
+    shown, truncated = tail(path, lines)
+    return LogTail(run_id=run_id, path=str(path), lines=shown, truncated=truncated)
 
 
 def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:

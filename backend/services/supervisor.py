@@ -17,8 +17,8 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.db.models import Run
 from backend.scheduler.base import JobState, Scheduler, SchedulerError
-from backend.services.failures import failure_reason
 from backend.services.jobs import LOG_FILE, prepare_job
+from backend.services.run_log import failure_reason
 from backend.services.runs import add_event, transition
 from backend.settings import Settings
 

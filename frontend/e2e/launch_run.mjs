@@ -65,7 +65,8 @@ await run("launch_run", async ({ page, baseUrl, token }) => {
   const row = page.locator(`tr[data-run-id="${runId}"]`);
   await row.getByTestId("run-status").filter({ hasText: "running" }).waitFor();
   await screenshot(page, "runs");
-  await row.getByRole("button", { name: "Cancel" }).click();
+  await row.getByRole("button", { name: "Cancel…" }).click();
+  await row.getByRole("button", { name: `Cancel run #${runId}` }).click();
   await row.getByTestId("run-status").filter({ hasText: "cancelled" }).waitFor({ timeout: 60000 });
   step(`run ${runId} cancelled from the runs page`);
   console.log(`RUN_ID=${runId}`);

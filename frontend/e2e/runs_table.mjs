@@ -76,4 +76,12 @@ await run("runs_table", async ({ page, baseUrl }) => {
   step(`deleted: ${done}`);
   if (!/left on disk/.test(done)) throw new Error(`no word on the files: ${done}`);
   console.log(`DELETED=${deleteId}`);
+
+  // At a phone's width the header wraps instead of pushing the page sideways.
+  await page.setViewportSize({ width: 390, height: 844 });
+  await page.goto(`${baseUrl}/#/runs`);
+  await page.getByTestId("health").waitFor();
+  const header = await page.locator("header.header").evaluate((h) => ({ scroll: h.scrollWidth, width: h.clientWidth }));
+  if (header.scroll > header.width) throw new Error(`the header overflows at 390 px: ${JSON.stringify(header)}`);
+  step(`header fits at 390 px (${header.scroll} <= ${header.width})`);
 });

@@ -1,5 +1,6 @@
-// The admin token: entered once in the header, kept for the browser session (sessionStorage),
-// sent as `Authorization: Bearer` on writes. A tiny store so every page sees changes at once.
+// The admin token: entered once in the header, kept by this browser for every tab
+// (localStorage) until "forget", sent as `Authorization: Bearer` on writes. A tiny store so every
+// page sees changes at once, and other tabs too (the storage event).
 import { useSyncExternalStore } from "react";
 
 const KEY = "oni-admin-token";
@@ -7,7 +8,7 @@ const listeners = new Set<() => void>();
 
 function storage(): Storage | null {
   try {
-    return typeof sessionStorage === "undefined" ? null : sessionStorage;
+    return typeof localStorage === "undefined" ? null : localStorage;
   } catch {
     return null; // storage disabled by the browser: the token then lives for the page only
   }
@@ -31,6 +32,15 @@ export function setAdminToken(token: string | null): void {
 function subscribe(listener: () => void): () => void {
   listeners.add(listener);
   return () => listeners.delete(listener);
+}
+
+// Another tab saved or forgot the token.
+if (typeof window !== "undefined") {
+  window.addEventListener("storage", (event) => {
+    if (event.key !== KEY) return;
+    memory = event.newValue;
+    listeners.forEach((notify) => notify());
+  });
 }
 
 export function useAdminToken(): string | null {

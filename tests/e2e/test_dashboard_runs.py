@@ -79,6 +79,7 @@ def test_the_run_table_as_the_home_of_a_study(tmp_path: Path) -> None:
         )
         assert "search in URL: /runs?q=tag%3Apaper" in output
         assert f"DELETED={doomed}" in output
+        assert "header fits at 390 px" in output
         run = httpx.get(f"{backend.url}/api/runs/{edit}", timeout=10).json()
         assert (run["name"], run["tags"], run["note"]) == (
             "baseline-paper",

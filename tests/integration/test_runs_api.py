@@ -1,5 +1,6 @@
 """Launching, listing, reading and cancelling runs through the API (SQLite and PostgreSQL)."""
 
+from pathlib import Path
 from typing import Any
 
 from fastapi.testclient import TestClient
@@ -144,17 +145,22 @@ def test_cancel_a_queued_run(client: TestClient) -> None:
     assert client.post("/api/runs/999999/cancel", headers=headers).status_code == 404
 
 
-def test_list_filters_and_log(client: TestClient) -> None:
+def test_list_filters_and_log(client: TestClient, tmp_path: Path) -> None:
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "train.log").write_text("a\n\x1b[33m[oni] steps 10/20\x1b[0m\n")
     create_run_row(client, status="running", method="classification")
+    logged, _headers = create_run_row(client, status="running", run_dir=str(tmp_path / "r"))
     create_run_row(client, status="failed", method="retrieval")
     running = client.get("/api/runs", params={"status": "running"}).json()["items"]
-    assert [r["method"] for r in running] == ["classification"]
+    assert [r["method"] for r in running] == ["retrieval", "classification"]
     both = client.get("/api/runs", params={"status": ["running", "failed"]}).json()["items"]
-    assert len(both) == 2
+    assert len(both) == 3
     assert client.get("/api/runs", params={"status": "bogus"}).status_code == 422
     assert client.get("/api/runs", params={"limit": 0}).status_code == 422
-    log = client.get(f"/api/runs/{running[0]['id']}/log").json()
+    log = client.get(f"/api/runs/{running[1]['id']}/log").json()
     assert log["lines"] == [] and log["path"] is None
+    log = client.get(f"/api/runs/{logged}/log", params={"lines": 1}).json()
+    assert (log["lines"], log["truncated"]) == (["[oni] steps 10/20"], True)  # no colour codes
 
 
 def test_resume_a_failed_or_cancelled_run(client: TestClient) -> None:

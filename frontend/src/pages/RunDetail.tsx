@@ -5,6 +5,7 @@ import {
   fetchRunMetrics, openRunStream, resumeRun,
 } from "../api";
 import Downloads, { type ExportTable } from "../components/Downloads";
+import ConfirmButton from "../components/ConfirmButton";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
 import Plot from "../components/Plot";
@@ -220,9 +221,7 @@ function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
           </a>
         )}
         {!FINAL_STATUSES.has(run.status) && (
-          <button type="button" className="danger" onClick={onCancel}>
-            Cancel run
-          </button>
+          <ConfirmButton label="Cancel run…" question="Stop its training? It can resume from its last checkpoint." confirm={`Cancel run #${run.id}`} onConfirm={onCancel} />
         )}
         {(run.status === "failed" || run.status === "cancelled") && (
           <button type="button" onClick={onResume} title="Queue it again; it continues from its checkpoint">

@@ -43,7 +43,9 @@ describe("RunsPage", () => {
     render(<RunsPage />);
     const row = (await screen.findByText("#4 score-retrieval")).closest("tr") as HTMLElement;
     expect(within(row).getByText("20k")).toBeTruthy();
-    fireEvent.click(within(row).getByRole("button", { name: "Cancel" }));
+    fireEvent.click(within(row).getByRole("button", { name: "Cancel…" }));
+    expect(fetchMock.mock.calls.some(([url]) => url === "/api/runs/4/cancel")).toBe(false); // asks first
+    fireEvent.click(within(row).getByRole("button", { name: "Cancel run #4" }));
     const alert = await screen.findByRole("alert");
     expect(alert.textContent).toContain("Admin token required");
     const cancel = fetchMock.mock.calls.find(([url]) => url === "/api/runs/4/cancel") as unknown as [string, RequestInit];

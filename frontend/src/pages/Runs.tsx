@@ -1,6 +1,7 @@
 import { useEffect, useMemo, useState, type ReactNode } from "react";
 import { cancelRun, errorMessage, fetchDefaults, fetchRuns, fieldErrors, openRunsStream, patchRun } from "../api";
 import { useAdminToken } from "../auth";
+import ConfirmButton from "../components/ConfirmButton";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
 import StatusBadge from "../components/StatusBadge";
@@ -323,14 +324,14 @@ export default function RunsPage() {
                   ))}
                   <td className="row-actions">
                     {!FINAL_STATUSES.has(run.status) && (
-                      <button
-                        type="button"
+                      <ConfirmButton
+                        label="Cancel…"
+                        question={`Stop run #${run.id}?`}
+                        confirm={`Cancel run #${run.id}`}
                         className="danger small"
-                        onClick={() => void act("cancel", run, () => cancelRun(run.id))}
-                        title={token ? "Cancel this run" : "Needs an admin token"}
-                      >
-                        Cancel
-                      </button>
+                        onConfirm={() => void act("cancel", run, () => cancelRun(run.id))}
+                        title={token ? "Cancel this run (asks first)" : "Needs an admin token"}
+                      />
                     )}
                     <button
                       type="button"

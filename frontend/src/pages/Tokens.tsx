@@ -3,6 +3,7 @@
 import { useCallback, useEffect, useState, type FormEvent } from "react";
 import { createToken, errorMessage, fetchTokens, revokeToken } from "../api";
 import { useAdminToken } from "../auth";
+import ConfirmButton from "../components/ConfirmButton";
 import ErrorBanner from "../components/ErrorBanner";
 import { formatTime } from "../components/format";
 import type { ApiToken, Role, TokenCreated } from "../types";
@@ -14,7 +15,6 @@ export default function TokensPage() {
   const [made, setMade] = useState<TokenCreated | null>(null);
   const [name, setName] = useState("");
   const [role, setRole] = useState<Role>("automation");
-  const [confirming, setConfirming] = useState<number | null>(null);
 
   const load = useCallback(() => {
     if (!admin) return;
@@ -39,7 +39,6 @@ export default function TokensPage() {
     setError(null);
     try {
       await revokeToken(id);
-      setConfirming(null);
       load();
     } catch (err) {
       setError(`Could not revoke token ${id} — ${errorMessage(err)}`);
@@ -91,21 +90,14 @@ export default function TokensPage() {
                 <td>{formatTime(t.created_at)}</td>
                 <td>{t.revoked_at ? formatTime(t.revoked_at) : "—"}</td>
                 <td className="row-actions">
-                  {!t.revoked_at && confirming !== t.id && (
-                    <button type="button" className="danger small" onClick={() => setConfirming(t.id)}>
-                      Revoke…
-                    </button>
-                  )}
-                  {confirming === t.id && (
-                    <span role="group" aria-label={`Confirm revoking token ${t.id}`}>
-                      Scripts using it stop at once.{" "}
-                      <button type="button" className="danger small" onClick={() => void revoke(t.id)}>
-                        Revoke token {t.id}
-                      </button>
-                      <button type="button" className="small" onClick={() => setConfirming(null)}>
-                        Keep it
-                      </button>
-                    </span>
+                  {!t.revoked_at && (
+                    <ConfirmButton
+                      label="Revoke…"
+                      question="Scripts using it stop at once."
+                      confirm={`Revoke token ${t.id}`}
+                      className="danger small"
+                      onConfirm={() => void revoke(t.id)}
+                    />
                   )}
                 </td>
               </tr>

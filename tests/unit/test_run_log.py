@@ -1,9 +1,10 @@
-"""A failed run's reason is read from the end of its log: the trainer's own error lines and the
-last line of a traceback, newest first, colour codes gone."""
+"""A run's log as the backend reads it: a failed run's reason from the end of its log (the
+trainer's own error lines and the last line of a traceback, newest first), and the tail the run
+page shows, colour codes gone."""
 
 from pathlib import Path
 
-from backend.services.failures import MAX_CHARS, TAIL_BYTES, failure_reason, last_error
+from backend.services.run_log import MAX_CHARS, TAIL_BYTES, failure_reason, last_error, tail
 
 
 def _log(tmp_path: Path, text: str) -> Path:
@@ -48,3 +49,9 @@ def test_only_the_end_of_a_long_log_is_read_and_lines_are_bounded(tmp_path: Path
     long = "RuntimeError: " + "y" * (2 * MAX_CHARS) + "\n"
     error = last_error(_log(tmp_path, long))
     assert error is not None and len(error) == MAX_CHARS and error.endswith("…")
+
+
+def test_the_tail_is_plain_text(tmp_path: Path) -> None:
+    log = _log(tmp_path, "one\n\x1b[36m[2026-12-17 10:00:00,000][01234] Collecting\x1b[0m\nthree\n")
+    assert tail(log, 2) == (["[2026-12-17 10:00:00,000][01234] Collecting", "three"], True)
+    assert tail(log, 5) == (["one", "[2026-12-17 10:00:00,000][01234] Collecting", "three"], False)
