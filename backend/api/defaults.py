@@ -3,10 +3,12 @@ task, method and preset registries, PAPER_BETA), so the dashboard never keeps it
 
 from typing import Any, get_args
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from backend.schemas.defaults import Defaults
-from backend.schemas.runs import RunCreate, SchedulerName
+from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
+from backend.services.llm_check import QUICK_PROBE_S, default_mode, probe
+from backend.services.runs import llm_engine_of
 from trainer.envs.tasks import TASKS
 from trainer.methods import METHODS, paper_beta
 from trainer.policy.presets import PRESETS
@@ -22,13 +24,21 @@ def _default(field: str) -> Any:
 
 
 @router.get("/defaults", response_model=Defaults)
-def defaults() -> Defaults:
+def defaults(request: Request) -> Defaults:
+    settings = request.app.state.settings
+    engine = None
+    if settings.llm_url:
+        timeout = min(settings.llm_probe_timeout_s, QUICK_PROBE_S)
+        engine = probe(settings.llm_url, timeout).engine
+    mode, why = default_mode(engine or llm_engine_of(RunCreate(), settings.llm_url, settings))
     return Defaults(
         tasks=list(TASKS),
         methods=API_METHODS,
         presets=list(PRESETS),
         schedulers=list(get_args(SchedulerName)),
-        llm_modes=list(get_args(RunCreate.model_fields["llm_mode"].annotation)),
+        llm_modes=list(get_args(LLMMode)),
+        llm_mode=mode,
+        llm_mode_why=why,
         paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in API_METHODS},
         paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in API_METHODS},
         ext_coeff={t: spec.ext_coeff for t, spec in TASKS.items()},

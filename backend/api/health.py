@@ -6,11 +6,9 @@ from sqlalchemy import text
 from backend import __version__
 from backend.api.deps import SessionDep
 from backend.schemas.health import Health, LLMHealth
-from backend.services.llm_check import probe
+from backend.services.llm_check import QUICK_PROBE_S, probe
 
 router = APIRouter(tags=["health"])
-# A health check answers fast: it waits less for a busy LLM server than a launch does.
-LLM_HEALTH_TIMEOUT_S = 2.0
 
 
 @router.get("/health", response_model=Health)
@@ -19,7 +17,7 @@ def health(request: Request, session: SessionDep) -> Health:
     settings = request.app.state.settings
     llm = None
     if settings.llm_url:
-        timeout = min(settings.llm_probe_timeout_s, LLM_HEALTH_TIMEOUT_S)
+        timeout = min(settings.llm_probe_timeout_s, QUICK_PROBE_S)
         llm = LLMHealth(**asdict(probe(settings.llm_url, timeout)))
     return Health(
         status="ok",

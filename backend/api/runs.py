@@ -46,7 +46,7 @@ def launch(
 ) -> RunsLaunched:
     settings = request.app.state.settings
     llm = check_llm_for_launch(body, settings)  # before any row: a refusal changes nothing
-    group = create_runs(session, body, settings)
+    group = create_runs(session, body, settings, llm.engine if llm is not None else None)
     if llm is not None and llm.state != "ok":
         for run in group.runs:
             add_event(session, run, f"llm_{llm.state}", f"model not checked at launch: "

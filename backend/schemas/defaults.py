@@ -11,6 +11,8 @@ class Defaults(BaseModel):
     presets: list[str]
     schedulers: list[SchedulerName]
     llm_modes: list[str]
+    llm_mode: str = Field(description="The mode a run on the backend's LLM server gets by default.")
+    llm_mode_why: str = Field(description="Why that mode, for the form to say beside the field.")
     paper_beta: dict[str, dict[str, float]] = Field(
         description="β per method, then per task (paper appendix A)."
     )

@@ -24,6 +24,7 @@ from trainer.policy.presets import PRESETS
 TaskName = Literal[tuple(sorted(TASKS))]  # type: ignore[valid-type]
 MethodName = Literal[tuple(sorted(METHODS))]  # type: ignore[valid-type]
 PresetName = Literal[tuple(sorted(PRESETS))]  # type: ignore[valid-type]
+LLMMode = Literal["generate", "score"]  # the annotator's two ways to ask (docs/annotator.md)
 RunStatus = Literal["queued", "starting", "running", "succeeded", "failed", "cancelled"]
 SchedulerName = Literal["local", "slurm"]
 
@@ -67,7 +68,16 @@ class RunCreate(InputModel):
     label_source: Literal["llm", "scripted", "none"] = "llm"
     llm_url: HttpUrl | None = Field(default=None, description="Default: the backend's LLM server.")
     llm_model: str | None = Field(default=None, min_length=1, max_length=256)
-    llm_mode: Literal["generate", "score"] = "generate"
+    llm_mode: LLMMode | None = Field(
+        default=None,
+        description="Default: what the run's LLM server serves well: score on llama.cpp (the "
+        "embedded CPU server), the paper's generate elsewhere (vLLM). GET /api/defaults says "
+        "which for the backend's server, and why.",
+    )
+    llm_max_tokens: int | None = Field(
+        default=None, ge=16, le=32_768,
+        description="Generate mode: the longest answer asked for (default 4096, the trainer's).",
+    )  # fmt: skip
     warm_start: bool = False
     scheduler: SchedulerName = "local"
     max_episode_steps: int | None = Field(default=None, ge=10, le=1_000_000)

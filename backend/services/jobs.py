@@ -76,6 +76,7 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         "--max-episode-steps": c.get("max_episode_steps"),
         "--save-every-sec": c.get("save_every_sec"),  # absent from runs made before the field
         "--llm-url": llm_url,
+        "--llm-max-tokens": c.get("llm_max_tokens"),
     }
     for flag, value in optional.items():
         if value is not None:

@@ -13,9 +13,22 @@ from typing import Literal
 
 import httpx
 
+from backend.schemas.runs import LLMMode
 from backend.services.errors import FieldError
 
+# How long a read that must answer fast (/api/health, /api/defaults) waits for /models.
+QUICK_PROBE_S = 2.0
 LLMState = Literal["ok", "busy", "down"]
+# /v1/models' owned_by, by server: vLLM says "vllm"; llama-cpp-python (the embedded server) "me",
+# llama.cpp's own server "llamacpp".
+ENGINES = {"vllm": "vllm", "me": "llama.cpp", "llamacpp": "llama.cpp"}
+# Why each server gets its default annotation mode (the launch form shows it beside the field).
+MODE_FOR_ENGINE: dict[str | None, tuple[LLMMode, str]] = {
+    "vllm": ("generate", "vLLM: the paper's generate mode (reasoning, then the label)"),
+    "llama.cpp": ("score", "llama.cpp on a CPU: score mode reads the label's log-probabilities in "
+                  "one token; generate mode writes up to 4096 tokens a caption and falls behind"),
+    None: ("generate", "the paper's generate mode (reasoning, then the label)"),
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -23,6 +36,12 @@ class LLMServerState:
     state: LLMState
     models: list[str] = field(default_factory=list)
     detail: str = ""
+    engine: str | None = None  # "vllm" or "llama.cpp" when /models said so
+
+
+def default_mode(engine: str | None) -> tuple[LLMMode, str]:
+    """The annotation mode a run on this server gets unless it names one, and why."""
+    return MODE_FOR_ENGINE.get(engine, MODE_FOR_ENGINE[None])
 
 
 def probe(url: str, timeout_s: float) -> LLMServerState:
@@ -36,10 +55,13 @@ def probe(url: str, timeout_s: float) -> LLMServerState:
     if response.status_code != 200:
         return LLMServerState("down", detail=f"/models answered HTTP {response.status_code}")
     try:
-        models = [str(m["id"]) for m in response.json()["data"]]
+        data = response.json()["data"]
+        models = [str(m["id"]) for m in data]
     except (ValueError, KeyError, TypeError):
         return LLMServerState("down", detail="/models answered without a list of models")
-    return LLMServerState("ok", models)
+    owners = {m.get("owned_by") for m in data if isinstance(m.get("owned_by"), str)}
+    engine = next((ENGINES[o] for o in sorted(owners) if o in ENGINES), None)
+    return LLMServerState("ok", models, engine=engine)
 
 
 def check_serves(url: str, model: str, timeout_s: float, refuse_down: bool) -> LLMServerState:

@@ -8,6 +8,7 @@ import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import Session
@@ -32,7 +33,7 @@ from backend.scheduler.base import Scheduler, SchedulerError
 from backend.schemas.ingest import MetricPoint
 from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
 from backend.services.errors import FieldError
-from backend.services.llm_check import LLMServerState, check_serves
+from backend.services.llm_check import LLMServerState, check_serves, default_mode
 from backend.services.prompts import newest_version
 from backend.settings import Settings
 from trainer.envs.tasks import TASKS
@@ -111,8 +112,11 @@ def prompt_kind_for(method: str) -> str:
     return "pair" if method in ("ranking", "motif") else "label"
 
 
-def create_runs(session: Session, spec: RunCreate, settings: Settings) -> RunGroup:
-    """A group with one queued run per seed (commit is the caller's); the supervisor starts them."""
+def create_runs(
+    session: Session, spec: RunCreate, settings: Settings, llm_engine: str | None = None
+) -> RunGroup:
+    """A group with one queued run per seed (commit is the caller's); the supervisor starts them.
+    ``llm_engine`` is what the launch's LLM server said it is (check_llm_for_launch)."""
     if spec.scheduler not in available_schedulers(settings):
         raise RunRequestError(
             "scheduler", f"scheduler {spec.scheduler!r} is not configured on this backend"
@@ -130,6 +134,10 @@ def create_runs(session: Session, spec: RunCreate, settings: Settings) -> RunGro
     ext_coeff = TASKS[spec.task].ext_coeff if spec.ext_coeff is None else spec.ext_coeff
     config["ext_coeff"] = ext_coeff
     config["beta"] = applied_beta(spec.beta, spec.method, spec.task, ext_coeff)
+    # The mode the run's server serves well, unless the launch names one (llm_check says why).
+    config["llm_mode"] = (
+        spec.llm_mode or default_mode(llm_engine or llm_engine_of(spec, llm_url, settings))[0]
+    )
     group = RunGroup(name=name, config={**config, "seeds": spec.seeds})
     session.add(group)
     session.flush()
@@ -159,6 +167,17 @@ def llm_endpoint(spec: RunCreate, settings: Settings) -> tuple[str | None, str]:
     """The LLM server URL and model a launch's runs will use: its own, else the backend's."""
     url = str(spec.llm_url).rstrip("/") if spec.llm_url else settings.llm_url
     return url, spec.llm_model or settings.llm_model
+
+
+def llm_engine_of(spec: RunCreate, url: str | None, settings: Settings) -> str | None:
+    """The server a run will talk to, known without asking it: the vLLM its Slurm job starts, or
+    llama.cpp where ``oni serve`` starts its embedded server (which answers only once its model
+    has loaded, after the backend started)."""
+    if url is None:
+        return "vllm" if _slurm_starts_llm(spec, settings) else None
+    parts = urlsplit(url)
+    local = parts.hostname in ("127.0.0.1", "localhost")
+    return "llama.cpp" if local and parts.port == settings.llm_port else None
 
 
 def check_llm_for_launch(spec: RunCreate, settings: Settings) -> LLMServerState | None:

@@ -92,7 +92,10 @@ export interface RunCreate {
   label_source?: LabelSource;
   llm_url?: string | null;
   llm_model?: string | null;
+  /** Left out: what the run's LLM server serves well (Defaults.llm_mode for the backend's). */
   llm_mode?: LlmMode;
+  /** Generate mode: the longest answer asked for (the trainer's default: 4096 tokens). */
+  llm_max_tokens?: number;
   warm_start?: boolean;
   scheduler?: SchedulerName;
   max_episode_steps?: number | null;
@@ -230,6 +233,9 @@ export interface Defaults {
   presets: string[];
   schedulers: SchedulerName[];
   llm_modes: LlmMode[];
+  /** The mode a run on the backend's LLM server gets by default, and why (shown by the field). */
+  llm_mode: LlmMode;
+  llm_mode_why: string;
   /** β per method, then per task (the paper's appendix A). */
   paper_beta: Record<string, Record<string, number>>;
   /** β per method for a reward-free run (Score with ext_coeff 0): the sparse tasks'. */

@@ -13,10 +13,11 @@ from sqlalchemy import func, select
 
 from backend.app import create_app
 from backend.db.models import Event, Run
+from backend.services.jobs import trainer_command
 from tests.conftest import _issue_token, free_port, make_settings
 from trainer.llm_server import ServerProcess
 
-LAUNCH = {"task": "score", "method": "retrieval", "label_source": "llm", "llm_mode": "score"}
+LAUNCH = {"task": "score", "method": "retrieval", "label_source": "llm"}
 
 
 @pytest.fixture
@@ -69,7 +70,20 @@ def test_a_launch_is_checked_against_the_real_server(
 
     launched = client.post("/api/runs", json=LAUNCH, headers=headers)
     assert launched.status_code == 201, launched.text
-    assert launched.json()["runs"][0]["llm_model"] == llm_server.model
+    run = launched.json()["runs"][0]
+    assert run["llm_model"] == llm_server.model
+    # Left out, the mode is what the server serves well: llama.cpp on a CPU, score mode.
+    assert run["config"]["llm_mode"] == "score"
+    defaults = client.get("/api/defaults").json()
+    assert defaults["llm_mode"] == "score" and "llama.cpp" in defaults["llm_mode_why"]
+    generate = {**LAUNCH, "llm_mode": "generate", "llm_max_tokens": 256}
+    run = client.post("/api/runs", json=generate, headers=headers).json()["runs"][0]
+    with client.app.state.session_factory() as session:
+        command = trainer_command(session.get(Run, run["id"]), client.app.state.settings, None)
+    assert command[command.index("--llm-mode") + 1] == "generate"
+    assert command[command.index("--llm-max-tokens") + 1] == "256"
+    too_long = {**generate, "llm_max_tokens": 10**6}
+    _refused(client.post("/api/runs", json=too_long, headers=headers), "llm_max_tokens")
 
     busy = client.post("/api/runs", json={**LAUNCH, "llm_url": silent_url}, headers=headers)
     assert busy.status_code == 201, busy.text
@@ -103,5 +117,8 @@ def test_health_reports_the_llm_server(
             with client.app.state.session_factory() as session:
                 kinds = session.scalars(select(Event.kind)).all()
             assert f"llm_{state}" in kinds
+            # Not asked in time, not the embedded server's port: the paper's mode.
+            assert launched.json()["runs"][0]["config"]["llm_mode"] == "generate"
+            assert client.get("/api/defaults").json()["llm_mode"] == "generate"
     with TestClient(create_app(make_settings(sqlite_url, tmp_path / "none"))) as client:
         assert client.get("/api/health").json()["llm"] is None

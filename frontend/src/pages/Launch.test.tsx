@@ -12,7 +12,7 @@ afterEach(() => {
 
 const defaults: Defaults = {
   tasks: ["score", "oracle"], methods: ["retrieval", "classification"], presets: ["small"],
-  schedulers: ["local"], llm_modes: ["generate"],
+  schedulers: ["local"], llm_modes: ["generate"], llm_mode: "generate", llm_mode_why: "the paper's",
   paper_beta: { retrieval: { score: 0.1, oracle: 0.5 }, classification: { score: 0.1, oracle: 0.4 } },
   paper_beta_reward_free: { retrieval: 0.5, classification: 0.4 },
   ext_coeff: { score: 0.1, oracle: 10 },

@@ -198,11 +198,16 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           <Field id="llmModel" label="LLM model" error={errors.llm_model} hint="default: the backend's">
             {input("llmModel", "llm_model")}
           </Field>
-          <Field id="llmMode" label="Annotation mode" error={errors.llm_mode}>
+          <Field id="llmMode" label="Annotation mode" error={errors.llm_mode} hint={`default ${defaults.llm_mode}: ${defaults.llm_mode_why}`}>
             <select id="llmMode" value={form.llmMode} onChange={(e) => set({ llmMode: e.target.value })}>
               {defaults.llm_modes.map((m) => <option key={m}>{m}</option>)}
             </select>
           </Field>
+          {form.llmMode === "generate" && (
+            <Field id="llmMaxTokens" label="Longest answer (tokens)" error={errors.llm_max_tokens} hint="default 4096, the paper's; fewer keeps a CPU server up with the agent">
+              {input("llmMaxTokens", "llm_max_tokens", { inputMode: "numeric", placeholder: "4096" })}
+            </Field>
+          )}
         </div>
       </fieldset>
       <div className="form-actions">
@@ -217,5 +222,5 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
 // Body fields the form shows errors next to; others go to the banner.
 const FIELDS = new Set([
   "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
-  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode",
+  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens",
 ]);

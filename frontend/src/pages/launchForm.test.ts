@@ -5,6 +5,7 @@ import { defaultName, extCoeff, initialForm, parseSeeds, toRequest, updateForm }
 const defaults: Defaults = {
   tasks: ["score", "oracle"], methods: ["none", "retrieval", "classification", "ranking"],
   presets: ["cdgpt5", "small"], schedulers: ["local", "slurm"], llm_modes: ["generate", "score"],
+  llm_mode: "score", llm_mode_why: "llama.cpp on a CPU",
   paper_beta: {
     none: { score: 0, oracle: 0 }, retrieval: { score: 0.1, oracle: 0.5 },
     classification: { score: 0.1, oracle: 0.4 }, ranking: { score: 0.05, oracle: 0.05 },
@@ -61,11 +62,20 @@ describe("toRequest", () => {
     expect(errors).toEqual({});
     expect(body).toEqual({
       task: "score", method: "retrieval", goal: "default", preset: "small", scheduler: "local",
-      llm_mode: "generate", warm_start: false, seeds: [0, 1, 2], steps: 20000, beta: 0.1,
+      llm_mode: "score", warm_start: false, seeds: [0, 1, 2], steps: 20000, beta: 0.1,
     });
     const ranking = toRequest(updateForm(defaults, initialForm(defaults), { method: "ranking", nuQuantile: "0.7" }));
     expect(ranking.body.nu_quantile).toBe(0.7);
     expect(ranking.body.eta).toBeUndefined();
+  });
+
+  it("starts from the mode the backend's server serves well; generate takes a token limit", () => {
+    expect(initialForm(defaults).llmMode).toBe("score");
+    const generate = { ...initialForm(defaults), llmMode: "generate", llmMaxTokens: "512" };
+    expect(toRequest(generate).body).toMatchObject({ llm_mode: "generate", llm_max_tokens: 512 });
+    expect(toRequest({ ...generate, llmMaxTokens: "" }).body.llm_max_tokens).toBeUndefined();
+    expect(toRequest({ ...generate, llmMaxTokens: "5.5" }).errors).toEqual({ llm_max_tokens: "a whole number of tokens" });
+    expect(toRequest({ ...generate, llmMode: "score" }).body.llm_max_tokens).toBeUndefined(); // score asks one token
   });
 
   it("names the field at fault with the API's field names", () => {

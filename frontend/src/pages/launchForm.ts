@@ -23,6 +23,7 @@ export interface LaunchForm {
   llmUrl: string;
   llmModel: string;
   llmMode: string;
+  llmMaxTokens: string;
   warmStart: boolean;
 }
 
@@ -54,7 +55,7 @@ export function initialForm(defaults: Defaults): LaunchForm {
     rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
     nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
-    llmUrl: "", llmModel: "", llmMode: defaults.llm_modes[0] ?? "generate", warmStart: false,
+    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmMaxTokens: "", warmStart: false,
   };
 }
 
@@ -128,6 +129,11 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
   if (usesNu(form.method)) body.nu_quantile = number(form.nuQuantile, "nu_quantile", errors);
   if (form.llmUrl.trim()) body.llm_url = form.llmUrl.trim();
   if (form.llmModel.trim()) body.llm_model = form.llmModel.trim();
+  if (form.llmMode === "generate") {
+    const maxTokens = number(form.llmMaxTokens, "llm_max_tokens", errors);
+    if (maxTokens !== undefined && !errors.llm_max_tokens && !Number.isInteger(maxTokens)) errors.llm_max_tokens = "a whole number of tokens";
+    body.llm_max_tokens = maxTokens;
+  }
   for (const key of Object.keys(body) as (keyof RunCreate)[]) {
     if (body[key] === undefined) delete body[key];
   }
