@@ -5,7 +5,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query, Request, Response, status
-from sqlalchemy import func, select
+from sqlalchemy import case, func, select
 
 from backend.api.deps import AdminToken, AutomationToken, SessionDep, get_run_or_404
 from backend.db.models import Event, Label, Run, RunGroup
@@ -152,11 +152,15 @@ def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
     ids = [run.id for run in runs]
     if not ids:
         return []
-    labels = dict(
-        session.execute(
-            select(Label.run_id, func.count()).where(Label.run_id.in_(ids)).group_by(Label.run_id)
-        ).all()
-    )
+    failed = func.sum(case((Label.parse_status != "ok", 1), else_=0))
+    counts = {
+        run_id: (total, failures or 0)
+        for run_id, total, failures in session.execute(
+            select(Label.run_id, func.count(), failed)
+            .where(Label.run_id.in_(ids))
+            .group_by(Label.run_id)
+        )
+    }
     group_ids = {run.group_id for run in runs if run.group_id is not None}
     group_tags: dict[int, list[str]] = (
         dict(
@@ -171,7 +175,9 @@ def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
     for run in runs:
         out = RunOut.model_validate(run)
         fps = run.summary.get("fps")
-        out.labels, out.fps = labels.get(run.id, 0), fps["last"] if fps else None
+        total, failures = counts.get(run.id, (0, 0))
+        out.labels, out.label_failures = total - failures, failures
+        out.fps = fps["last"] if fps else None
         out.group_tags = group_tags.get(run.group_id, []) if run.group_id is not None else []
         outs.append(out)
     return outs

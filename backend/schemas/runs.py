@@ -277,7 +277,10 @@ class RunOut(BaseModel):
     summary: dict[str, SummaryValue] = Field(
         description="Per headline metric (reward, success, fps): last, its step, best."
     )
-    labels: int = 0  # LLM labels this run stored
+    labels: int = Field(default=0, description="LLM labels this run stored that parsed.")
+    label_failures: int = Field(
+        default=0, description="LLM answers this run stored that gave no label (parse failures)."
+    )
     fps: float | None = None  # the newest reported training speed
     group_tags: list[str] = Field(
         default_factory=list, description="The seed group's tags (a tag search matches them too)."

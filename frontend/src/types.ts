@@ -127,7 +127,9 @@ export interface Run {
   archived_at: string | null;
   /** Per headline metric (reward, success, fps): the last value, its env step, the best. */
   summary: Partial<Record<"reward" | "success" | "fps", SummaryValue>>;
+  /** LLM labels stored that parsed, and answers that gave none. */
   labels: number;
+  label_failures: number;
   fps: number | null;
   /** The seed group's tags: a tag search finds the run through them too. */
   group_tags: string[];

@@ -244,6 +244,16 @@ def test_sort_by_eta_soonest_first(client: TestClient) -> None:
     assert [ids[i] for i in _ids(client, sort="eta")][-3:] == ["slow", "fast", "overshot"]
 
 
+def test_labels_and_parse_failures_are_counted_apart(client: TestClient) -> None:
+    run_id, headers = create_run_row(client, status="running")
+    batch = [label("You find gold.", 1.0), label("A wall.", 0.0), label("Huh?", None)]
+    assert post(client, run_id, headers, "labels:0-3", labels=batch).status_code == 200
+    out = client.get(f"/api/runs/{run_id}").json()
+    assert (out["labels"], out["label_failures"]) == (2, 1)
+    listed = client.get("/api/runs").json()["items"][0]
+    assert (listed["labels"], listed["label_failures"]) == (2, 1)
+
+
 def test_paging_past_200_runs(client: TestClient) -> None:
     with make_session_factory(client.app.state.engine)() as session:
         session.add_all(

@@ -23,7 +23,7 @@ const finished = (method: string): RunDetail => ({
   id: 9, group_id: null, name: `score-${method}`, task: "score", method, seed: 1, status: "succeeded",
   scheduler: "local", scheduler_id: null, config: {}, prompt_version_id: 1, llm_url: null, llm_model: null,
   warm_start: false, env_steps: 300000, created_at: "2026-01-01T00:00:00", started_at: "2026-01-01T00:00:00",
-  finished_at: "2026-01-01T01:00:00", exit_code: 0, exit_reason: null, labels: 500, fps: 100, group_tags: [], script: null,
+  finished_at: "2026-01-01T01:00:00", exit_code: 0, exit_reason: null, labels: 500, fps: 100, group_tags: [], label_failures: 0, script: null,
   tags: [], note: "", archived_at: null, summary: {},
 });
 
@@ -110,5 +110,22 @@ describe("RunDetailPage: the reward model", () => {
     expect(asked.flat()).not.toContain("oni_rm_updates");
     expect(asked.every((keys) => keys.length <= 20)).toBe(true);
     expect(screen.queryByTestId("rm-status")).toBeNull();
+  });
+});
+
+describe("RunDetailPage: what the run trained with", () => {
+  it("shows the resolved prompt version, β, mode, both label counts and the trainer's own failure", async () => {
+    const failed: RunDetail = {
+      ...finished("classification"), status: "failed", exit_code: 1, labels: 40, label_failures: 3,
+      exit_reason: "ValueError: no such task: lava (exit code 1)",
+      config: { beta: 0.4, ext_coeff: 0, llm_mode: "generate", llm_max_tokens: 512 },
+    };
+    serve(failed, { reward: 1 });
+    render(<RunDetailPage runId={9} />);
+    expect((await screen.findByTestId("detail-labels")).textContent).toBe("40 (+3 unparsed)");
+    expect(screen.getByText("version 1")).toBeTruthy();
+    expect(screen.getByText("0.4 / 0")).toBeTruthy();
+    expect(screen.getByText("generate, ≤ 512 tokens")).toBeTruthy();
+    expect(screen.getByTestId("exit-reason").textContent).toBe("ValueError: no such task: lava (exit code 1)");
   });
 });

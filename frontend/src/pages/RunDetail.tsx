@@ -235,12 +235,20 @@ function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
         <div><dt>Seed</dt><dd>{run.seed}</dd></div>
         <div><dt>Env steps</dt><dd data-testid="detail-env-steps">{formatNumber(run.env_steps)}</dd></div>
         <div><dt>FPS</dt><dd>{formatNumber(run.fps)}</dd></div>
-        <div><dt>Labels</dt><dd>{formatNumber(run.labels)}</dd></div>
+        <div><dt>Labels</dt><dd data-testid="detail-labels">{formatNumber(run.labels)}{run.label_failures > 0 && <span className="muted"> (+{formatNumber(run.label_failures)} unparsed)</span>}</dd></div>
+        <div><dt>Prompt</dt><dd>{run.prompt_version_id !== null ? <a href={href("prompts")} title="The prompt version this run pinned">version {run.prompt_version_id}</a> : "—"}</dd></div>
+        <div><dt>β / ext coeff</dt><dd>{configText(run.config.beta)} / {configText(run.config.ext_coeff)}</dd></div>
+        <div><dt>LLM mode</dt><dd>{configText(run.config.llm_mode)}{run.config.llm_max_tokens ? `, ≤ ${String(run.config.llm_max_tokens)} tokens` : ""}</dd></div>
         <div><dt>Started</dt><dd>{formatTime(run.started_at)}</dd></div>
         <div><dt>Duration</dt><dd>{formatDuration(runDuration(run, now))}</dd></div>
         <div><dt>Scheduler</dt><dd>{run.scheduler}{run.scheduler_id ? ` (${run.scheduler_id})` : ""}</dd></div>
         <div className="fact-wide"><dt>LLM</dt><dd>{run.llm_model ?? "—"} @ {run.llm_url ?? "—"}</dd></div>
-        {run.exit_reason && <div><dt>Exit</dt><dd>{run.exit_reason}{run.exit_code !== null ? ` (code ${run.exit_code})` : ""}</dd></div>}
+        {run.exit_reason && (
+          <div className="fact-wide">
+            <dt>Exit</dt>
+            <dd data-testid="exit-reason">{run.exit_reason}{run.exit_code !== null && !run.exit_reason.includes("exit code") ? ` (code ${run.exit_code})` : ""}</dd>
+          </div>
+        )}
       </dl>
     </div>
   );
@@ -418,4 +426,9 @@ function LogTailPanel({ runId, active }: { runId: number; active: boolean }) {
       {lines && lines.length > 0 && <pre className="code small log" data-testid="log-tail">{lines.join("\n")}</pre>}
     </div>
   );
+}
+
+/** A config value as the facts list shows it: what the run trains with, "—" where it has none. */
+function configText(value: unknown): string {
+  return value === undefined || value === null ? "—" : String(value);
 }

@@ -66,7 +66,7 @@ function cell(id: string, run: Run, now: number, onTag: (tag: string) => void): 
     case "success_last":
       return run.summary.success ? `${(run.summary.success.last * 100).toFixed(0)}%` : "—";
     case "labels":
-      return formatNumber(run.labels);
+      return <span title={run.label_failures ? `${formatNumber(run.label_failures)} answers gave no label` : undefined}>{formatNumber(run.labels)}</span>;
     case "prompt":
       return run.prompt_version_id ?? "—";
     case "model":
