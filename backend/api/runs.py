@@ -1,6 +1,7 @@
 """Runs: launch (a seed group), search and page, read, edit, archive, delete, cancel, resume;
 their events and log."""
 
+from datetime import datetime
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -8,7 +9,7 @@ from fastapi import APIRouter, Query, Request, Response, status
 from sqlalchemy import case, func, select
 
 from backend.api.deps import AdminToken, AutomationToken, SessionDep, get_run_or_404
-from backend.db.models import Event, Label, Run, RunGroup
+from backend.db.models import Event, Label, PairLabel, Run, RunGroup
 from backend.schemas.common import Id, Offset
 from backend.schemas.runs import (
     EventOut,
@@ -152,15 +153,19 @@ def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
     ids = [run.id for run in runs]
     if not ids:
         return []
-    failed = func.sum(case((Label.parse_status != "ok", 1), else_=0))
-    counts = {
-        run_id: (total, failures or 0)
-        for run_id, total, failures in session.execute(
-            select(Label.run_id, func.count(), failed)
-            .where(Label.run_id.in_(ids))
-            .group_by(Label.run_id)
+    # Per run: answers, those that gave no label, the newest; of captions and of pairs alike.
+    counts: dict[int, tuple[int, int, datetime | None]] = {}
+    for table in (Label, PairLabel):
+        failed = func.sum(case((table.parse_status != "ok", 1), else_=0))
+        query = (
+            select(table.run_id, func.count(), failed, func.max(table.created_at))
+            .where(table.run_id.in_(ids))
+            .group_by(table.run_id)
         )
-    }
+        for run_id, total, failures, newest in session.execute(query):
+            known = counts.get(run_id, (0, 0, None))
+            latest = max(filter(None, (known[2], newest)), default=None)
+            counts[run_id] = (known[0] + total, known[1] + (failures or 0), latest)
     group_ids = {run.group_id for run in runs if run.group_id is not None}
     group_tags: dict[int, list[str]] = (
         dict(
@@ -175,7 +180,7 @@ def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
     for run in runs:
         out = RunOut.model_validate(run)
         fps = run.summary.get("fps")
-        total, failures = counts.get(run.id, (0, 0))
+        total, failures, out.last_label_at = counts.get(run.id, (0, 0, None))
         out.labels, out.label_failures = total - failures, failures
         out.fps = fps["last"] if fps else None
         out.group_tags = group_tags.get(run.group_id, []) if run.group_id is not None else []

@@ -277,9 +277,14 @@ class RunOut(BaseModel):
     summary: dict[str, SummaryValue] = Field(
         description="Per headline metric (reward, success, fps): last, its step, best."
     )
-    labels: int = Field(default=0, description="LLM labels this run stored that parsed.")
+    labels: int = Field(
+        default=0, description="LLM labels this run stored that parsed (of captions or pairs)."
+    )
     label_failures: int = Field(
         default=0, description="LLM answers this run stored that gave no label (parse failures)."
+    )
+    last_label_at: datetime | None = Field(
+        default=None, description="When the newest of those answers was made."
     )
     fps: float | None = None  # the newest reported training speed
     group_tags: list[str] = Field(

@@ -130,6 +130,8 @@ export interface Run {
   /** LLM labels stored that parsed, and answers that gave none. */
   labels: number;
   label_failures: number;
+  /** When the newest of them was made; null before the first. */
+  last_label_at: string | null;
   fps: number | null;
   /** The seed group's tags: a tag search finds the run through them too. */
   group_tags: string[];

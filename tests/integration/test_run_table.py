@@ -11,7 +11,7 @@ from sqlalchemy import event, func, select
 from backend.db.models import Caption, Event, Label, Metric, MetricRollup, Run, RunGroup
 from backend.db.session import make_session_factory
 from tests.conftest import _issue_token, create_run_row
-from tests.integration.test_ingest_api import label, post
+from tests.integration.test_ingest_api import label, pair, post, prompt_version
 
 LAUNCH = {"task": "score", "method": "retrieval", "label_source": "scripted", "steps": 2000}
 
@@ -246,12 +246,22 @@ def test_sort_by_eta_soonest_first(client: TestClient) -> None:
 
 def test_labels_and_parse_failures_are_counted_apart(client: TestClient) -> None:
     run_id, headers = create_run_row(client, status="running")
+    assert client.get(f"/api/runs/{run_id}").json()["last_label_at"] is None
     batch = [label("You find gold.", 1.0), label("A wall.", 0.0), label("Huh?", None)]
-    assert post(client, run_id, headers, "labels:0-3", labels=batch).status_code == 200
+    response = post(client, run_id, headers, "labels:0-3", labels=batch)
+    assert response.status_code == 200, response.text
     out = client.get(f"/api/runs/{run_id}").json()
     assert (out["labels"], out["label_failures"]) == (2, 1)
-    listed = client.get("/api/runs").json()["items"][0]
-    assert (listed["labels"], listed["label_failures"]) == (2, 1)
+    assert out["last_label_at"] is not None  # the run page's "no label for N minutes"
+    ranked, headers = create_run_row(
+        client, status="running", method="ranking",
+        prompt_version_id=prompt_version(client, "default", "pair"),
+    )  # fmt: skip
+    pairs = [pair("You find gold.", "A wall.", 1), pair("A wall.", "Huh?", None, status="parse_failure")]
+    assert post(client, ranked, headers, "pairs:0-2", pair_labels=pairs).status_code == 200
+    listed = {r["id"]: r for r in client.get("/api/runs").json()["items"]}
+    assert (listed[run_id]["labels"], listed[run_id]["label_failures"]) == (2, 1)
+    assert (listed[ranked]["labels"], listed[ranked]["label_failures"]) == (1, 1)  # pairs count
 
 
 def test_paging_past_200_runs(client: TestClient) -> None:

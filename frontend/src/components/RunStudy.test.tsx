@@ -15,7 +15,7 @@ const run: Run = {
   id: 7, group_id: null, name: "score-none", task: "score", method: "none", seed: 0, status: "succeeded",
   scheduler: "local", scheduler_id: null, config: {}, prompt_version_id: 1, llm_url: null, llm_model: null,
   warm_start: false, env_steps: 10, created_at: "2026-01-01T00:00:00", started_at: null, finished_at: null,
-  exit_code: 0, exit_reason: null, tags: ["old"], note: "", archived_at: null, summary: {}, labels: 0, fps: null, group_tags: [], label_failures: 0,
+  exit_code: 0, exit_reason: null, tags: ["old"], note: "", archived_at: null, summary: {}, labels: 0, fps: null, group_tags: [], label_failures: 0, last_label_at: null,
 };
 
 describe("RunStudy", () => {

@@ -18,6 +18,7 @@ import { addLive, historyBehind, liveCurves, NO_LIVE, startLive, trimLive, type 
 import { AXIS_LABELS } from "../plots/smooth";
 import { panelKeys, panelTraces, resolvePanels, type ResolvedPanel } from "../plots/panels";
 import { latestRewardModel, rewardModelStatus, STATUS_KEYS } from "../plots/rewardModel";
+import { labelStall, STALL_KEYS } from "./labelStall";
 import { FINAL_STATUSES, type Axis, type MetricSeries, type RunDetail, type RunEvent } from "../types";
 import { useApi } from "../useApi";
 
@@ -77,7 +78,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
       const names = available.map((k) => k.key);
       const wanted = [
         ...panelKeys(resolvePanels(names).shown),
-        ...STATUS_KEYS.filter((k) => names.includes(k)),
+        ...[...STATUS_KEYS, ...STALL_KEYS].filter((k) => names.includes(k)),
       ];
       const loaded = wanted.length ? await fetchSeries(runId, wanted, controller.signal, wallTime) : [];
       if (controller.signal.aborted) return;
@@ -154,6 +155,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
     <section className="run-detail">
       <RunHeader
         run={run}
+        series={series}
         onCancel={() => void act("cancel", cancelRun)}
         onResume={() => void act("resume", resumeRun).then((resumed) => resumed && window.location.reload())}
         streamState={streamState}
@@ -193,9 +195,10 @@ interface HeaderProps {
   onCancel: () => void;
   onResume: () => void;
   streamState: string;
+  series: Record<string, MetricSeries>;
 }
 
-function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
+function RunHeader({ run, series, onCancel, onResume, streamState }: HeaderProps) {
   const [now, setNow] = useState(() => Date.now());
   const running = run.status === "running";
   useEffect(() => {
@@ -203,6 +206,7 @@ function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
     const timer = setInterval(() => setNow(Date.now()), 1000);
     return () => clearInterval(timer);
   }, [running]);
+  const stall = labelStall(run, series, now);
   return (
     <div className="run-header panel">
       <div className="toolbar">
@@ -250,6 +254,7 @@ function RunHeader({ run, onCancel, onResume, streamState }: HeaderProps) {
           </div>
         )}
       </dl>
+      {stall && <p className="stall-notice" role="status" data-testid="label-stall">{stall}</p>}
     </div>
   );
 }
@@ -380,7 +385,7 @@ function LatencyPanel({ runId, active }: { runId: number; active: boolean }) {
     <div className="panel" data-testid="panel-latency">
       <div className="plot-title">
         <strong>LLM latency (ms)</strong>
-        <span className="small muted">from the run's stored labels (latency_ms) — {count} labels, newest 500 captions</span>
+        <span className="small muted">from the run's stored labels (latency_ms) — {count} labels of its 500 most seen captions</span>
       </div>
       <ErrorBanner message={error && `Could not load labels — ${error}`} />
       {traces === null && !error && <Loading what="labels" />}

@@ -25,7 +25,7 @@ const run: RunDetail = {
   id: 9, group_id: null, name: "score-none", task: "score", method: "none", seed: 1, status: "succeeded",
   scheduler: "local", scheduler_id: null, config: {}, prompt_version_id: 1, llm_url: null, llm_model: null,
   warm_start: false, env_steps: 300, created_at: "2026-01-01T00:00:00", started_at: "2026-01-01T00:00:00",
-  finished_at: "2026-01-01T01:00:00", exit_code: 0, exit_reason: null, labels: 0, fps: 100, group_tags: [], label_failures: 0, script: null,
+  finished_at: "2026-01-01T01:00:00", exit_code: 0, exit_reason: null, labels: 0, fps: 100, group_tags: [], label_failures: 0, last_label_at: null, script: null,
   tags: [], note: "", archived_at: null, summary: {},
 };
 

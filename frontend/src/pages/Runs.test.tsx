@@ -17,7 +17,7 @@ const running: Run = {
   llm_url: null, llm_model: null, warm_start: false, env_steps: 20000, created_at: "2026-01-01T00:00:00",
   started_at: "2026-01-01T00:00:00", finished_at: null, exit_code: null, exit_reason: null,
   tags: ["paper"], note: "", archived_at: null,
-  summary: { reward: { last: 1.5, step: 20000, best: 2.25 } }, labels: 7, fps: 180.4, group_tags: [], label_failures: 0,
+  summary: { reward: { last: 1.5, step: 20000, best: 2.25 } }, labels: 7, fps: 180.4, group_tags: [], label_failures: 0, last_label_at: null,
 };
 const defaults = { tasks: ["score"], methods: ["retrieval"] };
 const FIRST = "/api/runs?sort=created&order=desc&limit=100";

@@ -8,7 +8,7 @@ function run(id: number, patch: Partial<Run> = {}): Run {
     scheduler: "local", scheduler_id: null, config: {}, prompt_version_id: 1, llm_url: null,
     llm_model: null, warm_start: false, env_steps: 0, created_at: "2026-01-01T00:00:00",
     started_at: null, finished_at: null, exit_code: null, exit_reason: null, tags: [], note: "",
-    archived_at: null, summary: {}, labels: 0, fps: null, group_tags: [], label_failures: 0, ...patch,
+    archived_at: null, summary: {}, labels: 0, fps: null, group_tags: [], label_failures: 0, last_label_at: null, ...patch,
   };
 }
 
