@@ -23,6 +23,7 @@ from backend.api import (
     metrics,
     overrides,
     prompt_versions,
+    run_files,
     run_labels,
     runs,
     stream,
@@ -105,7 +106,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (
         health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
-        overrides, defaults, run_labels, exports,
+        overrides, defaults, run_labels, exports, run_files,
     ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 

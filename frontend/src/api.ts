@@ -5,7 +5,7 @@ import type {
   Defaults, Goal, GoalCreate, GroupQuery, Health, LabelPoint, LogTail, MetricKey, MetricPoint,
   Override, OverrideCreate, OverrideQuery, Page, PromptDiff, PromptKind, PromptVersion,
   PromptVersionCreate, Role, Run, RunCreate, RunDeleted, RunDetail, RunEvent, RunGroup, RunMetrics,
-  RunPatch, RunQuery, RunsLaunched, ApiToken, TokenCreated,
+  RunFiles, RunPatch, RunQuery, RunsLaunched, ApiToken, TokenCreated,
 } from "./types";
 
 /** One FastAPI validation error: where (`loc`, e.g. ["body", "beta"]) and why. */
@@ -347,10 +347,35 @@ export function openRunsStream(
   return openStream("/api/stream/runs", { runs: onRuns }, onError, onOpen);
 }
 
-/** The API tokens (admin only, so the token goes with this GET too); never their secrets. */
-export function fetchTokens(signal?: AbortSignal): Promise<ApiToken[]> {
+/** A GET that needs a token (tokens, a run's files): the admin token goes with it. */
+function withToken(signal?: AbortSignal): RequestInit {
   const token = getAdminToken();
-  return getJson<ApiToken[]>("/api/tokens", { signal, headers: token ? { Authorization: `Bearer ${token}` } : {} });
+  return { signal, headers: token ? { Authorization: `Bearer ${token}` } : {} };
+}
+
+/** The API tokens (admin only); never their secrets. */
+export function fetchTokens(signal?: AbortSignal): Promise<ApiToken[]> {
+  return getJson<ApiToken[]>("/api/tokens", withToken(signal));
+}
+
+/** A run's files (config, log, checkpoints, TensorBoard summaries); needs a token. */
+export function fetchRunFiles(runId: number, signal?: AbortSignal): Promise<RunFiles> {
+  return getJson<RunFiles>(`/api/runs/${runId}/files`, withToken(signal));
+}
+
+/** One of them as a download: fetched with the token (a plain link could not send it). */
+export async function downloadRunFile(runId: number, path: string): Promise<void> {
+  const url = `/api/runs/${runId}/files/${path.split("/").map(encodeURIComponent).join("/")}`;
+  const response = await fetch(url, withToken());
+  if (!response.ok) {
+    const { detail, issues } = await readDetail(response);
+    throw new ApiError(response.status, response.statusText, detail, url, "GET", issues);
+  }
+  const link = document.createElement("a");
+  link.href = URL.createObjectURL(await response.blob());
+  link.download = path.split("/").pop() ?? "file";
+  link.click();
+  URL.revokeObjectURL(link.href);
 }
 
 /** Revoke a token: the backend refuses it from its next request on. */

@@ -478,3 +478,22 @@ export interface ApiToken {
   created_at: string;
   revoked_at: string | null;
 }
+
+// ---- a run's files --------------------------------------------------------------------------
+
+export interface RunFile {
+  /** Relative to the run directory. */
+  path: string;
+  size: number;
+  modified: string;
+  kind: "checkpoint" | "tensorboard" | "records" | "log" | "config" | "other";
+}
+
+export interface RunFiles {
+  run_id: number;
+  run_dir: string | null;
+  /** The command that opens the run's TensorBoard summaries. */
+  tensorboard: string | null;
+  files: RunFile[];
+  truncated: boolean;
+}

@@ -45,3 +45,15 @@ export function runDuration(
   const end = run.finished_at ? parseTime(run.finished_at) : now;
   return (end - parseTime(run.started_at)) / 1000;
 }
+
+/** 1536 -> "1.5 KiB": file sizes. */
+export function formatBytes(n: number): string {
+  const units = ["B", "KiB", "MiB", "GiB", "TiB"];
+  let value = n;
+  let unit = 0;
+  while (value >= 1024 && unit < units.length - 1) {
+    value /= 1024;
+    unit += 1;
+  }
+  return unit === 0 ? `${n} B` : `${value.toFixed(value >= 10 ? 0 : 1)} ${units[unit]}`;
+}

@@ -6,6 +6,7 @@ import {
 } from "../api";
 import Downloads, { type ExportTable } from "../components/Downloads";
 import ConfirmButton from "../components/ConfirmButton";
+import RunFilesPanel from "../components/RunFilesPanel";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
 import Plot from "../components/Plot";
@@ -164,6 +165,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
       <ErrorBanner message={actionError} />
       <Curves keys={keys} series={series} method={run.method} error={curveError} view={view} onView={setView} />
       <LatencyPanel runId={run.id} active={active} />
+      <RunFilesPanel runId={run.id} />
       <div className="two-columns">
         <div className="panel">
           <h3>Events</h3>
