@@ -20,6 +20,8 @@ def add_train_parser(commands: Any) -> None:
     parser = commands.add_parser(
         "train", help="train one APPO agent with an ONI reward",
         formatter_class=DefaultsHelpFormatter,
+        epilog="Sample Factory's own flags pass through to its parser, e.g. --gamma 0.995 "
+        "--with_wandb True --wandb_project oni (all but those oni train sets itself).",
     )  # fmt: skip
     parser.add_argument("--steps", type=float, default=1e6, help="env steps to train for")
     parser.add_argument("--preset", default="small", choices=sorted(PRESETS))

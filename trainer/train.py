@@ -34,6 +34,7 @@ from trainer.policy.presets import PRESETS, RNN_SIZES
 from trainer.reporter.client import BackendLink, read_token
 from trainer.reporter.events import append_event
 from trainer.reporter.reporter import Reporter
+from trainer.sf_args import SfArgError, check_names, raise_instead_of_exit
 from trainer.sf_env import make_sf_env
 
 ENV_NAME = "oni_nethack"
@@ -104,7 +105,8 @@ def add_oni_args(parser: argparse.ArgumentParser) -> None:
 
 
 def build_cfg(args: argparse.Namespace) -> Any:
-    """Sample Factory's full config for our CLI arguments (theirs validated by their parser)."""
+    """Sample Factory's full config for our CLI arguments and ``args.sf_args`` (Sample Factory's
+    own flags, trainer/sf_args.py), all validated by its parser; SfArgError names a refused one."""
     scale = {**SCALE_ARGS[args.preset], **({"num_workers": args.workers} if args.workers else {})}
     task = TASKS[args.task]
     sf_args = {
@@ -127,10 +129,13 @@ def build_cfg(args: argparse.Namespace) -> Any:
         "oni_beta": applied_beta(args.beta, args.method, args.task, args.ext_coeff),
         "oni_ext_coeff": task.ext_coeff if args.ext_coeff is None else args.ext_coeff,
     }
-    argv = _sf_argv(sf_args)
-    parser, _ = parse_sf_args(argv)
+    extra = list(getattr(args, "sf_args", None) or [])
+    check_names(extra)
+    ours = _sf_argv(sf_args)
+    parser, _ = parse_sf_args(ours)  # it parses what it is given: the extra flags wait
     add_oni_args(parser)
-    return parse_full_cfg(parser, argv)
+    raise_instead_of_exit(parser)
+    return parse_full_cfg(parser, [*ours, *extra])  # Sample Factory's own flags last: they win
 
 
 def _sf_argv(sf_args: dict[str, Any]) -> list[str]:
@@ -319,6 +324,11 @@ def _check_args(args: argparse.Namespace) -> str | None:
             return (
                 f"--prompt-file: --method {args.method} needs a {wanted} prompt, not {prompt.kind}"
             )
+    if getattr(args, "sf_args", None):
+        try:
+            build_cfg(args)
+        except SfArgError as error:
+            return str(error)
     return None
 
 

@@ -31,6 +31,7 @@ from backend.services.runs import (
     add_event,
     cancel_run,
     check_llm_for_launch,
+    check_sf_args,
     create_runs,
     delete_run,
     delete_run_files,
@@ -46,7 +47,8 @@ def launch(
     body: RunCreate, request: Request, session: SessionDep, _token: AutomationToken
 ) -> RunsLaunched:
     settings = request.app.state.settings
-    llm = check_llm_for_launch(body, settings)  # before any row: a refusal changes nothing
+    check_sf_args(body)  # before any row: a refusal changes nothing
+    llm = check_llm_for_launch(body, settings)
     group = create_runs(session, body, settings, llm.engine if llm is not None else None)
     if llm is not None and llm.state != "ok":
         for run in group.runs:

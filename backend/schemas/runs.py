@@ -85,6 +85,11 @@ class RunCreate(InputModel):
         default=120, ge=5, le=86_400,
         description="Seconds between checkpoints: a resumed run continues from the last one.",
     )  # fmt: skip
+    sf_args: dict[str, str | int | float | bool] = Field(
+        default_factory=dict, max_length=64,
+        description="Sample Factory's own flags, by name: {\"gamma\": 0.995, \"with_wandb\": "
+        "true}; validated by its parser at launch, all but those the fields above set.",
+    )  # fmt: skip
 
     @field_validator("seeds")
     @classmethod

@@ -15,6 +15,7 @@ from backend.db.models import Run
 from backend.scheduler.base import JobSpec, LLMServerSpec
 from backend.services.tokens import create_token
 from backend.settings import Settings
+from trainer.sf_args import argv_of
 
 TOKEN_FILE = "run-token"
 PROMPT_FILE = "prompt.json"
@@ -87,7 +88,8 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         command.append("--no-threshold")
     if run.warm_start:
         command.append("--warm-start")
-    return command
+    # Sample Factory's own flags last, as `oni train` takes them (absent from older runs).
+    return command + argv_of(c.get("sf_args") or {})
 
 
 def _llm_server(run: Run, settings: Settings) -> LLMServerSpec | None:

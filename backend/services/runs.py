@@ -38,6 +38,7 @@ from backend.services.prompts import newest_version
 from backend.settings import Settings
 from trainer.envs.tasks import TASKS
 from trainer.methods import applied_beta
+from trainer.sf_args import SfArgError, argv_of, validate
 
 NEXT_STATUSES = {
     "queued": {"starting", "cancelled", "failed"},
@@ -178,6 +179,17 @@ def llm_engine_of(spec: RunCreate, url: str | None, settings: Settings) -> str |
     parts = urlsplit(url)
     local = parts.hostname in ("127.0.0.1", "localhost")
     return "llama.cpp" if local and parts.port == settings.llm_port else None
+
+
+def check_sf_args(spec: RunCreate) -> None:
+    """FieldError naming ``sf_args`` unless Sample Factory's parser takes the launch's flags (the
+    first launch with any imports Sample Factory, a few seconds)."""
+    if not spec.sf_args:
+        return
+    try:
+        validate(argv_of(spec.sf_args))
+    except SfArgError as error:
+        raise RunRequestError("sf_args", str(error)) from None
 
 
 def check_llm_for_launch(spec: RunCreate, settings: Settings) -> LLMServerState | None:

@@ -96,6 +96,8 @@ export interface RunCreate {
   llm_mode?: LlmMode;
   /** Generate mode: the longest answer asked for (the trainer's default: 4096 tokens). */
   llm_max_tokens?: number;
+  /** Sample Factory's own flags by name ({gamma: "0.995"}), checked by its parser at launch. */
+  sf_args?: Record<string, string | number | boolean>;
   warm_start?: boolean;
   scheduler?: SchedulerName;
   max_episode_steps?: number | null;

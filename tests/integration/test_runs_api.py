@@ -82,7 +82,9 @@ def _trainer_cfg(client: TestClient, run_id: int) -> tuple[list[str], Any]:
     with client.app.state.session_factory() as session:
         command = trainer_command(session.get(Run, run_id), client.app.state.settings, None)
     assert command[: len(TRAINER)] == TRAINER
-    return command, build_cfg(build_parser().parse_args(command[len(TRAINER) - 1 :]))
+    args, unknown = build_parser().parse_known_args(command[len(TRAINER) - 1 :])
+    args.sf_args = unknown  # as `oni train` reads them: Sample Factory's own flags
+    return command, build_cfg(args)
 
 
 def _flag(command: list[str], flag: str) -> str:
@@ -174,3 +176,21 @@ def test_resume_a_failed_or_cancelled_run(client: TestClient) -> None:
     events = client.get(f"/api/runs/{run['id']}/events").json()
     assert events[-1]["payload"]["status"] == "queued"
     assert client.post(f"/api/runs/{run['id']}/resume").status_code == 401
+
+
+def test_sample_factory_flags_pass_through_a_launch(client: TestClient) -> None:
+    headers = _issue_token(client, "automation")
+    body = {**LAUNCH, "sf_args": {"gamma": 0.995, "with_wandb": True, "wandb_project": "oni"}}
+    launched = client.post("/api/runs", json=body, headers=headers)
+    assert launched.status_code == 201, launched.text
+    run = launched.json()["runs"][0]
+    assert run["config"]["sf_args"] == body["sf_args"]
+    command, cfg = _trainer_cfg(client, run["id"])
+    assert command[-3:] == ["--gamma=0.995", "--with_wandb=True", "--wandb_project=oni"]
+    assert (cfg.gamma, cfg.with_wandb, cfg.wandb_project) == (0.995, True, "oni")
+    for flags, named in (({"gama": 0.9}, "gama"), ({"gamma": "high"}, "gamma"),
+                         ({"train_dir": "/elsewhere"}, "train_dir")):  # fmt: skip
+        response = client.post("/api/runs", json={**LAUNCH, "sf_args": flags}, headers=headers)
+        assert response.status_code == 422 and _field(response.json(), "sf_args"), response.text
+        assert named in response.text
+    assert len(client.get("/api/runs").json()["items"]) == 1  # the refusals wrote nothing

@@ -203,6 +203,9 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
               {defaults.llm_modes.map((m) => <option key={m}>{m}</option>)}
             </select>
           </Field>
+          <Field id="sfFlags" label="Sample Factory flags" error={errors.sf_args} hint="any of its own, e.g. --with_wandb True --wandb_project oni --gamma 0.995">
+            {input("sfFlags", "sf_args", { placeholder: "--with_wandb True" })}
+          </Field>
           {form.llmMode === "generate" && (
             <Field id="llmMaxTokens" label="Longest answer (tokens)" error={errors.llm_max_tokens} hint="default 4096, the paper's; fewer keeps a CPU server up with the agent">
               {input("llmMaxTokens", "llm_max_tokens", { inputMode: "numeric", placeholder: "4096" })}
@@ -222,5 +225,5 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
 // Body fields the form shows errors next to; others go to the banner.
 const FIELDS = new Set([
   "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
-  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens",
+  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "sf_args",
 ]);

@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import type { Defaults } from "../types";
-import { defaultName, extCoeff, initialForm, parseSeeds, toRequest, updateForm } from "./launchForm";
+import { defaultName, extCoeff, initialForm, parseSeeds, parseSfFlags, toRequest, updateForm } from "./launchForm";
 
 const defaults: Defaults = {
   tasks: ["score", "oracle"], methods: ["none", "retrieval", "classification", "ranking"],
@@ -76,6 +76,17 @@ describe("toRequest", () => {
     expect(toRequest({ ...generate, llmMaxTokens: "" }).body.llm_max_tokens).toBeUndefined();
     expect(toRequest({ ...generate, llmMaxTokens: "5.5" }).errors).toEqual({ llm_max_tokens: "a whole number of tokens" });
     expect(toRequest({ ...generate, llmMode: "score" }).body.llm_max_tokens).toBeUndefined(); // score asks one token
+  });
+
+  it("reads Sample Factory's flags as the API's sf_args", () => {
+    expect(parseSfFlags(" --gamma 0.995  --with_wandb=True ")).toEqual({ gamma: "0.995", with_wandb: "True" });
+    expect(parseSfFlags("")).toEqual({});
+    expect(parseSfFlags("--with_wandb")).toMatch(/give --with_wandb a value/);
+    expect(parseSfFlags("gamma 0.9")).toBe("not a --flag: gamma");
+    const form = { ...initialForm(defaults), sfFlags: "--gamma 0.995" };
+    expect(toRequest(form).body.sf_args).toEqual({ gamma: "0.995" });
+    expect(toRequest(initialForm(defaults)).body.sf_args).toBeUndefined();
+    expect(toRequest({ ...form, sfFlags: "-x" }).errors).toEqual({ sf_args: "not a --flag: -x" });
   });
 
   it("names the field at fault with the API's field names", () => {

@@ -24,6 +24,7 @@ export interface LaunchForm {
   llmModel: string;
   llmMode: string;
   llmMaxTokens: string;
+  sfFlags: string;
   warmStart: boolean;
 }
 
@@ -55,7 +56,7 @@ export function initialForm(defaults: Defaults): LaunchForm {
     rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
     nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
-    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmMaxTokens: "", warmStart: false,
+    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmMaxTokens: "", sfFlags: "", warmStart: false,
   };
 }
 
@@ -85,6 +86,23 @@ export function usesNu(method: string): boolean {
 }
 export function promptKindFor(method: string): "label" | "pair" {
   return method === "ranking" ? "pair" : "label";
+}
+
+/** "--gamma 0.995 --with_wandb=True" -> {gamma: "0.995", with_wandb: "True"}: Sample Factory's own
+ * flags as the API's sf_args (its parser checks names and values at launch). */
+export function parseSfFlags(text: string): Record<string, string> | string {
+  const tokens = text.split(/\s+/).filter(Boolean);
+  const flags: Record<string, string> = {};
+  for (let i = 0; i < tokens.length; i++) {
+    const match = /^--([A-Za-z][A-Za-z0-9_]*)(?:=(.*))?$/.exec(tokens[i] ?? "");
+    if (!match) return `not a --flag: ${tokens[i]}`;
+    const [, name = "", inline] = match;
+    const next = tokens[i + 1];
+    if (inline !== undefined) flags[name] = inline;
+    else if (next !== undefined && !next.startsWith("--")) flags[name] = tokens[++i] ?? "";
+    else return `give --${name} a value (Sample Factory's flags take one: --${name} True)`;
+  }
+  return flags;
 }
 
 /** "0, 1 2" -> [0, 1, 2]; a token that is not a whole number is an error at the field. */
@@ -134,6 +152,9 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
     if (maxTokens !== undefined && !errors.llm_max_tokens && !Number.isInteger(maxTokens)) errors.llm_max_tokens = "a whole number of tokens";
     body.llm_max_tokens = maxTokens;
   }
+  const sf = parseSfFlags(form.sfFlags);
+  if (typeof sf === "string") errors.sf_args = sf;
+  else if (Object.keys(sf).length) body.sf_args = sf;
   for (const key of Object.keys(body) as (keyof RunCreate)[]) {
     if (body[key] === undefined) delete body[key];
   }
