@@ -15,6 +15,7 @@ from backend import __version__
 from backend.api import (
     captions,
     defaults,
+    docs,
     exports,
     goals,
     groups,
@@ -74,7 +75,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         title="ONI Lab",
         version=__version__,
         lifespan=lifespan,
-        docs_url="/api/docs",
+        docs_url=None,  # api/docs.py serves both pages with local assets
         redoc_url=None,
         openapi_url="/api/openapi.json",
     )
@@ -106,7 +107,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (
         health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
-        overrides, defaults, run_labels, exports, run_files,
+        overrides, defaults, run_labels, exports, run_files, docs,
     ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 

@@ -10,6 +10,7 @@ import pytest
 
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
+from tests.dashboard_flow import run_flow
 
 DEMO_START_TIMEOUT_S = 120
 
@@ -78,3 +79,14 @@ def test_serve_runs_the_embedded_llm_and_the_demo_run(tmp_path: Path) -> None:
     # The backend waits for its child before exiting, so the port is already closed.
     with pytest.raises(httpx.TransportError):
         httpx.get(f"{llm_url}/models", timeout=2)
+
+
+def test_the_api_docs_pages_need_no_internet(tmp_path: Path) -> None:
+    """/api/docs (Swagger UI) and /api/redoc render in Chromium from the backend's own files."""
+    backend = BackendProcess(tmp_path, free_port(), "--no-llm", "--no-demo")
+    with backend:
+        page = httpx.get(f"{backend.url}/api/docs", timeout=5)
+        assert page.status_code == 200 and "cdn" not in page.text
+        output = run_flow("api_docs", backend, tmp_path)
+    assert "Swagger UI rendered the API" in output and "ReDoc rendered the API" in output
+    assert "no request left the backend" in output
