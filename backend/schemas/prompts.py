@@ -114,4 +114,9 @@ class PromptTrialOut(BaseModel):
     mode: Literal["generate", "score"]
     current_version_id: int | None  # what current_label refers to
     timed_out: bool
+    server_busy: bool = Field(
+        default=False,
+        description="The server did not answer /models at once (busy with a run's annotation, as "
+        "llama.cpp between completions): the trial waited its turn.",
+    )
     results: list[PromptTrialResult]

@@ -16,16 +16,17 @@ from backend.db.models import Caption, Goal, Label
 from backend.schemas.prompts import PromptTrialIn, PromptTrialOut, PromptTrialResult
 from backend.services.errors import FieldError
 from backend.services.ingest import caption_hash
+from backend.services.llm_check import probe
 from backend.services.prompts import newest_version
 from backend.services.templates import validate_template
 from backend.settings import Settings
 from trainer.annotator.annotator import Annotator, AnnotatorConfig
-from trainer.annotator.client import LLMClient, ServerUnavailable
+from trainer.annotator.client import LLMClient
 from trainer.annotator.prompts import PromptSpec
 from trainer.annotator.sink import Record
 
 DEFAULT_SAMPLE = 8
-CONNECT_TIMEOUT_S = 10.0  # reaching the server; the trial's own timeout covers the answers
+CONNECT_TIMEOUT_S = 10.0  # the most a trial waits for /models; its own timeout covers answers
 
 
 class LLMUnavailable(Exception):
@@ -70,6 +71,13 @@ def try_prompt(session: Session, spec: PromptTrialIn, settings: Settings) -> Pro
         raise FieldError("sample", "no captions stored yet to sample from; give captions")
     # The LLM may take a minute: no transaction stays open (or SQLite snapshot pinned) meanwhile.
     session.rollback()
+    # Busy is not down: llama.cpp answers /models between a run's completions, so a trial waits
+    # its turn in the queue (up to its timeout); only a server that refuses or errs is a 503.
+    server = probe(settings.llm_url, min(CONNECT_TIMEOUT_S, settings.llm_probe_timeout_s))
+    if server.state == "down":
+        raise LLMUnavailable(
+            f"the LLM server at llm_url {settings.llm_url} does not answer: {server.detail}"
+        )
 
     prompt = PromptSpec(
         goal=spec.goal, kind=spec.kind, system_prompt=spec.system_prompt, template=spec.template
@@ -96,6 +104,7 @@ def try_prompt(session: Session, spec: PromptTrialIn, settings: Settings) -> Pro
         mode=spec.mode,
         current_version_id=current,
         timed_out=timed_out,
+        server_busy=server.state == "busy",
         results=[_result(c, records.get(c), known.get(c)) for c in unique],
     )
 
@@ -105,19 +114,8 @@ async def _ask(
 ) -> tuple[dict[str, Record], bool]:
     """The annotator's records per caption, and whether the deadline cut the trial short."""
     sink = _TrialSink(captions)
-    # A short trial deadline must not make the reachability probe fail: it has its own timeout.
-    client = LLMClient(
-        config.url, config.model, max(config.timeout_s, CONNECT_TIMEOUT_S), config.retries
-    )
+    client = LLMClient(config.url, config.model, config.timeout_s, config.retries)
     annotator = Annotator(config, sink, publish=lambda _records: None, client=client)
-    try:
-        await asyncio.wait_for(client.models(), CONNECT_TIMEOUT_S)
-    except (ServerUnavailable, TimeoutError) as err:
-        await client.aclose()
-        reason = str(err) or type(err).__name__
-        raise LLMUnavailable(
-            f"the LLM server at llm_url {config.url} does not answer: {reason}"
-        ) from None
     deadline = time.monotonic() + timeout_s
     task = asyncio.create_task(annotator.run())
     annotator.offer(dict.fromkeys(captions, 1))

@@ -2,6 +2,7 @@
 (llama.cpp + SmolLM2) on both databases: captions sampled from SQL or given, labels parsed as a
 run's annotator parses them, and nothing saved."""
 
+import socket
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -140,6 +141,22 @@ def test_no_llm_configured_is_a_503_naming_llm_url(client: TestClient) -> None:
     response = _try(client, _issue_token(client, "admin"), captions=["Hello."])
     assert response.status_code == 503, response.text
     assert "llm_url" in response.json()["detail"]
+
+
+def test_a_busy_llm_is_waited_for_not_called_down(sqlite_url: str, tmp_path: Path) -> None:
+    """A server that takes the connection and does not answer at once (llama.cpp while a run
+    annotates) is busy: the trial waits its turn until its own timeout and says so, not a 503."""
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(16)
+        url = f"http://127.0.0.1:{silent.getsockname()[1]}/v1"
+        settings = make_settings(sqlite_url, tmp_path, llm_url=url, llm_probe_timeout_s=0.5)
+        with TestClient(create_app(settings)) as client:
+            response = _try(client, _issue_token(client, "admin"), captions=["Hello."], timeout_s=2)
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert (body["server_busy"], body["timed_out"]) == (True, True)
+    assert body["results"][0]["parse_status"] == "no_answer"
 
 
 def test_an_unreachable_llm_is_a_503_naming_it(sqlite_url: str, tmp_path: Path) -> None:

@@ -60,7 +60,7 @@ describe("PromptEditor", () => {
     const bodies = postRoutes({
       "/api/prompt-versions/try": () =>
         jsonResponse({
-          llm_url: "http://llm/v1", model: "m", mode: "generate", current_version_id: 3, timed_out: false,
+          llm_url: "http://llm/v1", model: "m", mode: "generate", current_version_id: 3, timed_out: false, server_busy: false,
           results: [
             { caption: "<b>x</b>", label: 1, raw: "<label>FOO</label>", parse_status: "ok", latency_ms: 40, seen: 5, current_label: 0, current_parse_status: "ok" },
             { caption: "y", label: null, raw: "hmm", parse_status: "parse_failure", latency_ms: 80, seen: null, current_label: null, current_parse_status: null },

@@ -88,11 +88,12 @@ export default function PromptTry({ goal, systemPrompt, template, invalid }: Pro
       </div>
       {errors.template && <p className="field-error">{errors.template}</p>}
       <ErrorBanner message={error && !errors.template ? errorMessage(error) : null} />
-      {running && <p className="muted">Asking the LLM (up to a minute)…</p>}
+      {running && <p className="muted">Asking the LLM (up to a minute; a server busy with a run's annotation answers when its turn comes)…</p>}
       {result && (
         <>
           <p className="muted small" data-testid="trial-summary">
             {result.results.length} captions · {result.model} at {result.llm_url} · {result.mode} mode
+            {result.server_busy ? " · the server was busy with a run's annotation: the trial waited its turn" : ""}
             {result.timed_out ? " · the deadline cut the trial short" : ""} · nothing saved
           </p>
           <div className="table-scroll">

@@ -39,6 +39,8 @@ export interface PromptTrialOut {
   mode: LlmMode;
   current_version_id: number | null;
   timed_out: boolean;
+  /** The server was busy (a run annotating): the trial waited its turn. */
+  server_busy: boolean;
   results: PromptTrialResult[];
 }
 
