@@ -242,6 +242,9 @@ class Label(Base):
     latency_ms: Mapped[float | None] = mapped_column(Float)
     run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    # How it was asked (generate, score) and, for an answer without a label, why (0008).
+    mode: Mapped[str | None] = mapped_column(String(16))
+    failure: Mapped[str | None] = mapped_column(Text)
 
 
 class PairLabel(Base):
@@ -263,6 +266,9 @@ class PairLabel(Base):
     latency_ms: Mapped[float | None] = mapped_column(Float)
     run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+    # How it was asked (generate, score) and, for an answer without a label, why (0008).
+    mode: Mapped[str | None] = mapped_column(String(16))
+    failure: Mapped[str | None] = mapped_column(Text)
 
 
 class LabelOverride(Base):

@@ -86,6 +86,8 @@ class LabelOut(BaseModel):
     latency_ms: float | None
     run_id: int | None
     created_at: datetime
+    mode: str | None = Field(default=None, description="generate or score; null before 0008.")
+    failure: str | None = Field(default=None, description="Why the answer gave no label.")
 
 
 class OverrideIn(InputModel):

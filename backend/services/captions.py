@@ -113,7 +113,7 @@ def changed_labels(
         label_class(mine.value) != label_class(theirs.value),
     ]
     if model is not None:
-        pair.append(mine.model == model)
+        pair.append(same_model(mine.model, model))
     stmt = select(Caption).where(exists().where(mine.caption_id == Caption.id, *pair))
     captions, next_cursor = _page(session, stmt, page)
 
@@ -175,8 +175,14 @@ def _label_scope(prompt_version_id: int | None, model: str | None) -> list[Colum
     if prompt_version_id is not None:
         scope.append(Label.prompt_version_id == prompt_version_id)
     if model is not None:
-        scope.append(Label.model == model)
+        scope.append(same_model(Label.model, model))
     return scope
+
+
+def same_model(column: ColumnElement[str], model: str) -> ColumnElement[bool]:
+    """The model filter ignores case: a user types smollm2-135m-instruct for SmolLM2-135M-Instruct
+    (a label filter probes a caption's few label rows, so lower() costs no index)."""
+    return func.lower(column) == model.lower()
 
 
 def _seen_or_labelled_by(run_id: int) -> ColumnElement[bool]:

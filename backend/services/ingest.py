@@ -295,7 +295,10 @@ def _upsert_labels(
     if not best:
         return
     table = Label.__table__
-    columns = ("value", "raw_response", "parse_status", "latency_ms", "run_id", "created_at")
+    columns = (
+        "value", "raw_response", "parse_status", "latency_ms", "run_id", "created_at", "mode",
+        "failure",
+    )  # fmt: skip
 
     def upgrade(insert: Any) -> Any:
         excluded = insert.excluded
@@ -321,7 +324,8 @@ def _answer_columns(run: Run, records: Sequence[LabelRecord | PairLabelRecord]) 
     return {
         "raw_response": [r.raw for r in records], "parse_status": [r.status for r in records],
         "latency_ms": [r.latency_s * 1000 for r in records], "run_id": [run.id] * len(records),
-        "created_at": [r.created_at for r in records],
+        "created_at": [r.created_at for r in records], "mode": [r.mode for r in records],
+        "failure": [r.failure for r in records],
     }  # fmt: skip
 
 

@@ -385,6 +385,10 @@ export interface Label {
   latency_ms: number | null;
   run_id: number | null;
   created_at: string;
+  /** generate or score; null for labels stored before the backend kept it. */
+  mode: string | null;
+  /** Why an answer gave no label (null for a label). */
+  failure: string | null;
 }
 
 export interface Override {

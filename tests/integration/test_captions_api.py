@@ -141,6 +141,7 @@ def test_filters_compose(client: TestClient) -> None:
 
     assert _texts(client, prompt_version_id=v1) == ["soft", "helpful", "unhelpful", "failed"]
     assert _texts(client, model="other-model") == ["soft"]
+    assert _texts(client, model="Other-MODEL") == ["soft"]  # as a user types it
     assert _texts(client, label="helpful") == ["soft", "helpful", "fresh"]
     assert _texts(client, label="helpful", prompt_version_id=v1) == ["soft", "helpful"]
     assert _texts(client, label="helpful", prompt_version_id=v1, model="test-model") == ["helpful"]

@@ -319,3 +319,17 @@ def test_label_and_pair_columns_are_stored_as_sent(client: TestClient) -> None:
         ("c0", "c1", 2, pair_run),
         ("c2", "c3", 0, pair_run),
     ]
+
+
+def test_a_labels_mode_and_failure_reach_sql_and_the_caption_browser(client: TestClient) -> None:
+    run_id, headers = create_run_row(client)
+    failed = label(WALL, None, failure="no <label>FOO</label> or BAR in the answer", mode="score")
+    response = post(client, run_id, headers, "labels:0-2", labels=[label(GOLD, 1.0), failed])
+    assert response.status_code == 200, response.text
+    items = client.get("/api/captions", params={"run_id": run_id}).json()["items"]
+    by_text = {c["text"]: c["labels"][0] for c in items}
+    assert (by_text[GOLD]["mode"], by_text[GOLD]["failure"]) == ("generate", None)
+    assert by_text[WALL]["parse_status"] == "parse_failure"
+    assert (by_text[WALL]["mode"], by_text[WALL]["failure"]) == (
+        "score", "no <label>FOO</label> or BAR in the answer",
+    )  # fmt: skip

@@ -1,6 +1,6 @@
 import { afterEach, describe, expect, it, vi } from "vitest";
 import { cleanup, fireEvent, render, screen, within } from "@testing-library/react";
-import CaptionsPage, { captionQuery, filtersFromParams } from "./Captions";
+import CaptionsPage, { captionParams, captionQuery, filtersFromParams, matchesLabelFilter } from "./Captions";
 import { setAdminToken } from "../auth";
 import { promptVersion } from "../fixtures";
 import { jsonResponse } from "../testUtils";
@@ -9,12 +9,13 @@ import type { Caption } from "../types";
 afterEach(() => {
   cleanup();
   setAdminToken(null);
+  window.history.replaceState(null, "", "#/captions"); // the page keeps its filters in the link
 });
 
 const label = (overrides: Partial<Caption["labels"][number]> = {}) => ({
   id: 1, prompt_version_id: 3, model: "m", value: 1, parse_status: "ok",
   raw_response: "<script>window.__x = 1</script><label>FOO</label>", latency_ms: 12, run_id: 4,
-  created_at: "2026-12-14T18:00:00Z", ...overrides,
+  created_at: "2026-12-14T18:00:00Z", mode: "generate", failure: null, ...overrides,
 });
 const newt: Caption = { id: 7, text: "You kill the newt!", seen: 120, labels: [label()], override: null };
 const wall: Caption = { id: 8, text: "It's a wall.", seen: 300, labels: [], override: null };
@@ -57,6 +58,26 @@ describe("filtersFromParams", () => {
   });
 });
 
+describe("captionParams", () => {
+  it("writes the link filtersFromParams reads back, defaults left out", () => {
+    const params = new URLSearchParams("run_id=4&label=unlabelled&q=newt&sort=text&model=SmolLM2&prompt_version_id=3");
+    const filters = filtersFromParams(params);
+    expect(filtersFromParams(new URLSearchParams(captionParams(filters)))).toEqual(filters);
+    expect(captionParams(filtersFromParams(new URLSearchParams()))).toEqual({});
+  });
+});
+
+describe("matchesLabelFilter", () => {
+  it("says when an override moved a caption out of the filter the server chose it by", () => {
+    const override = (value: number) => ({ ...newt, override: { id: 1, caption_id: 7, prompt_version_id: 3, value, author: "a", note: "", created_at: "" } });
+    expect(matchesLabelFilter(override(0), "helpful")).toBe(false);
+    expect(matchesLabelFilter(override(1), "helpful")).toBe(true);
+    expect(matchesLabelFilter(override(1), "unlabelled")).toBe(false);
+    expect(matchesLabelFilter(newt, "helpful")).toBe(true);
+    expect(matchesLabelFilter(override(0), "")).toBe(true);
+  });
+});
+
 describe("CaptionsPage", () => {
   it("searches, shows the raw answer as text, and overrides a label with a note", async () => {
     setAdminToken("secret");
@@ -92,6 +113,7 @@ describe("CaptionsPage", () => {
     expect(post.body).toEqual({ caption_id: 7, prompt_version_id: 3, value: 0, note: "no" });
     expect(post.auth).toBe("Bearer secret");
     expect(screen.getByTestId("caption-row").textContent).toContain("override: unhelpful");
+    expect(window.location.hash).toBe("#/captions?q=newt");
   });
 
   it("says what to do when the override is refused for want of a token", async () => {

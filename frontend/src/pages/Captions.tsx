@@ -4,7 +4,7 @@ import { useEffect, useState, type FormEvent } from "react";
 import { errorMessage, fetchCaptions } from "../api";
 import Downloads from "../components/Downloads";
 import ErrorBanner from "../components/ErrorBanner";
-import { useRoute } from "../components/route";
+import { href, useRoute } from "../components/route";
 import type { Caption, CaptionQuery, CaptionSort, LabelClass, ParseStatus, PromptVersion } from "../types";
 import { useApi } from "../useApi";
 import CaptionDetail from "./CaptionsDetail";
@@ -45,6 +45,26 @@ export function filtersFromParams(params: URLSearchParams): CaptionFilters {
     parseStatus: parseStatus === "ok" || parseStatus === "parse_failure" ? parseStatus : "",
     sort: params.get("sort") === "text" ? "text" : "seen",
   };
+}
+
+/** The link of the filters (`#/captions?...`), defaults left out: what filtersFromParams reads. */
+export function captionParams(filters: CaptionFilters): Record<string, string> {
+  const query = captionQuery(filters);
+  const out: Record<string, string> = {};
+  for (const key of ["q", "prompt_version_id", "model", "run_id", "label", "parse_status"] as const) {
+    const value = query[key];
+    if (value !== undefined) out[key] = String(value);
+  }
+  if (filters.sort !== "seen") out.sort = filters.sort;
+  return out;
+}
+
+/** Whether a caption still belongs under the label filter once a human override was saved on
+ * this page (the server chose it by its LLM labels): shown marked, not silently kept. */
+export function matchesLabelFilter(caption: Caption, label: CaptionFilters["label"]): boolean {
+  if (!label || !caption.override) return true;
+  if (label === "unlabelled") return false;
+  return (caption.override.value >= 0.5 ? "helpful" : "unhelpful") === label;
 }
 
 /** The API query of the filters; blank fields are left out (queryString drops them). */
@@ -91,6 +111,8 @@ export default function CaptionsPage() {
         }
       },
     );
+    // The filters stay in the link, so a view can be shared or reloaded (no new history entry).
+    window.history.replaceState(null, "", href("captions", captionParams(filters)));
     return () => controller.abort();
     // filterKey stands for filters: a new object with the same values must not refetch.
   }, [filterKey]);
@@ -194,7 +216,7 @@ export default function CaptionsPage() {
               {listing.items.map((c) => (
                 <tr
                   key={c.id}
-                  className={c.id === selectedId ? "row-selected" : undefined}
+                  className={[c.id === selectedId ? "row-selected" : "", matchesLabelFilter(c, filters.label) ? "" : "archived"].join(" ").trim() || undefined}
                   data-testid="caption-row"
                 >
                   <td>
@@ -205,6 +227,9 @@ export default function CaptionsPage() {
                   <td className="num">{c.seen.toLocaleString()}</td>
                   <td>
                     <CaptionLabels caption={c} versionById={versionById} />
+                    {!matchesLabelFilter(c, filters.label) && (
+                      <span className="small muted" data-testid="left-filter"> · the override moved it out of “{filters.label}”</span>
+                    )}
                   </td>
                 </tr>
               ))}
@@ -250,7 +275,7 @@ function CaptionLabels({ caption, versionById }: { caption: Caption; versionById
       {caption.labels.map((l) => {
         const v = versionById.get(l.prompt_version_id);
         return (
-          <span key={l.id} title={`${v ? versionName(v) : `version ${l.prompt_version_id}`} · ${l.model}`}>
+          <span key={l.id} title={`${v ? versionName(v) : `version ${l.prompt_version_id}`} · ${l.model}${l.failure ? ` · no label: ${l.failure}` : ""}`}>
             <LabelBadge value={l.value} parseStatus={l.parse_status} />
           </span>
         );

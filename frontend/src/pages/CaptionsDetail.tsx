@@ -72,10 +72,12 @@ export default function CaptionDetail({ caption, scopeVersionId, versions, onCha
                 <LabelBadge value={l.value} parseStatus={l.parse_status} />
                 <span className="muted small">
                   {name(l.prompt_version_id)} · {l.model}
+                  {l.mode ? ` · ${l.mode} mode` : ""}
                   {l.latency_ms !== null ? ` · ${Math.round(l.latency_ms)} ms` : ""}
                   {l.run_id !== null ? ` · run ${l.run_id}` : ""}
                 </span>
               </div>
+              {l.failure && <p className="small field-error" data-testid="label-failure">No label: {l.failure}</p>}
               <details>
                 <summary className="small">raw answer</summary>
                 <pre className="code raw-answer">{l.raw_response || "(empty)"}</pre>
