@@ -4,7 +4,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from backend.logs import LogFormat
@@ -45,6 +45,13 @@ class Settings(BaseSettings):
     llm_port: int = Field(default=EMBEDDED_LLM_PORT, description="Port of the embedded LLM server.")
     llm_model: str = Field(
         default=EMBEDDED_LLM_MODEL, description="Model name sent to the LLM server."
+    )
+    llm_api_key: SecretStr | None = Field(
+        default=None,
+        description="API key of the LLM server at llm_url (vLLM --api-key, a hosted endpoint): "
+        "sent by the backend's checks and given to runs on that server in a file of their run "
+        "directory (mode 0600), never on a command line, in a log or in SQL. Runs naming another "
+        "llm_url get no key: the key is not handed to servers the backend was not told of.",
     )
     llm_probe_timeout_s: float = Field(
         default=5.0, gt=0, le=60,
@@ -112,3 +119,8 @@ class Settings(BaseSettings):
 @lru_cache
 def get_settings() -> Settings:
     return Settings()
+
+
+def llm_key(settings: Settings) -> str | None:
+    """The backend's LLM API key in clear, for the one place it is sent."""
+    return settings.llm_api_key.get_secret_value() if settings.llm_api_key else None

@@ -157,7 +157,10 @@ def base_url(host: str, port: int) -> str:
 
 
 def wait_until_ready(
-    url: str, timeout_s: float, process: subprocess.Popen[bytes] | None = None
+    url: str,
+    timeout_s: float,
+    process: subprocess.Popen[bytes] | None = None,
+    api_key: str | None = None,
 ) -> None:
     """Poll GET {url}/models until the server answers 200.
 
@@ -166,11 +169,12 @@ def wait_until_ready(
     """
     deadline = time.monotonic() + timeout_s
     models = f"{url.rstrip('/')}/models"
+    headers = {"Authorization": f"Bearer {api_key}"} if api_key else None
     while True:
         if process is not None and process.poll() is not None:
             raise RuntimeError(f"LLM server exited with status {process.returncode} before ready")
         with contextlib.suppress(httpx.TransportError):
-            if httpx.get(models, timeout=2).status_code == 200:
+            if httpx.get(models, timeout=2, headers=headers).status_code == 200:
                 return
         if time.monotonic() >= deadline:
             raise TimeoutError(f"LLM server at {url} not ready after {timeout_s:.0f} s")

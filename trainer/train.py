@@ -25,7 +25,12 @@ from sample_factory.envs.env_utils import register_env
 from sample_factory.train import make_runner
 
 from trainer import learner_hook
-from trainer.annotator.options import ANNOTATOR_OPTIONS, REPORTING_OPTIONS, load_prompt_file
+from trainer.annotator.options import (
+    ANNOTATOR_OPTIONS,
+    REPORTING_OPTIONS,
+    load_prompt_file,
+    read_api_key,
+)
 from trainer.envs.tasks import TASKS
 from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, applied_beta
 from trainer.options import add_sf_options, sf_values
@@ -314,6 +319,11 @@ def _check_args(args: argparse.Namespace) -> str | None:
             return f"--report-token-file: {error}"
     elif args.warm_start:
         return "--warm-start loads labels from the backend: it needs --report-url"
+    if args.llm_api_key_file is not None:
+        try:
+            read_api_key(str(args.llm_api_key_file))
+        except ValueError as error:
+            return f"--llm-api-key-file: {error}"
     if args.prompt_file is not None:
         try:
             prompt = load_prompt_file(args.prompt_file)

@@ -9,6 +9,7 @@ from backend.schemas.defaults import Defaults
 from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
 from backend.services.llm_check import QUICK_PROBE_S, default_mode, probe
 from backend.services.runs import llm_engine_of
+from backend.settings import llm_key
 from trainer.envs.tasks import TASKS
 from trainer.methods import METHODS, paper_beta
 from trainer.policy.presets import PRESETS
@@ -29,7 +30,7 @@ def defaults(request: Request) -> Defaults:
     engine = None
     if settings.llm_url:
         timeout = min(settings.llm_probe_timeout_s, QUICK_PROBE_S)
-        engine = probe(settings.llm_url, timeout).engine
+        engine = probe(settings.llm_url, timeout, llm_key(settings)).engine
     mode, why = default_mode(engine or llm_engine_of(RunCreate(), settings.llm_url, settings))
     return Defaults(
         tasks=list(TASKS),

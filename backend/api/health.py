@@ -7,6 +7,7 @@ from backend import __version__
 from backend.api.deps import SessionDep
 from backend.schemas.health import Health, LLMHealth
 from backend.services.llm_check import QUICK_PROBE_S, probe
+from backend.settings import llm_key
 
 router = APIRouter(tags=["health"])
 
@@ -18,7 +19,7 @@ def health(request: Request, session: SessionDep) -> Health:
     llm = None
     if settings.llm_url:
         timeout = min(settings.llm_probe_timeout_s, QUICK_PROBE_S)
-        llm = LLMHealth(**asdict(probe(settings.llm_url, timeout)))
+        llm = LLMHealth(**asdict(probe(settings.llm_url, timeout, llm_key(settings))))
     return Health(
         status="ok",
         version=__version__,

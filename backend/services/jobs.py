@@ -14,10 +14,12 @@ from sqlalchemy.orm import Session
 from backend.db.models import Run
 from backend.scheduler.base import JobSpec, LLMServerSpec
 from backend.services.tokens import create_token
-from backend.settings import Settings
+from backend.settings import Settings, llm_key
+from trainer.annotator import LLM_API_KEY_ENV
 from trainer.sf_args import argv_of
 
 TOKEN_FILE = "run-token"
+LLM_KEY_FILE = "llm-api-key"  # the backend's LLM API key, for runs on its server
 PROMPT_FILE = "prompt.json"
 LOG_FILE = "train.log"
 TRAINER = [sys.executable, "-m", "backend.cli", "train"]
@@ -30,6 +32,9 @@ def prepare_job(session: Session, run: Run, settings: Settings) -> JobSpec:
     run_dir.mkdir(parents=True, exist_ok=True)
     _token, secret = create_token(session, f"run-{run.id}", "run", run_id=run.id)
     _write_private(run_dir / TOKEN_FILE, secret)
+    key = llm_key(settings)
+    if key and _gets_llm_key(run, settings):
+        _write_private(run_dir / LLM_KEY_FILE, key)
     version = run.prompt_version
     if version is not None:
         prompt = {
@@ -43,7 +48,9 @@ def prepare_job(session: Session, run: Run, settings: Settings) -> JobSpec:
         run_dir=run_dir,
         command=trainer_command(run, settings, llm_url=None if llm_server else run.llm_url),
         log_path=run_dir / LOG_FILE,
-        env={"OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"},
+        # The key reaches a trainer only as its file (above): not through an inherited variable,
+        # which the annotator would read for a run on a server the key is not for.
+        env={"OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1", LLM_API_KEY_ENV: ""},
         llm_server=llm_server,
     )
 
@@ -82,6 +89,8 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
     for flag, value in optional.items():
         if value is not None:
             command += [flag, str(value)]
+    if settings.llm_api_key and _gets_llm_key(run, settings):
+        command += ["--llm-api-key-file", str(run_dir / LLM_KEY_FILE)]
     if run.prompt_version_id is not None:
         command += ["--prompt-file", str(run_dir / PROMPT_FILE)]
     if not c["threshold"]:
@@ -90,6 +99,12 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         command.append("--warm-start")
     # Sample Factory's own flags last, as `oni train` takes them (absent from older runs).
     return command + argv_of(c.get("sf_args") or {})
+
+
+def _gets_llm_key(run: Run, settings: Settings) -> bool:
+    """Only runs on the backend's own LLM server: a run naming another URL would otherwise hand
+    the key to a server of its launcher's choosing."""
+    return run.config.get("label_source") == "llm" and run.llm_url == settings.llm_url
 
 
 def _llm_server(run: Run, settings: Settings) -> LLMServerSpec | None:

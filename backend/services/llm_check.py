@@ -44,14 +44,18 @@ def default_mode(engine: str | None) -> tuple[LLMMode, str]:
     return MODE_FOR_ENGINE.get(engine, MODE_FOR_ENGINE[None])
 
 
-def probe(url: str, timeout_s: float) -> LLMServerState:
+def probe(url: str, timeout_s: float, api_key: str | None = None) -> LLMServerState:
     """One ``GET {url}/models`` under ``timeout_s``."""
+    headers = {"Authorization": f"Bearer {api_key}"} if api_key else None
     try:
-        response = httpx.get(f"{url.rstrip('/')}/models", timeout=timeout_s)
+        response = httpx.get(f"{url.rstrip('/')}/models", timeout=timeout_s, headers=headers)
     except httpx.TimeoutException:
         return LLMServerState("busy", detail=f"no answer to /models within {timeout_s:g} s")
     except (httpx.HTTPError, httpx.InvalidURL) as err:
         return LLMServerState("down", detail=str(err) or type(err).__name__)
+    if response.status_code == 401:
+        return LLMServerState("down", detail="/models answered 401: it needs an API key "
+                              "(ONI_LLM_API_KEY), or another one")  # fmt: skip
     if response.status_code != 200:
         return LLMServerState("down", detail=f"/models answered HTTP {response.status_code}")
     try:
@@ -64,10 +68,12 @@ def probe(url: str, timeout_s: float) -> LLMServerState:
     return LLMServerState("ok", models, engine=engine)
 
 
-def check_serves(url: str, model: str, timeout_s: float, refuse_down: bool) -> LLMServerState:
+def check_serves(
+    url: str, model: str, timeout_s: float, refuse_down: bool, api_key: str | None = None
+) -> LLMServerState:
     """The server's state; FieldError (422) when it does not serve ``model`` (``llm_model``,
     with the models it does serve) or, with ``refuse_down``, when it is down (``llm_url``)."""
-    state = probe(url, timeout_s)
+    state = probe(url, timeout_s, api_key)
     if state.state == "down" and refuse_down:
         raise FieldError("llm_url", f"the LLM server at {url} does not answer: {state.detail}")
     if state.state == "ok" and model not in state.models:

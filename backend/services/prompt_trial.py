@@ -19,7 +19,7 @@ from backend.services.ingest import caption_hash
 from backend.services.llm_check import probe
 from backend.services.prompts import newest_version
 from backend.services.templates import validate_template
-from backend.settings import Settings
+from backend.settings import Settings, llm_key
 from trainer.annotator.annotator import Annotator, AnnotatorConfig
 from trainer.annotator.client import LLMClient
 from trainer.annotator.prompts import PromptSpec
@@ -73,7 +73,8 @@ def try_prompt(session: Session, spec: PromptTrialIn, settings: Settings) -> Pro
     session.rollback()
     # Busy is not down: llama.cpp answers /models between a run's completions, so a trial waits
     # its turn in the queue (up to its timeout); only a server that refuses or errs is a 503.
-    server = probe(settings.llm_url, min(CONNECT_TIMEOUT_S, settings.llm_probe_timeout_s))
+    key = llm_key(settings)
+    server = probe(settings.llm_url, min(CONNECT_TIMEOUT_S, settings.llm_probe_timeout_s), key)
     if server.state == "down":
         raise LLMUnavailable(
             f"the LLM server at llm_url {settings.llm_url} does not answer: {server.detail}"
@@ -91,6 +92,7 @@ def try_prompt(session: Session, spec: PromptTrialIn, settings: Settings) -> Pro
         timeout_s=spec.timeout_s,
         retries=0,  # the trial's deadline bounds the waiting; the annotator requeues on failure
         prompt=prompt,
+        api_key=key,
     )
     unique = list(dict.fromkeys(captions))
     records, timed_out = asyncio.run(_ask(config, unique, spec.timeout_s))
@@ -114,7 +116,9 @@ async def _ask(
 ) -> tuple[dict[str, Record], bool]:
     """The annotator's records per caption, and whether the deadline cut the trial short."""
     sink = _TrialSink(captions)
-    client = LLMClient(config.url, config.model, config.timeout_s, config.retries)
+    client = LLMClient(
+        config.url, config.model, config.timeout_s, config.retries, api_key=config.api_key
+    )
     annotator = Annotator(config, sink, publish=lambda _records: None, client=client)
     deadline = time.monotonic() + timeout_s
     task = asyncio.create_task(annotator.run())

@@ -7,11 +7,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from backend.services.errors import FieldError
-from backend.services.jobs import TOKEN_FILE
+from backend.services.jobs import LLM_KEY_FILE, TOKEN_FILE
 
 MAX_FILES = 2_000  # a run directory holds tens of files; a listing stops here
-# The run token is a credential: never listed, never served.
-HIDDEN = frozenset({TOKEN_FILE})
+# Credentials: never listed, never served.
+HIDDEN = frozenset({TOKEN_FILE, LLM_KEY_FILE})
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
 from backend.services.errors import FieldError
 from backend.services.llm_check import LLMServerState, check_serves, default_mode
 from backend.services.prompts import newest_version
-from backend.settings import Settings
+from backend.settings import Settings, llm_key
 from trainer.envs.tasks import TASKS
 from trainer.methods import applied_beta
 from trainer.sf_args import SfArgError, argv_of, validate
@@ -200,7 +200,8 @@ def check_llm_for_launch(spec: RunCreate, settings: Settings) -> LLMServerState 
     if spec.label_source != "llm" or url is None or _slurm_starts_llm(spec, settings):
         return None
     own = url == settings.llm_url
-    return check_serves(url, model, settings.llm_probe_timeout_s, refuse_down=not own)
+    key = llm_key(settings) if own else None  # never sent to a server a launch names
+    return check_serves(url, model, settings.llm_probe_timeout_s, refuse_down=not own, api_key=key)
 
 
 def _prompt_version(session: Session, spec: RunCreate) -> PromptVersion:

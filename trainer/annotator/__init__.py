@@ -15,3 +15,5 @@ answer, and how to keep going when the server misbehaves.
 EMBEDDED_LLM_PORT = 8081
 EMBEDDED_LLM_URL = f"http://127.0.0.1:{EMBEDDED_LLM_PORT}/v1"
 EMBEDDED_LLM_MODEL = "SmolLM2-135M-Instruct"
+# The LLM server's API key, where a standalone `oni train` (and the backend) read it.
+LLM_API_KEY_ENV = "ONI_LLM_API_KEY"

@@ -63,6 +63,8 @@ class AnnotatorConfig:
     run_id: int | None = None
     prompt: PromptSpec | None = None  # the run's pinned version; None: the shipped one for goal
     backend: BackendLink | None = None  # where warm-start labels and overrides come from
+    # The LLM server's API key (vLLM --api-key, a hosted endpoint): out of every repr and log.
+    api_key: str | None = field(default=None, repr=False)
 
 
 @dataclass
@@ -105,8 +107,9 @@ class Annotator:
         if self.config.mode == "score" and kind == "pair":
             raise ValueError("score mode labels single captions; pairs need generate mode")
         self.client = self.client or LLMClient(
-            self.config.url, self.config.model, self.config.timeout_s, self.config.retries
-        )
+            self.config.url, self.config.model, self.config.timeout_s, self.config.retries,
+            api_key=self.config.api_key,
+        )  # fmt: skip
         self.format = chat_format_for(self.config.model, self.config.chat_format)
         self.queue = AnnotationQueue(self.config.queue_size, self.config.order)
         self.pairs = PairSampler()

@@ -97,6 +97,7 @@ class LLMClient:
         backoff_s: float = 0.5,
         breaker: CircuitBreaker | None = None,
         max_connections: int = 64,
+        api_key: str | None = None,
     ) -> None:
         self.model = model
         self.retries = retries
@@ -107,6 +108,8 @@ class LLMClient:
             base_url=base_url.rstrip("/"),
             timeout=httpx.Timeout(timeout_s, connect=min(timeout_s, 5.0)),
             limits=httpx.Limits(max_connections=max_connections),
+            # vLLM --api-key, hosted OpenAI-compatible endpoints; httpx never logs headers.
+            headers={"Authorization": f"Bearer {api_key}"} if api_key else None,
         )
 
     async def aclose(self) -> None:

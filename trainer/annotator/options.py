@@ -2,10 +2,11 @@
 and how the learner process turns its config back into an ``AnnotatorConfig``."""
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
-from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_URL
+from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_URL, LLM_API_KEY_ENV
 from trainer.annotator.annotator import AnnotatorConfig
 from trainer.annotator.prompts import CHAT_FORMATS, PromptSpec
 from trainer.annotator.queue import ORDERS
@@ -31,6 +32,8 @@ ANNOTATOR_OPTIONS = (
     Option("llm_timeout_s", float, 120.0, "seconds before a request is given up and retried"),
     Option("llm_chat_format", str, "auto", "template for /v1/completions",
            ("auto", *CHAT_FORMATS)),
+    Option("llm_api_key_file", Path, None, "file holding the LLM server's API key (never on the "
+           "command line); default: $ONI_LLM_API_KEY", metavar="PATH"),
 )  # fmt: skip
 
 REPORTING_OPTIONS = (
@@ -48,12 +51,29 @@ REPORTING_OPTIONS = (
 
 
 def annotator_config(cfg: Any) -> AnnotatorConfig:
+    settings = (o for o in ANNOTATOR_OPTIONS if o.name != "llm_api_key_file")
     return AnnotatorConfig(
-        **{o.name.removeprefix("llm_"): getattr(cfg, o.sf_name) for o in ANNOTATOR_OPTIONS},
+        **{o.name.removeprefix("llm_"): getattr(cfg, o.sf_name) for o in settings},
+        api_key=read_api_key(cfg.oni_llm_api_key_file),
         run_id=cfg.oni_run_id,
         prompt=load_prompt_file(Path(cfg.oni_prompt_file)) if cfg.oni_prompt_file else None,
         backend=backend_link(cfg),
     )
+
+
+def read_api_key(path: str | None) -> str | None:
+    """The LLM server's API key: from ``path`` (``--llm-api-key-file``), else $ONI_LLM_API_KEY,
+    else None. Only the file's name reaches Sample Factory's config (config.json, the command
+    line): the key itself stays in the annotator's memory. Raises ValueError naming the file."""
+    if not path:
+        return os.environ.get(LLM_API_KEY_ENV) or None
+    try:
+        key = Path(path).read_text().strip()
+    except OSError as error:
+        raise ValueError(f"cannot read {path}: {error.strerror}") from None
+    if not key:
+        raise ValueError(f"{path} holds no key")
+    return key
 
 
 def backend_link(cfg: Any) -> BackendLink | None:
