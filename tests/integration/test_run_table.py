@@ -257,7 +257,8 @@ def test_labels_and_parse_failures_are_counted_apart(client: TestClient) -> None
         client, status="running", method="ranking",
         prompt_version_id=prompt_version(client, "default", "pair"),
     )  # fmt: skip
-    pairs = [pair("You find gold.", "A wall.", 1), pair("A wall.", "Huh?", None, status="parse_failure")]
+    failed = pair("A wall.", "Huh?", None, status="parse_failure")
+    pairs = [pair("You find gold.", "A wall.", 1), failed]
     assert post(client, ranked, headers, "pairs:0-2", pair_labels=pairs).status_code == 200
     listed = {r["id"]: r for r in client.get("/api/runs").json()["items"]}
     assert (listed[run_id]["labels"], listed[run_id]["label_failures"]) == (2, 1)
