@@ -35,6 +35,14 @@ def _events(client: TestClient, run_id: int) -> list[str]:
         return list(session.scalars(select(Event.kind).where(Event.run_id == run_id)))
 
 
+def _tick_until_settled(client: TestClient, supervisor: RunSupervisor, run_id: int) -> Run:
+    deadline = time.monotonic() + TIMEOUT_S
+    while _run(client, run_id).status == "running" and time.monotonic() < deadline:
+        time.sleep(0.2)
+        supervisor.tick()
+    return _run(client, run_id)
+
+
 def _started_before_restart(client: TestClient, tmp_path: Path, command: str) -> int:
     """A run whose job an earlier backend started (the row says running, with the job's id)."""
     run_dir = tmp_path / "run"
@@ -52,11 +60,7 @@ def test_a_live_run_is_adopted_then_settled(client: TestClient, tmp_path: Path) 
     supervisor = _supervisor(client)
     supervisor.tick()
     assert _run(client, run_id).status == "running"
-    deadline = time.monotonic() + TIMEOUT_S
-    while _run(client, run_id).status == "running" and time.monotonic() < deadline:
-        time.sleep(0.2)
-        supervisor.tick()
-    run = _run(client, run_id)
+    run = _tick_until_settled(client, supervisor, run_id)
     assert (run.status, run.exit_code) == ("succeeded", 0)
     assert "submitted" not in _events(client, run_id)  # adopted, never started again
 
@@ -81,12 +85,7 @@ def test_a_failed_run_says_why_in_the_trainers_words(client: TestClient, tmp_pat
     run_id, _headers = create_run_row(
         client, status="running", scheduler_id=job_id, run_dir=str(run_dir)
     )
-    supervisor = _supervisor(client)
-    deadline = time.monotonic() + TIMEOUT_S
-    while _run(client, run_id).status == "running" and time.monotonic() < deadline:
-        time.sleep(0.2)
-        supervisor.tick()
-    run = _run(client, run_id)
+    run = _tick_until_settled(client, _supervisor(client), run_id)
     assert (run.status, run.exit_code) == ("failed", 1)
     assert run.exit_reason == "ValueError: no such task: lava (exit code 1)"
 
