@@ -33,6 +33,9 @@ from tests.run_harness import (
 from trainer.llm_server import ServerProcess
 
 RUN_STEPS = 12000
+# Run A must outlive the backend's restart (its stream afterwards is what is checked): at the
+# ~290 env steps/s of a loaded 2-core machine, 12k steps ended during a 32 s restart.
+RUN_A_STEPS = 3 * RUN_STEPS
 
 
 def _follow_stream(backend: BackendProcess, run_id: int) -> Counter[str]:
@@ -56,7 +59,7 @@ def test_a_run_through_the_api_and_a_warm_start(tmp_path: Path, llm_server: Serv
     backend = BackendProcess(tmp_path, free_port(), "--no-demo", ONI_LLM_URL=llm_server.url)
     with backend:
         headers = backend.token("automation")
-        run_a = launch(backend, headers, steps=RUN_STEPS)
+        run_a = launch(backend, headers, steps=RUN_A_STEPS)
         wait_for(backend, run_a, lambda r: r["env_steps"] > 0, "run A to report")
 
         backend.stop()  # the trainer goes on; its reporter spools until the backend is back
