@@ -39,8 +39,14 @@ class LLMServerState:
     engine: str | None = None  # "vllm" or "llama.cpp" when /models said so
 
 
-def default_mode(engine: str | None) -> tuple[LLMMode, str]:
-    """The annotation mode a run on this server gets unless it names one, and why."""
+PAIRS_NEED_GENERATE = "pairs (ranking) need generate mode: score mode rates one caption"
+
+
+def default_mode(engine: str | None, method: str | None = None) -> tuple[LLMMode, str]:
+    """The annotation mode a run of ``method`` on this server gets unless it names one, and why:
+    ranking always generates (score mode reads one label's log-probabilities, not a preference)."""
+    if method == "ranking":
+        return "generate", PAIRS_NEED_GENERATE
     return MODE_FOR_ENGINE.get(engine, MODE_FOR_ENGINE[None])
 
 

@@ -137,7 +137,8 @@ def create_runs(
     config["beta"] = applied_beta(spec.beta, spec.method, spec.task, ext_coeff)
     # The mode the run's server serves well, unless the launch names one (llm_check says why).
     config["llm_mode"] = (
-        spec.llm_mode or default_mode(llm_engine or llm_engine_of(spec, llm_url, settings))[0]
+        spec.llm_mode
+        or default_mode(llm_engine or llm_engine_of(spec, llm_url, settings), spec.method)[0]
     )
     group = RunGroup(name=name, config={**config, "seeds": spec.seeds})
     session.add(group)

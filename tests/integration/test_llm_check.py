@@ -74,6 +74,10 @@ def test_a_launch_is_checked_against_the_real_server(
     assert run["llm_model"] == llm_server.model
     # Left out, the mode is what the server serves well: llama.cpp on a CPU, score mode.
     assert run["config"]["llm_mode"] == "score"
+    # Except for ranking, whose pairs only generate mode answers.
+    ranked = client.post("/api/runs", json={**LAUNCH, "method": "ranking"}, headers=headers)
+    assert ranked.status_code == 201, ranked.text
+    assert ranked.json()["runs"][0]["config"]["llm_mode"] == "generate"
     defaults = client.get("/api/defaults").json()
     assert defaults["llm_mode"] == "score" and "llama.cpp" in defaults["llm_mode_why"]
     generate = {**LAUNCH, "llm_mode": "generate", "llm_max_tokens": 256}

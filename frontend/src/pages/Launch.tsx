@@ -198,9 +198,12 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           <Field id="llmModel" label="LLM model" error={errors.llm_model} hint="default: the backend's">
             {input("llmModel", "llm_model")}
           </Field>
-          <Field id="llmMode" label="Annotation mode" error={errors.llm_mode} hint={`default ${defaults.llm_mode}: ${defaults.llm_mode_why}`}>
+          <Field
+            id="llmMode" label="Annotation mode" error={errors.llm_mode}
+            hint={form.method === "ranking" ? "ranking: generate (score mode rates one caption, not a pair)" : `default ${defaults.llm_mode}: ${defaults.llm_mode_why}`}
+          >
             <select id="llmMode" value={form.llmMode} onChange={(e) => set({ llmMode: e.target.value })}>
-              {defaults.llm_modes.map((m) => <option key={m}>{m}</option>)}
+              {defaults.llm_modes.map((m) => <option key={m} disabled={form.method === "ranking" && m === "score"}>{m}</option>)}
             </select>
           </Field>
           <Field id="sfFlags" label="Sample Factory flags" error={errors.sf_args} hint="any of its own, e.g. --with_wandb True --wandb_project oni --gamma 0.995">

@@ -78,6 +78,15 @@ describe("toRequest", () => {
     expect(toRequest({ ...generate, llmMode: "score" }).body.llm_max_tokens).toBeUndefined(); // score asks one token
   });
 
+  it("asks ranking's pairs in generate mode, and follows the server's mode until the user picks one", () => {
+    const ranking = updateForm(defaults, initialForm(defaults), { method: "ranking" });
+    expect(ranking.llmMode).toBe("generate");
+    expect(updateForm(defaults, ranking, { method: "retrieval" }).llmMode).toBe("score");
+    const picked = updateForm(defaults, initialForm(defaults), { llmMode: "generate" });
+    expect(updateForm(defaults, picked, { method: "classification" }).llmMode).toBe("generate");
+    expect(updateForm(defaults, ranking, { llmMode: "score" }).llmMode).toBe("generate");
+  });
+
   it("reads Sample Factory's flags as the API's sf_args", () => {
     expect(parseSfFlags(" --gamma 0.995  --with_wandb=True ")).toEqual({ gamma: "0.995", with_wandb: "True" });
     expect(parseSfFlags("")).toEqual({});

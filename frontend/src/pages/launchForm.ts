@@ -23,6 +23,8 @@ export interface LaunchForm {
   llmUrl: string;
   llmModel: string;
   llmMode: string;
+  /** False until the user picks a mode: until then it follows the server's (and the method's). */
+  llmModeEdited: boolean;
   llmMaxTokens: string;
   sfFlags: string;
   warmStart: boolean;
@@ -56,7 +58,7 @@ export function initialForm(defaults: Defaults): LaunchForm {
     rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
     nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
-    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmMaxTokens: "", sfFlags: "", warmStart: false,
+    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", sfFlags: "", warmStart: false,
   };
 }
 
@@ -67,6 +69,10 @@ export function initialForm(defaults: Defaults): LaunchForm {
 export function updateForm(defaults: Defaults, form: LaunchForm, patch: Partial<LaunchForm>): LaunchForm {
   const next = { ...form, ...patch };
   if ("beta" in patch) next.betaEdited = true;
+  if ("llmMode" in patch) next.llmModeEdited = true;
+  // Ranking asks for preferences between two captions, which only generate mode answers.
+  if (next.method === "ranking") next.llmMode = "generate";
+  else if ("method" in patch && !next.llmModeEdited) next.llmMode = defaults.llm_mode;
   if (!allowsRewardFree(next.task)) next.rewardFree = false;
   if (("task" in patch || "method" in patch || "rewardFree" in patch) && !next.betaEdited) {
     const beta = paperBeta(defaults, next.method, next.task, next.rewardFree);
