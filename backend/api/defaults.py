@@ -16,9 +16,6 @@ from trainer.policy.presets import PRESETS
 
 router = APIRouter(tags=["runs"])
 
-# Offline Motif trains from a model file on the trainer's disk; RunCreate refuses it.
-API_METHODS = [m for m in METHODS if m != "motif"]
-
 
 def _default(field: str) -> Any:
     return RunCreate.model_fields[field].default
@@ -34,14 +31,14 @@ def defaults(request: Request) -> Defaults:
     mode, why = default_mode(engine or llm_engine_of(RunCreate(), settings.llm_url, settings))
     return Defaults(
         tasks=list(TASKS),
-        methods=API_METHODS,
+        methods=list(METHODS),
         presets=list(PRESETS),
         schedulers=list(get_args(SchedulerName)),
         llm_modes=list(get_args(LLMMode)),
         llm_mode=mode,
         llm_mode_why=why,
-        paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in API_METHODS},
-        paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in API_METHODS},
+        paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in METHODS},
+        paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in METHODS},
         ext_coeff={t: spec.ext_coeff for t, spec in TASKS.items()},
         eta=_default("eta"),
         nu_quantile=_default("nu_quantile"),

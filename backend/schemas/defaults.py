@@ -7,7 +7,7 @@ from backend.schemas.runs import SchedulerName
 
 class Defaults(BaseModel):
     tasks: list[str]
-    methods: list[str] = Field(description="Methods the API launches (motif is CLI-only).")
+    methods: list[str] = Field(description="Methods a launch may name (motif with motif_model).")
     presets: list[str]
     schedulers: list[SchedulerName]
     llm_modes: list[str]

@@ -85,6 +85,11 @@ class RunCreate(InputModel):
         default=120, ge=5, le=86_400,
         description="Seconds between checkpoints: a resumed run continues from the last one.",
     )  # fmt: skip
+    motif_model: str | None = Field(
+        default=None, min_length=1, max_length=4096,
+        description="method motif: the reward model `oni motif train` wrote, a path on the "
+        "trainer's host (checked to exist for local runs).",
+    )  # fmt: skip
     sf_args: dict[str, str | int | float | bool] = Field(
         default_factory=dict, max_length=64,
         description="Sample Factory's own flags, by name: {\"gamma\": 0.995, \"with_wandb\": "
@@ -125,9 +130,9 @@ class RunCreate(InputModel):
 
     @model_validator(mode="after")
     def _method_needs(self) -> "RunCreate":
-        if self.method == "motif":
-            # Offline Motif trains from a model file on the trainer's disk: `oni motif train`.
-            raise ValueError("method motif is launched with `oni train --motif-model`, not the API")
+        if (self.method == "motif") != (self.motif_model is not None):
+            # Offline Motif's reward model is trained before RL, by `oni motif train`.
+            raise ValueError("motif_model is given with method motif, and only with it")
         if self.method == "ranking" and self.llm_mode == "score":
             raise ValueError("llm_mode score labels single captions; ranking needs generate")
         return self

@@ -85,6 +85,7 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         "--save-every-sec": c.get("save_every_sec"),  # absent from runs made before the field
         "--llm-url": llm_url,
         "--llm-max-tokens": c.get("llm_max_tokens"),
+        "--motif-model": c.get("motif_model"),
     }
     for flag, value in optional.items():
         if value is not None:

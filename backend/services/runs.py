@@ -122,6 +122,13 @@ def create_runs(
         raise RunRequestError(
             "scheduler", f"scheduler {spec.scheduler!r} is not configured on this backend"
         )
+    # A local run's model is on this host; a Slurm run's on the cluster, which it checks itself.
+    local_model = spec.motif_model is not None and spec.scheduler == "local"
+    if local_model and not Path(str(spec.motif_model)).is_file():
+        raise RunRequestError(
+            "motif_model", f"no such file on this host: {spec.motif_model} "
+            "(write one with `oni motif train`)",
+        )  # fmt: skip
     version = _prompt_version(session, spec)
     llm_url, llm_model = llm_endpoint(spec, settings)
     if spec.label_source == "llm" and llm_url is None and not _slurm_starts_llm(spec, settings):

@@ -96,6 +96,8 @@ export interface RunCreate {
   llm_mode?: LlmMode;
   /** Generate mode: the longest answer asked for (the trainer's default: 4096 tokens). */
   llm_max_tokens?: number;
+  /** method motif: the reward model `oni motif train` wrote (a path on the trainer's host). */
+  motif_model?: string;
   /** Sample Factory's own flags by name ({gamma: "0.995"}), checked by its parser at launch. */
   sf_args?: Record<string, string | number | boolean>;
   warm_start?: boolean;

@@ -1,7 +1,11 @@
 """GET /api/defaults: the launch form's choices and the paper's defaults."""
 
+from pathlib import Path
+
 from fastapi.testclient import TestClient
 
+from backend.db.models import Run
+from backend.services.jobs import trainer_command
 from tests.conftest import _issue_token
 from trainer.llm_server import ServerProcess
 
@@ -9,7 +13,7 @@ from trainer.llm_server import ServerProcess
 def test_defaults_carry_the_papers_values(client: TestClient) -> None:
     d = client.get("/api/defaults").json()
     assert set(d["tasks"]) == {"score", "oracle", "staircase_lvl3", "staircase_lvl4"}
-    assert "motif" not in d["methods"]  # RunCreate refuses it: a form must not offer it
+    assert "motif" in d["methods"]  # launched with its offline reward model (motif_model)
     # Appendix A: β is per method and differs between Score and the sparse tasks.
     assert d["paper_beta"]["retrieval"] == {
         "score": 0.1, "oracle": 0.5, "staircase_lvl3": 0.5, "staircase_lvl4": 0.5,
@@ -19,6 +23,7 @@ def test_defaults_carry_the_papers_values(client: TestClient) -> None:
     # The reward-free agent (Score, ext_coeff 0) has the sparse tasks' β.
     assert d["paper_beta_reward_free"] == {
         "none": 0.0, "retrieval": 0.5, "classification": 0.4, "ranking": 0.05, "ellm_bow": 0.1,
+        "motif": 0.05,
     }  # fmt: skip
     assert d["ext_coeff"] == {
         "score": 0.1, "oracle": 10.0, "staircase_lvl3": 10.0, "staircase_lvl4": 10.0,
@@ -28,10 +33,12 @@ def test_defaults_carry_the_papers_values(client: TestClient) -> None:
 
 
 def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(
-    client: TestClient, llm_server: ServerProcess
+    client: TestClient, llm_server: ServerProcess, tmp_path: Path
 ) -> None:
     d = client.get("/api/defaults").json()
     headers = _issue_token(client, "automation")
+    motif_model = tmp_path / "motif.pt"  # what `oni motif train` writes; only its path is read
+    motif_model.write_bytes(b"")
     for method in d["methods"]:
         for task in d["tasks"]:
             body = {
@@ -40,6 +47,7 @@ def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(
                 "eta": d["eta"], "nu_quantile": d["nu_quantile"], "scheduler": "local",
                 "llm_mode": d["llm_modes"][0], "llm_url": llm_server.url,
                 "llm_model": llm_server.model,
+                **({"motif_model": str(motif_model)} if method == "motif" else {}),
             }  # fmt: skip
             launched = client.post("/api/runs", json=body, headers=headers)
             assert launched.status_code == 201, (method, task, launched.text)
@@ -51,3 +59,22 @@ def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(
         assert launched.status_code == 201, (method, launched.text)
         config = launched.json()["runs"][0]["config"]
         assert (config["ext_coeff"], config["beta"]) == (0.0, body["beta"])
+
+
+def test_motif_is_launched_with_its_reward_model(client: TestClient, tmp_path: Path) -> None:
+    headers = _issue_token(client, "automation")
+    body = {"task": "score", "method": "motif", "label_source": "none"}
+    for fields, field in (({}, "motif_model"), ({"motif_model": str(tmp_path / "none.pt")},
+                          "motif_model")):  # fmt: skip
+        refused = client.post("/api/runs", json={**body, **fields}, headers=headers)
+        assert refused.status_code == 422 and field in refused.text, refused.text
+    wrong = {"task": "score", "method": "retrieval", "motif_model": "m.pt"}
+    assert client.post("/api/runs", json=wrong, headers=headers).status_code == 422
+    model = tmp_path / "motif.pt"
+    model.write_bytes(b"")
+    launched = client.post("/api/runs", json={**body, "motif_model": str(model)}, headers=headers)
+    assert launched.status_code == 201, launched.text
+    run = launched.json()["runs"][0]
+    with client.app.state.session_factory() as session:
+        command = trainer_command(session.get(Run, run["id"]), client.app.state.settings, None)
+    assert command[command.index("--motif-model") + 1] == str(model)

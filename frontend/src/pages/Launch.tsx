@@ -206,6 +206,11 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
               {defaults.llm_modes.map((m) => <option key={m} disabled={form.method === "ranking" && m === "score"}>{m}</option>)}
             </select>
           </Field>
+          {form.method === "motif" && (
+            <Field id="motifModel" label="Motif reward model" error={errors.motif_model} hint="the file `oni motif train` wrote, on the trainer's host">
+              {input("motifModel", "motif_model", { placeholder: "/data/motif/score.pt" })}
+            </Field>
+          )}
           <Field id="sfFlags" label="Sample Factory flags" error={errors.sf_args} hint="any of its own, e.g. --with_wandb True --wandb_project oni --gamma 0.995">
             {input("sfFlags", "sf_args", { placeholder: "--with_wandb True" })}
           </Field>
@@ -228,5 +233,5 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
 // Body fields the form shows errors next to; others go to the banner.
 const FIELDS = new Set([
   "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
-  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "sf_args",
+  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "sf_args", "motif_model",
 ]);

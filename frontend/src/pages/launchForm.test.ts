@@ -87,6 +87,13 @@ describe("toRequest", () => {
     expect(updateForm(defaults, ranking, { llmMode: "score" }).llmMode).toBe("generate");
   });
 
+  it("asks Motif for its reward model file", () => {
+    const motif = updateForm(defaults, initialForm(defaults), { method: "motif" });
+    expect(toRequest(motif).errors.motif_model).toMatch(/required/);
+    expect(toRequest({ ...motif, motifModel: " /m/score.pt " }).body.motif_model).toBe("/m/score.pt");
+    expect(toRequest({ ...initialForm(defaults), motifModel: "/m.pt" }).body.motif_model).toBeUndefined();
+  });
+
   it("reads Sample Factory's flags as the API's sf_args", () => {
     expect(parseSfFlags(" --gamma 0.995  --with_wandb=True ")).toEqual({ gamma: "0.995", with_wandb: "True" });
     expect(parseSfFlags("")).toEqual({});

@@ -27,6 +27,7 @@ export interface LaunchForm {
   llmModeEdited: boolean;
   llmMaxTokens: string;
   sfFlags: string;
+  motifModel: string;
   warmStart: boolean;
 }
 
@@ -58,7 +59,7 @@ export function initialForm(defaults: Defaults): LaunchForm {
     rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
     nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
-    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", sfFlags: "", warmStart: false,
+    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", sfFlags: "", motifModel: "", warmStart: false,
   };
 }
 
@@ -157,6 +158,10 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
     const maxTokens = number(form.llmMaxTokens, "llm_max_tokens", errors);
     if (maxTokens !== undefined && !errors.llm_max_tokens && !Number.isInteger(maxTokens)) errors.llm_max_tokens = "a whole number of tokens";
     body.llm_max_tokens = maxTokens;
+  }
+  if (form.method === "motif") {
+    if (form.motifModel.trim()) body.motif_model = form.motifModel.trim();
+    else errors.motif_model = "required: the reward model `oni motif train` wrote";
   }
   const sf = parseSfFlags(form.sfFlags);
   if (typeof sf === "string") errors.sf_args = sf;
