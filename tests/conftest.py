@@ -132,11 +132,11 @@ def create_run_row(test_client: TestClient, **fields: object) -> tuple[int, dict
     trainer-facing endpoints. The run pins goal default's newest label prompt unless told."""
 
     from backend.db.models import Run
-    from backend.services.prompts import newest_version
+    from backend.services.prompts import production_version
 
     with make_session_factory(test_client.app.state.engine)() as session:
         if "prompt_version_id" not in fields:
-            fields["prompt_version_id"] = newest_version(session, "default", "label").id
+            fields["prompt_version_id"] = production_version(session, "default", "label").id
         defaults: dict[str, object] = {
             "name": "test-run", "task": "score", "method": "retrieval", "status": "starting",
             "llm_model": "test-model",

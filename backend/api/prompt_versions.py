@@ -20,9 +20,17 @@ from backend.schemas.prompts import (
 )
 from backend.services.captions import changed_labels
 from backend.services.prompt_trial import LLMUnavailable, try_prompt
-from backend.services.prompts import create_version, diff_versions
+from backend.services.prompts import create_version, diff_versions, production_ids, promote
 
 router = APIRouter(prefix="/prompt-versions", tags=["prompts"])
+
+
+def _outs(session: SessionDep, versions: list[PromptVersion]) -> list[PromptVersionOut]:
+    production = production_ids(session)
+    return [
+        PromptVersionOut.model_validate(v).model_copy(update={"production": v.id in production})
+        for v in versions
+    ]
 
 
 @router.get("", response_model=list[PromptVersionOut])
@@ -30,22 +38,26 @@ def list_versions(
     session: SessionDep,
     goal: Annotated[str | None, Query(max_length=64)] = None,
     kind: PromptKind | None = None,
-) -> list[PromptVersion]:
+) -> list[PromptVersionOut]:
     query = select(PromptVersion).join(Goal)
     if goal is not None:
         query = query.where(Goal.name == goal)
     if kind is not None:
         query = query.where(PromptVersion.kind == kind)
     query = query.order_by(Goal.id, PromptVersion.kind, PromptVersion.version.desc())
-    return list(session.scalars(query))
+    return _outs(session, list(session.scalars(query)))
 
 
-@router.get("/{version_id}", response_model=PromptVersionOut)
-def get_version(version_id: Id, session: SessionDep) -> PromptVersion:
+def _version(session: SessionDep, version_id: int) -> PromptVersion:
     version = session.get(PromptVersion, version_id)
     if version is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"prompt version {version_id} not found")
     return version
+
+
+@router.get("/{version_id}", response_model=PromptVersionOut)
+def get_version(version_id: Id, session: SessionDep) -> PromptVersionOut:
+    return _outs(session, [_version(session, version_id)])[0]
 
 
 def _against(session: SessionDep, against: int) -> PromptVersion:
@@ -61,7 +73,7 @@ def diff(
     session: SessionDep,
     against: Annotated[int | None, Query(ge=1, description="default: the parent")] = None,
 ) -> PromptDiff:
-    version = get_version(version_id, session)
+    version = _version(session, version_id)
     if against is None:
         if version.parent_id is None:
             raise field_error(
@@ -77,16 +89,27 @@ def changed(
 ) -> ChangedLabelsPage:
     """Captions whose label under this version differs (helpful, not, or no label) from their
     label under ``against`` by the same model; most seen first."""
-    get_version(version_id, session)
+    _version(session, version_id)
     _against(session, query.against)
     return changed_labels(session, version_id, query.against, query.model, query)
 
 
 @router.post("", response_model=PromptVersionOut, status_code=status.HTTP_201_CREATED)
-def create(body: PromptVersionCreate, session: SessionDep, token: AdminToken) -> PromptVersion:
+def create(body: PromptVersionCreate, session: SessionDep, token: AdminToken) -> PromptVersionOut:
+    """A saved version is not what launches use until promoted (a goal's first one is)."""
     version = create_version(session, body, author=token.name)
     session.commit()
-    return version
+    return _outs(session, [version])[0]
+
+
+@router.post("/{version_id}/promote", response_model=PromptVersionOut)
+def promote_version(version_id: Id, session: SessionDep, token: AdminToken) -> PromptVersionOut:
+    """Launches of this goal and kind that name no version pin this one from now on; promoting
+    an older version rolls back. Runs already launched keep the version they pinned."""
+    version = _version(session, version_id)
+    promote(session, version, author=token.name)
+    session.commit()
+    return _outs(session, [version])[0]
 
 
 @router.post("/try", response_model=PromptTrialOut)

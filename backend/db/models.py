@@ -97,6 +97,24 @@ def _forbid_prompt_version_update(_mapper: Any, _conn: Any, target: PromptVersio
     raise ImmutableRowError(f"prompt version {target.id} is immutable; create a new version")
 
 
+class PromptPromotion(Base):
+    """A prompt version made what launches of its goal and kind pin when they name none; the
+    newest row per (goal, kind) wins, so promoting an older version again is a rollback and the
+    rows are the history (migration 0009)."""
+
+    __tablename__ = "prompt_promotions"
+    __table_args__ = (Index("ix_prompt_promotions_goal_kind", "goal_id", "kind", "id"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    goal_id: Mapped[int] = mapped_column(ForeignKey("goals.id", ondelete="RESTRICT"))
+    kind: Mapped[str] = mapped_column(String(16))
+    prompt_version_id: Mapped[int] = mapped_column(
+        ForeignKey("prompt_versions.id", ondelete="RESTRICT")
+    )
+    author: Mapped[str] = mapped_column(String(128))
+    created_at: Mapped[datetime] = mapped_column(Timestamp, default=utcnow)
+
+
 class RunGroup(Base):
     """Runs launched together from one config (a seed sweep); curves are compared per group."""
 

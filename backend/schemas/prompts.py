@@ -37,6 +37,11 @@ class PromptVersionOut(BaseModel):
     author: str
     note: str
     created_at: datetime
+    production: bool = Field(
+        default=False,
+        description="What a launch of this goal and kind pins when it names no version "
+        "(POST .../promote makes a version so; promoting an older one rolls back).",
+    )
 
 
 class PromptVersionCreate(InputModel):

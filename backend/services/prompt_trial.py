@@ -17,7 +17,7 @@ from backend.schemas.prompts import PromptTrialIn, PromptTrialOut, PromptTrialRe
 from backend.services.errors import FieldError
 from backend.services.ingest import caption_hash
 from backend.services.llm_check import probe
-from backend.services.prompts import newest_version
+from backend.services.prompts import production_version
 from backend.services.templates import validate_template
 from backend.settings import Settings, llm_key
 from trainer.annotator.annotator import Annotator, AnnotatorConfig
@@ -97,8 +97,9 @@ def try_prompt(session: Session, spec: PromptTrialIn, settings: Settings) -> Pro
     unique = list(dict.fromkeys(captions))
     records, timed_out = asyncio.run(_ask(config, unique, spec.timeout_s))
 
-    newest = newest_version(session, spec.goal, spec.kind)
-    current = newest.id if newest is not None else None
+    # Beside each answer, the label runs get today: the promoted version's.
+    production = production_version(session, spec.goal, spec.kind)
+    current = production.id if production is not None else None
     known = _known_captions(session, unique, current, settings.llm_model)
     return PromptTrialOut(
         llm_url=settings.llm_url,

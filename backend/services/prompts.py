@@ -5,7 +5,7 @@ import difflib
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend.db.models import PROMPT_KINDS, Goal, PromptVersion
+from backend.db.models import PROMPT_KINDS, Goal, PromptPromotion, PromptVersion
 from backend.prompts import shipped
 from backend.schemas.prompt_diff import PromptDiff
 from backend.schemas.prompts import PromptVersionCreate, PromptVersionOut
@@ -36,30 +36,58 @@ def seed_defaults(session: Session) -> None:
                 )
             )
             if exists is None:
-                session.add(
-                    PromptVersion(
-                        goal_id=goal.id,
-                        kind=kind,
-                        version=1,
-                        system_prompt=system_prompt,
-                        template=shipped(f"{kind}_{goal_name}"),
-                        parser=parser,
-                        author=SEED_AUTHOR,
-                        note="ONI paper, appendix B",
-                    )
+                version = PromptVersion(
+                    goal_id=goal.id,
+                    kind=kind,
+                    version=1,
+                    system_prompt=system_prompt,
+                    template=shipped(f"{kind}_{goal_name}"),
+                    parser=parser,
+                    author=SEED_AUTHOR,
+                    note="ONI paper, appendix B",
                 )
+                session.add(version)
+                session.flush()
+                promote(session, version, SEED_AUTHOR)
     session.commit()
 
 
-def newest_version(session: Session, goal: str, kind: str) -> PromptVersion | None:
-    """The goal's newest prompt of ``kind``: what a run pins when it names no version."""
+def production_version(session: Session, goal: str, kind: str) -> PromptVersion | None:
+    """The goal's promoted prompt of ``kind``: what a launch pins when it names no version."""
     return session.scalar(
         select(PromptVersion)
-        .join(Goal)
-        .where(Goal.name == goal, PromptVersion.kind == kind)
-        .order_by(PromptVersion.version.desc())
+        .join(PromptPromotion, PromptPromotion.prompt_version_id == PromptVersion.id)
+        .join(Goal, Goal.id == PromptPromotion.goal_id)
+        .where(Goal.name == goal, PromptPromotion.kind == kind)
+        .order_by(PromptPromotion.id.desc())
         .limit(1)
     )
+
+
+def production_ids(session: Session) -> set[int]:
+    """The ids of every goal's and kind's promoted version (for listings)."""
+    newest = (
+        select(func.max(PromptPromotion.id))
+        .group_by(PromptPromotion.goal_id, PromptPromotion.kind)
+        .scalar_subquery()
+    )
+    return set(
+        session.scalars(
+            select(PromptPromotion.prompt_version_id).where(PromptPromotion.id.in_(newest))
+        )
+    )
+
+
+def promote(session: Session, version: PromptVersion, author: str) -> None:
+    """Make ``version`` what launches of its goal and kind pin from now on (commit is the
+    caller's); promoting an older one is a rollback. Runs already launched keep theirs."""
+    session.add(
+        PromptPromotion(
+            goal_id=version.goal_id, kind=version.kind, prompt_version_id=version.id,
+            author=author,
+        )
+    )  # fmt: skip
+    session.flush()
 
 
 def create_version(session: Session, spec: PromptVersionCreate, author: str) -> PromptVersion:
@@ -105,6 +133,8 @@ def create_version(session: Session, spec: PromptVersionCreate, author: str) -> 
     )
     session.add(version)
     session.flush()
+    if spec.parent_id is None:
+        promote(session, version, author)  # a goal's first prompt of a kind is what it launches
     return version
 
 

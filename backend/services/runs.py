@@ -34,7 +34,7 @@ from backend.schemas.ingest import MetricPoint
 from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
 from backend.services.errors import FieldError
 from backend.services.llm_check import LLMServerState, check_serves, default_mode
-from backend.services.prompts import newest_version
+from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
 from trainer.envs.tasks import TASKS
 from trainer.methods import applied_beta
@@ -227,7 +227,7 @@ def _prompt_version(session: Session, spec: RunCreate) -> PromptVersion:
                 f"{version.kind} prompt",
             )
         return version
-    version = newest_version(session, spec.goal, kind)
+    version = production_version(session, spec.goal, kind)
     if version is None:
         raise RunRequestError("goal", f"goal {spec.goal!r} has no {kind} prompt", 404)
     return version

@@ -1,17 +1,19 @@
-import { afterEach, describe, expect, it } from "vitest";
+import { afterEach, describe, expect, it, vi } from "vitest";
 import { act, cleanup, fireEvent, render, screen, within } from "@testing-library/react";
 import App from "./App";
+import { setAdminToken } from "./auth";
 import { goals, health, promptVersion } from "./fixtures";
 import { jsonResponse, mockFetch } from "./testUtils";
 
 afterEach(() => {
   cleanup();
   window.location.hash = "";
+  setAdminToken(null);
 });
 
 const defaultVersions = [
-  promptVersion({ id: 3, kind: "label", version: 1, template: "Old: {caption}" }),
-  promptVersion({ id: 5, kind: "label", version: 2, template: "New: {caption}" }),
+  promptVersion({ id: 3, kind: "label", version: 1, template: "Old: {caption}", production: true }),
+  promptVersion({ id: 5, kind: "label", version: 2, template: "New: {caption}", production: false }),
   promptVersion({ id: 4, kind: "pair", version: 1, template: "A: {caption_a} B: {caption_b}" }),
 ];
 
@@ -41,6 +43,31 @@ describe("App", () => {
 
     fireEvent.click(within(screen.getByTestId("kind-pair")).getByRole("button"));
     expect(screen.getByTestId("template").textContent).toBe("A: {caption_a} B: {caption_b}");
+  });
+
+  it("makes a saved version production only when asked, and says which one launches use", async () => {
+    setAdminToken("oni_admin");
+    let versions = defaultVersions;
+    const fetchMock = mockFetch({
+      "/api/health": () => jsonResponse(health),
+      "/api/goals": () => jsonResponse(goals),
+      "/api/prompt-versions?goal=default": () => jsonResponse(versions),
+      "/api/prompt-versions/5/promote": () => {
+        versions = versions.map((v) => ({ ...v, production: v.id === 5 || (v.kind === "pair" && v.production) }));
+        return jsonResponse(versions[1]);
+      },
+    });
+    window.location.hash = "#/prompts";
+    render(<App />);
+    expect((await screen.findByTestId("not-production")).textContent).toContain("do not use this version");
+    const labelButtons = within(screen.getByTestId("kind-label")).getAllByRole("button");
+    expect(labelButtons[1]?.textContent).toContain("production");
+    fireEvent.click(screen.getByRole("button", { name: "Make production…" }));
+    expect(fetchMock.mock.calls.some(([url]) => String(url).endsWith("/promote"))).toBe(false);
+    fireEvent.click(screen.getByRole("button", { name: "Make v2 production" }));
+    await vi.waitFor(() => expect(screen.queryByTestId("not-production")).toBeNull());
+    const promote = fetchMock.mock.calls.find(([url]) => String(url).endsWith("/promote")) as unknown as [string, RequestInit];
+    expect(promote[1].method).toBe("POST");
   });
 
   it("shows an error banner with status and detail when a request fails", async () => {

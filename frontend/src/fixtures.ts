@@ -26,6 +26,7 @@ export function promptVersion(overrides: Partial<PromptVersion>): PromptVersion 
     author: "seed",
     note: "",
     created_at: "2026-12-14T18:00:00Z",
+    production: true,
     ...overrides,
   };
 }

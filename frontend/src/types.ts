@@ -36,6 +36,8 @@ export interface PromptVersion {
   author: string;
   note: string;
   created_at: string;
+  /** What launches of its goal and kind pin when they name no version (until another is promoted). */
+  production: boolean;
 }
 
 /** An edit (parent_id) inherits what it leaves out; a first version names goal and kind. */

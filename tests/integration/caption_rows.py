@@ -6,7 +6,7 @@ from fastapi.testclient import TestClient
 
 from backend.db.models import Caption, Label, LabelOverride
 from backend.db.session import make_session_factory
-from backend.services.prompts import newest_version
+from backend.services.prompts import production_version
 
 
 def add_captions(client: TestClient, seen_by_text: dict[str, int]) -> dict[str, int]:
@@ -62,4 +62,4 @@ def add_override(client: TestClient, caption_id: int, prompt_version_id: int, va
 def label_version(client: TestClient, goal: str = "default", kind: str = "label") -> int:
     """The newest seeded version of (goal, kind)."""
     with make_session_factory(client.app.state.engine)() as session:
-        return newest_version(session, goal, kind).id
+        return production_version(session, goal, kind).id

@@ -21,7 +21,7 @@ from backend.db.models import (
     Run,
 )
 from backend.db.session import make_session_factory
-from backend.services.prompts import newest_version
+from backend.services.prompts import production_version
 from tests.conftest import _issue_token, create_run_row
 
 GOLD, WALL = "You find 5 gold pieces.", "It's a wall."
@@ -64,7 +64,7 @@ def rows(client: TestClient, query: Any) -> list[Any]:
 
 def prompt_version(client: TestClient, goal: str, kind: str = "label") -> int:
     with make_session_factory(client.app.state.engine)() as session:
-        return newest_version(session, goal, kind).id
+        return production_version(session, goal, kind).id
 
 
 def test_a_batch_posted_twice_lands_once_and_moves_the_run_to_running(client: TestClient) -> None:

@@ -23,6 +23,7 @@ TABLES = {
     "run_groups",
     "ingest_batches",
     "metric_rollups",
+    "prompt_promotions",
 }
 # SQLite only: the FTS5 caption index of migration 0005 and its shadow tables.
 SQLITE_TABLES = TABLES | migrate.SQLITE_SEARCH_TABLES

@@ -2,11 +2,15 @@
 
 import pytest
 from fastapi.testclient import TestClient
-from sqlalchemy import func, select
+from sqlalchemy import func, select, text
+from sqlalchemy.orm import Session
 
-from backend.db.models import ImmutableRowError, PromptVersion
-from backend.db.session import make_session_factory
+from backend.db import migrate
+from backend.db.models import Goal, ImmutableRowError, PromptVersion
+from backend.db.session import make_engine, make_session_factory
+from backend.services.prompts import production_version
 from backend.services.templates import render
+from tests.conftest import _issue_token
 
 
 def _versions(client: TestClient, **params: str) -> list[dict]:
@@ -158,3 +162,74 @@ def test_bad_version_requests_name_the_field(
     assert response.status_code in (404, 422)
     assert field in response.json()["detail"][0]["loc"]
     assert _count_versions(sqlite_client) == before
+
+
+def test_a_saved_version_is_launched_only_once_promoted(client: TestClient) -> None:
+    """Saving a draft changes no later launch; promoting it does, and promoting the old one
+    again rolls back. Runs keep the version they pinned."""
+    admin = _issue_token(client, "admin")
+    (v1,) = _versions(client, goal="default", kind="label")
+    assert v1["production"] is True  # the seeded version
+    saved = client.post(
+        "/api/prompt-versions", headers=admin,
+        json={"parent_id": v1["id"], "template": v1["template"] + "\nBe brief.", "note": "draft"},
+    )  # fmt: skip
+    assert saved.status_code == 201 and saved.json()["production"] is False
+    v2 = saved.json()
+
+    def launched_version() -> int:
+        body = {"task": "score", "method": "retrieval", "label_source": "scripted"}
+        run = client.post("/api/runs", json=body, headers=admin).json()["runs"][0]
+        return run["prompt_version_id"]
+
+    first = launched_version()
+    assert first == v1["id"]  # saving did not change what launches pin
+    promoted = client.post(f"/api/prompt-versions/{v2['id']}/promote", headers=admin)
+    assert promoted.status_code == 200 and promoted.json()["production"] is True
+    assert {v["id"]: v["production"] for v in _versions(client, goal="default", kind="label")} == {
+        v1["id"]: False, v2["id"]: True,
+    }  # fmt: skip
+    assert launched_version() == v2["id"]
+    client.post(f"/api/prompt-versions/{v1['id']}/promote", headers=admin)  # the rollback
+    assert launched_version() == v1["id"]
+    # Another kind and goal are untouched; and promoting needs the admin role.
+    assert all(v["production"] for v in _versions(client, goal="combat"))
+    automation = _issue_token(client, "automation")
+    refused = client.post(f"/api/prompt-versions/{v2['id']}/promote", headers=automation)
+    assert refused.status_code == 403
+    assert client.post("/api/prompt-versions/9999/promote", headers=admin).status_code == 404
+
+
+def test_migration_0009_promotes_each_goals_newest_version(database_url: str) -> None:
+    """An existing deployment launches after the upgrade what it launched before."""
+    migrate.upgrade(database_url, "0008")
+    engine = make_engine(database_url)
+    try:
+        with make_session_factory(engine)() as session:
+            seed_defaults_0008(session)
+        migrate.upgrade(database_url)
+        with make_session_factory(engine)() as session:
+            for kind in ("label", "pair"):
+                newest = session.scalar(
+                    select(PromptVersion).join(Goal)
+                    .where(Goal.name == "default", PromptVersion.kind == kind)
+                    .order_by(PromptVersion.version.desc()).limit(1)
+                )  # fmt: skip
+                assert production_version(session, "default", kind).id == newest.id
+    finally:
+        engine.dispose()
+
+
+def seed_defaults_0008(session: Session) -> None:
+    """Two label versions of the default goal, as a deployment before 0009 would hold them."""
+    session.execute(text("INSERT INTO goals (name, description, created_at) "
+                         "VALUES ('default', 'd', CURRENT_TIMESTAMP)"))  # fmt: skip
+    goal_id = session.scalar(text("SELECT id FROM goals WHERE name = 'default'"))
+    for kind, version in (("label", 1), ("label", 2), ("pair", 1)):
+        session.execute(
+            text("INSERT INTO prompt_versions (goal_id, kind, version, system_prompt, template, "
+                 "parser, author, note, created_at) VALUES (:g, :k, :v, '', '{caption}', 'x', "
+                 "'a', '', CURRENT_TIMESTAMP)"),
+            {"g": goal_id, "k": kind, "v": version},
+        )  # fmt: skip
+    session.commit()

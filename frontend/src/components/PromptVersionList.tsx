@@ -26,7 +26,10 @@ export default function PromptVersionList({ versions, selectedId, onSelect }: Pr
                     aria-pressed={v.id === selectedId}
                     onClick={() => onSelect(v.id)}
                   >
-                    <strong>v{v.version}</strong>
+                    <strong>
+                      v{v.version}
+                      {v.production && <span className="badge production" title="What launches pin when they name no version"> production</span>}
+                    </strong>
                     <span className="muted small">
                       {v.author} · {v.parser}
                       {v.note ? ` · ${v.note}` : ""}

@@ -171,10 +171,10 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           </Field>
           <Field id="promptVersionId" label={`Prompt version (${kind})`} error={errors.prompt_version_id} hint={versions.error ? `could not load versions — ${versions.error}` : undefined}>
             <select id="promptVersionId" value={form.promptVersionId} onChange={(e) => set({ promptVersionId: e.target.value })}>
-              <option value="">newest</option>
+              <option value="">production{(() => { const p = versions.data?.find((v) => v.production); return p ? ` (v${p.version})` : ""; })()}</option>
               {versions.data?.map((v) => (
                 <option key={v.id} value={v.id}>
-                  v{v.version} (#{v.id}){v.note ? ` — ${v.note}` : ""}
+                  v{v.version} (#{v.id}){v.production ? " · production" : ""}{v.note ? ` — ${v.note}` : ""}
                 </option>
               ))}
             </select>

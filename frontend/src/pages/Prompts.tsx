@@ -1,7 +1,8 @@
 // Prompts per goal: the version list, a version's text, an editor that saves a new version
 // (with "try it" on the draft), and a diff between any two versions with the labels that changed.
 import { useEffect, useState } from "react";
-import { fetchGoals, fetchPromptVersions } from "../api";
+import { errorMessage, fetchGoals, fetchPromptVersions } from "../api";
+import ConfirmButton from "../components/ConfirmButton";
 import ErrorBanner from "../components/ErrorBanner";
 import GoalList from "../components/GoalList";
 import PromptVersionDetail from "../components/PromptVersionDetail";
@@ -11,6 +12,7 @@ import { useApi } from "../useApi";
 import { defaultVersion } from "../versions";
 import PromptDiffPanel from "./PromptsDiff";
 import PromptEditor from "./PromptsEditor";
+import { promoteVersion } from "./promptsApi";
 import "./Prompts.css";
 
 type View = "version" | "edit" | "diff";
@@ -59,6 +61,16 @@ export default function PromptsPage() {
     setDiffPair([v.parent_id, v.id]);
     setView("diff");
   };
+  const [promoteError, setPromoteError] = useState<string | null>(null);
+  const makeProduction = async (v: PromptVersion) => {
+    setPromoteError(null);
+    try {
+      await promoteVersion(v.id);
+      setReload((n) => n + 1);
+    } catch (err) {
+      setPromoteError(`Could not make v${v.version} production — ${errorMessage(err)}`);
+    }
+  };
   const saved = (v: PromptVersion) => {
     setVersionId(v.id);
     setReload((n) => n + 1);
@@ -98,7 +110,21 @@ export default function PromptsPage() {
             (selected ? (
               <>
                 <PromptVersionDetail version={selected} />
+                {!selected.production && (
+                  <p className="small muted" data-testid="not-production">
+                    Launches of {selected.goal}'s {selected.kind} prompts do not use this version until it is made production.
+                  </p>
+                )}
+                <ErrorBanner message={promoteError} />
                 <div className="actions">
+                  {!selected.production && (
+                    <ConfirmButton
+                      label="Make production…" className="primary"
+                      question={`Launches that name no version will pin v${selected.version}; running ones keep theirs.`}
+                      confirm={`Make v${selected.version} production`}
+                      onConfirm={() => void makeProduction(selected)}
+                    />
+                  )}
                   <button type="button" onClick={() => setView("edit")}>
                     Edit as new version
                   </button>

@@ -7,7 +7,7 @@ export interface LaunchForm {
   task: string;
   method: string;
   goal: string;
-  /** "" = the goal's newest prompt of the kind the method needs. */
+  /** "" = the goal's production prompt of the kind the method needs. */
   promptVersionId: string;
   /** The paper's reward-free agent: the Score task with extrinsic coefficient 0. */
   rewardFree: boolean;

@@ -7,6 +7,11 @@ export function fetchAllPromptVersions(signal?: AbortSignal): Promise<PromptVers
   return getJson<PromptVersion[]>("/api/prompt-versions", signal ? { signal } : {});
 }
 
+/** Make a version what launches of its goal and kind pin (an older one: a rollback). */
+export function promoteVersion(id: number): Promise<PromptVersion> {
+  return postJson<PromptVersion>(`/api/prompt-versions/${id}/promote`, undefined);
+}
+
 /** backend/schemas/prompts.py PromptTrialIn: `captions` or the `sample` most seen ones. */
 export interface PromptTrialIn {
   goal: string;
