@@ -37,7 +37,7 @@ from backend.services.llm_check import LLMServerState, check_serves, default_mod
 from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
 from trainer.envs.tasks import TASKS
-from trainer.methods import applied_beta
+from trainer.methods import FEEDBACK, applied_beta
 from trainer.sf_args import SfArgError, argv_of, validate
 
 NEXT_STATUSES = {
@@ -201,11 +201,13 @@ def check_sf_args(spec: RunCreate) -> None:
 
 
 def check_llm_for_launch(spec: RunCreate, settings: Settings) -> LLMServerState | None:
-    """Ask the server a launch names whether it serves the launch's model (None: the launch
-    needs no server, or its Slurm job starts its own); FieldError when it does not, or when a
+    """Ask the server a launch names whether it serves the launch's model (None: the launch asks
+    no LLM, its method none, Motif or ELLM-BoW, or its Slurm job starts its own); FieldError when
+    it does not, or when a
     server the launch names itself is down (llm_check says why the backend's own may be)."""
     url, model = llm_endpoint(spec, settings)
-    if spec.label_source != "llm" or url is None or _slurm_starts_llm(spec, settings):
+    asks_llm = spec.label_source == "llm" and FEEDBACK[spec.method] is not None
+    if not asks_llm or url is None or _slurm_starts_llm(spec, settings):
         return None
     own = url == settings.llm_url
     key = llm_key(settings) if own else None  # never sent to a server a launch names
