@@ -14,8 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sample_factory.utils.utils import str2bool
-
 
 @dataclass(frozen=True)
 class Option:
@@ -58,6 +56,9 @@ class Option:
         )  # fmt: skip
 
     def add_to_sf(self, parser: Any) -> None:
+        # Here, not at the top: `oni --help` and `oni token` must not load torch with SF.
+        from sample_factory.utils.utils import str2bool
+
         kind = {bool: str2bool, Path: str}.get(self.type, self.type)
         default = "" if self.type is Path else self.default
         parser.add_argument(f"--{self.sf_name}", type=kind, default=default, choices=self.choices)
