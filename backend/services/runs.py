@@ -34,10 +34,10 @@ from backend.schemas.ingest import MetricPoint
 from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
 from backend.services.errors import FieldError
 from backend.services.llm_check import LLMServerState, check_serves, default_mode
-from backend.services.prompts import newest_version
+from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
 from trainer.envs.tasks import TASKS
-from trainer.methods import applied_beta
+from trainer.methods import FEEDBACK, applied_beta
 from trainer.sf_args import SfArgError, argv_of, validate
 
 NEXT_STATUSES = {
@@ -122,6 +122,13 @@ def create_runs(
         raise RunRequestError(
             "scheduler", f"scheduler {spec.scheduler!r} is not configured on this backend"
         )
+    # A local run's model is on this host; a Slurm run's on the cluster, which it checks itself.
+    local_model = spec.motif_model is not None and spec.scheduler == "local"
+    if local_model and not Path(str(spec.motif_model)).is_file():
+        raise RunRequestError(
+            "motif_model", f"no such file on this host: {spec.motif_model} "
+            "(write one with `oni motif train`)",
+        )  # fmt: skip
     version = _prompt_version(session, spec)
     llm_url, llm_model = llm_endpoint(spec, settings)
     if spec.label_source == "llm" and llm_url is None and not _slurm_starts_llm(spec, settings):
@@ -137,7 +144,8 @@ def create_runs(
     config["beta"] = applied_beta(spec.beta, spec.method, spec.task, ext_coeff)
     # The mode the run's server serves well, unless the launch names one (llm_check says why).
     config["llm_mode"] = (
-        spec.llm_mode or default_mode(llm_engine or llm_engine_of(spec, llm_url, settings))[0]
+        spec.llm_mode
+        or default_mode(llm_engine or llm_engine_of(spec, llm_url, settings), spec.method)[0]
     )
     group = RunGroup(name=name, config={**config, "seeds": spec.seeds})
     session.add(group)
@@ -193,11 +201,13 @@ def check_sf_args(spec: RunCreate) -> None:
 
 
 def check_llm_for_launch(spec: RunCreate, settings: Settings) -> LLMServerState | None:
-    """Ask the server a launch names whether it serves the launch's model (None: the launch
-    needs no server, or its Slurm job starts its own); FieldError when it does not, or when a
+    """Ask the server a launch names whether it serves the launch's model (None: the launch asks
+    no LLM, its method none, Motif or ELLM-BoW, or its Slurm job starts its own); FieldError when
+    it does not, or when a
     server the launch names itself is down (llm_check says why the backend's own may be)."""
     url, model = llm_endpoint(spec, settings)
-    if spec.label_source != "llm" or url is None or _slurm_starts_llm(spec, settings):
+    asks_llm = spec.label_source == "llm" and FEEDBACK[spec.method] is not None
+    if not asks_llm or url is None or _slurm_starts_llm(spec, settings):
         return None
     own = url == settings.llm_url
     key = llm_key(settings) if own else None  # never sent to a server a launch names
@@ -219,7 +229,7 @@ def _prompt_version(session: Session, spec: RunCreate) -> PromptVersion:
                 f"{version.kind} prompt",
             )
         return version
-    version = newest_version(session, spec.goal, kind)
+    version = production_version(session, spec.goal, kind)
     if version is None:
         raise RunRequestError("goal", f"goal {spec.goal!r} has no {kind} prompt", 404)
     return version

@@ -171,10 +171,10 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           </Field>
           <Field id="promptVersionId" label={`Prompt version (${kind})`} error={errors.prompt_version_id} hint={versions.error ? `could not load versions — ${versions.error}` : undefined}>
             <select id="promptVersionId" value={form.promptVersionId} onChange={(e) => set({ promptVersionId: e.target.value })}>
-              <option value="">newest</option>
+              <option value="">production{(() => { const p = versions.data?.find((v) => v.production); return p ? ` (v${p.version})` : ""; })()}</option>
               {versions.data?.map((v) => (
                 <option key={v.id} value={v.id}>
-                  v{v.version} (#{v.id}){v.note ? ` — ${v.note}` : ""}
+                  v{v.version} (#{v.id}){v.production ? " · production" : ""}{v.note ? ` — ${v.note}` : ""}
                 </option>
               ))}
             </select>
@@ -198,11 +198,19 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           <Field id="llmModel" label="LLM model" error={errors.llm_model} hint="default: the backend's">
             {input("llmModel", "llm_model")}
           </Field>
-          <Field id="llmMode" label="Annotation mode" error={errors.llm_mode} hint={`default ${defaults.llm_mode}: ${defaults.llm_mode_why}`}>
+          <Field
+            id="llmMode" label="Annotation mode" error={errors.llm_mode}
+            hint={form.method === "ranking" ? "ranking: generate (score mode rates one caption, not a pair)" : `default ${defaults.llm_mode}: ${defaults.llm_mode_why}`}
+          >
             <select id="llmMode" value={form.llmMode} onChange={(e) => set({ llmMode: e.target.value })}>
-              {defaults.llm_modes.map((m) => <option key={m}>{m}</option>)}
+              {defaults.llm_modes.map((m) => <option key={m} disabled={form.method === "ranking" && m === "score"}>{m}</option>)}
             </select>
           </Field>
+          {form.method === "motif" && (
+            <Field id="motifModel" label="Motif reward model" error={errors.motif_model} hint="the file `oni motif train` wrote, on the trainer's host">
+              {input("motifModel", "motif_model", { placeholder: "/data/motif/score.pt" })}
+            </Field>
+          )}
           <Field id="sfFlags" label="Sample Factory flags" error={errors.sf_args} hint="any of its own, e.g. --with_wandb True --wandb_project oni --gamma 0.995">
             {input("sfFlags", "sf_args", { placeholder: "--with_wandb True" })}
           </Field>
@@ -225,5 +233,5 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
 // Body fields the form shows errors next to; others go to the banner.
 const FIELDS = new Set([
   "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
-  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "sf_args",
+  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "sf_args", "motif_model",
 ]);

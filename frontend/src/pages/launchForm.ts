@@ -7,7 +7,7 @@ export interface LaunchForm {
   task: string;
   method: string;
   goal: string;
-  /** "" = the goal's newest prompt of the kind the method needs. */
+  /** "" = the goal's production prompt of the kind the method needs. */
   promptVersionId: string;
   /** The paper's reward-free agent: the Score task with extrinsic coefficient 0. */
   rewardFree: boolean;
@@ -23,8 +23,11 @@ export interface LaunchForm {
   llmUrl: string;
   llmModel: string;
   llmMode: string;
+  /** False until the user picks a mode: until then it follows the server's (and the method's). */
+  llmModeEdited: boolean;
   llmMaxTokens: string;
   sfFlags: string;
+  motifModel: string;
   warmStart: boolean;
 }
 
@@ -56,7 +59,7 @@ export function initialForm(defaults: Defaults): LaunchForm {
     rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
     nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
-    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmMaxTokens: "", sfFlags: "", warmStart: false,
+    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", sfFlags: "", motifModel: "", warmStart: false,
   };
 }
 
@@ -67,6 +70,10 @@ export function initialForm(defaults: Defaults): LaunchForm {
 export function updateForm(defaults: Defaults, form: LaunchForm, patch: Partial<LaunchForm>): LaunchForm {
   const next = { ...form, ...patch };
   if ("beta" in patch) next.betaEdited = true;
+  if ("llmMode" in patch) next.llmModeEdited = true;
+  // Ranking asks for preferences between two captions, which only generate mode answers.
+  if (next.method === "ranking") next.llmMode = "generate";
+  else if ("method" in patch && !next.llmModeEdited) next.llmMode = defaults.llm_mode;
   if (!allowsRewardFree(next.task)) next.rewardFree = false;
   if (("task" in patch || "method" in patch || "rewardFree" in patch) && !next.betaEdited) {
     const beta = paperBeta(defaults, next.method, next.task, next.rewardFree);
@@ -151,6 +158,10 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
     const maxTokens = number(form.llmMaxTokens, "llm_max_tokens", errors);
     if (maxTokens !== undefined && !errors.llm_max_tokens && !Number.isInteger(maxTokens)) errors.llm_max_tokens = "a whole number of tokens";
     body.llm_max_tokens = maxTokens;
+  }
+  if (form.method === "motif") {
+    if (form.motifModel.trim()) body.motif_model = form.motifModel.trim();
+    else errors.motif_model = "required: the reward model `oni motif train` wrote";
   }
   const sf = parseSfFlags(form.sfFlags);
   if (typeof sf === "string") errors.sf_args = sf;
