@@ -41,8 +41,15 @@ await run("runs_table", async ({ page, baseUrl }) => {
   await row.getByRole("button", { name: "fig3" }).waitFor();
 
   const openColumns = () => page.locator("details.column-picker").evaluate((d) => { d.open = true; });
+  // A column box is checked once the view (kept in the URL) has re-rendered: click, then wait
+  // for it, since Playwright's check() asks at once and the hash navigation may not be done.
+  const chooseColumn = async (label) => {
+    const box = page.getByTestId("column-picker").getByLabel(label);
+    await box.click();
+    await waitUntil(() => box.isChecked(), `the ${label} column chosen`);
+  };
   await openColumns();
-  await page.getByTestId("column-picker").getByLabel("Note").check();
+  await chooseColumn("Note");
   await page.waitForURL(/cols=/);
   await row.getByText("β as in appendix A").waitFor();
   step("note column chosen");
@@ -58,7 +65,7 @@ await run("runs_table", async ({ page, baseUrl }) => {
   await page.getByLabel("Search runs").fill("");
   await page.getByRole("button", { name: "Search" }).click();
   await openColumns();
-  await page.getByTestId("column-picker").getByLabel("Reward (best)").check();
+  await chooseColumn("Reward (best)");
   await page.getByRole("button", { name: "Reward (best)" }).click();
   await page.waitForURL(/sort=reward_best/);
   await waitUntil(

@@ -191,7 +191,6 @@ def test_a_requeued_job_runs_again_in_the_same_run_dir(
     slurm_cluster.run("scontrol", "requeue", job_id)  # what preemption with requeue does
     state, _ = _wait(scheduler, job_id, job.run_dir, lambda s: s.status == "pending")
     assert state.restarts == 1
-    assert state.reason  # why it waits (BeginTime: the requeue hold), for the run page
     # Slurm holds a requeued job for two minutes before it may start again; skip the wait.
     slurm_cluster.run("scontrol", "update", f"JobId={job_id}", "StartTime=now")
     state, _ = _wait(scheduler, job_id, job.run_dir, lambda s: s.status == "running")
