@@ -7,9 +7,8 @@ from fastapi import APIRouter, Request
 
 from backend.schemas.defaults import Defaults
 from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
-from backend.services.llm_check import QUICK_PROBE_S, default_mode, probe
+from backend.services.llm_check import default_mode, probe_own_server
 from backend.services.runs import llm_engine_of
-from backend.settings import llm_key
 from trainer.envs.tasks import TASKS
 from trainer.methods import METHODS, paper_beta
 from trainer.policy.presets import PRESETS
@@ -24,10 +23,8 @@ def _default(field: str) -> Any:
 @router.get("/defaults", response_model=Defaults)
 def defaults(request: Request) -> Defaults:
     settings = request.app.state.settings
-    engine = None
-    if settings.llm_url:
-        timeout = min(settings.llm_probe_timeout_s, QUICK_PROBE_S)
-        engine = probe(settings.llm_url, timeout, llm_key(settings)).engine
+    server = probe_own_server(settings)
+    engine = server.engine if server is not None else None
     mode, why = default_mode(engine or llm_engine_of(RunCreate(), settings.llm_url, settings))
     return Defaults(
         tasks=list(TASKS),

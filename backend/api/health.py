@@ -6,8 +6,7 @@ from sqlalchemy import text
 from backend import __version__
 from backend.api.deps import SessionDep
 from backend.schemas.health import Health, LLMHealth
-from backend.services.llm_check import QUICK_PROBE_S, probe
-from backend.settings import llm_key
+from backend.services.llm_check import probe_own_server
 
 router = APIRouter(tags=["health"])
 
@@ -16,10 +15,8 @@ router = APIRouter(tags=["health"])
 def health(request: Request, session: SessionDep) -> Health:
     session.execute(text("SELECT 1"))
     settings = request.app.state.settings
-    llm = None
-    if settings.llm_url:
-        timeout = min(settings.llm_probe_timeout_s, QUICK_PROBE_S)
-        llm = LLMHealth(**asdict(probe(settings.llm_url, timeout, llm_key(settings))))
+    server = probe_own_server(settings)
+    llm = LLMHealth(**asdict(server)) if server is not None else None
     return Health(
         status="ok",
         version=__version__,

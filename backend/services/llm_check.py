@@ -15,6 +15,7 @@ import httpx
 
 from backend.schemas.runs import LLMMode
 from backend.services.errors import FieldError
+from backend.settings import Settings, llm_key
 
 # How long a read that must answer fast (/api/health, /api/defaults) waits for /models.
 QUICK_PROBE_S = 2.0
@@ -40,6 +41,15 @@ class LLMServerState:
 
 
 PAIRS_NEED_GENERATE = "pairs (ranking) need generate mode: score mode rates one caption"
+
+
+def probe_own_server(settings: Settings) -> LLMServerState | None:
+    """The backend's own LLM server asked for a read that must answer fast (/api/health,
+    /api/defaults): with its key, waiting at most QUICK_PROBE_S; None without a server."""
+    if not settings.llm_url:
+        return None
+    timeout = min(settings.llm_probe_timeout_s, QUICK_PROBE_S)
+    return probe(settings.llm_url, timeout, llm_key(settings))
 
 
 def default_mode(engine: str | None, method: str | None = None) -> tuple[LLMMode, str]:
