@@ -133,6 +133,10 @@ class MisbehavingLLMServer:
     flight. ``requests`` counts HTTP requests to the completion endpoints in every mode;
     ``prompts`` lists every prompt received (for chat, the last user message). GET /v1/models
     always answers, so a client's start-up probe passes and the fault hits the completions.
+
+    A request's mode is fixed when it arrives, so a test that changes ``mode`` while a request is
+    being answered does not change that answer. ``fail_next`` fails an exact number of requests,
+    for tests that must not race the client's retries.
     """
 
     def __init__(
@@ -144,6 +148,7 @@ class MisbehavingLLMServer:
         self.port = port
         self.requests = 0
         self.prompts: list[str] = []
+        self._failing: tuple[str, int] | None = None  # (mode, requests left) set by fail_next
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._server: uvicorn.Server | None = None
@@ -224,14 +229,32 @@ class MisbehavingLLMServer:
         while not self._stopping.is_set() and time.monotonic() < deadline:
             await asyncio.sleep(min(_POLL_S, max(0.0, deadline - time.monotonic())))
 
-    def _record(self, prompts: list[str]) -> None:
+    def fail_next(self, count: int, mode: str = "http500") -> None:
+        """Answer the next ``count`` completion requests in ``mode``, then in ``self.mode``."""
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; expected one of {MODES}")
+        with self._lock:
+            self._failing = (mode, count) if count > 0 else None
+
+    @property
+    def failing_left(self) -> int:
+        """How many of the requests set by ``fail_next`` are still to come."""
+        with self._lock:
+            return self._failing[1] if self._failing else 0
+
+    def _record(self, prompts: list[str]) -> str:
+        """Counts the request and returns the mode it is answered in."""
         with self._lock:
             self.requests += 1
             self.prompts.extend(prompts)
+            if self._failing is None:
+                return self.mode
+            mode, left = self._failing
+            self._failing = (mode, left - 1) if left > 1 else None
+            return mode
 
-    async def _fault(self, ok_body: dict[str, Any]) -> Response:
-        """The answer for the current mode, given what an "ok" answer would be."""
-        mode = self.mode
+    async def _fault(self, mode: str, ok_body: dict[str, Any]) -> Response:
+        """The answer in ``mode``, given what an "ok" answer would be."""
         if mode == "http500":
             error = {
                 "message": "the misbehaving LLM server failed on purpose",
@@ -263,13 +286,14 @@ class MisbehavingLLMServer:
             body = await request.json()
             prompt = body.get("prompt")
             prompts = [prompt] if isinstance(prompt, str) else list(prompt or [])
-            self._record(prompts)
-            garbage = self.mode == "garbage"
+            mode = self._record(prompts)
+            garbage = mode == "garbage"
             choices = [
                 _completion_choice(i, p, body.get("logprobs"), garbage)
                 for i, p in enumerate(prompts)
             ]
             return await self._fault(
+                mode,
                 {
                     "id": f"cmpl-{uuid.uuid4().hex}",
                     "object": "text_completion",
@@ -277,7 +301,7 @@ class MisbehavingLLMServer:
                     "model": body.get("model", self.model),
                     "choices": choices,
                     "usage": _usage(prompts, [c["text"] for c in choices]),
-                }
+                },
             )
 
         @app.post("/v1/chat/completions")
@@ -287,9 +311,10 @@ class MisbehavingLLMServer:
                 m.get("content", "") for m in body.get("messages", []) if m.get("role") == "user"
             ]
             prompt = users[-1] if users else ""
-            self._record([prompt])
-            content = GARBAGE_TEXT if self.mode == "garbage" else _generated_text(prompt)
+            mode = self._record([prompt])
+            content = GARBAGE_TEXT if mode == "garbage" else _generated_text(prompt)
             return await self._fault(
+                mode,
                 {
                     "id": f"chatcmpl-{uuid.uuid4().hex}",
                     "object": "chat.completion",
@@ -303,7 +328,7 @@ class MisbehavingLLMServer:
                         }
                     ],
                     "usage": _usage([prompt], [content]),
-                }
+                },
             )
 
         return app

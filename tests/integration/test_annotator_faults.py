@@ -241,12 +241,16 @@ def test_annotator_process_labels_without_blocking_the_caller(
 def test_training_goes_on_while_the_server_fails_and_uses_labels_once_it_recovers(
     server: MisbehavingLLMServer, tmp_path: Path
 ) -> None:
-    server.mode = "http500"
+    # With c batches in flight and k attempts each, c(k - 1) + 1 failed requests in a row leave
+    # at least one batch without an answer whatever the timing; fewer may all be retried well.
+    in_flight, retries = 2, AnnotatorConfig(url="", model="").retries
+    server.fail_next(in_flight * retries + 1)
     command = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(tmp_path), "--steps", "10000",
         "--method", "retrieval", "--beta", "0.5", "--preset", "small", "--workers", "1",
         "--max-episode-steps", "300", "--label-source", "llm", "--llm-url", server.url,
         "--llm-model", server.model, "--llm-mode", "score", "--llm-timeout-s", "2",
+        "--llm-concurrency", str(in_flight),
     ]  # fmt: skip
     proc = subprocess.Popen(
         command,
@@ -256,20 +260,12 @@ def test_training_goes_on_while_the_server_fails_and_uses_labels_once_it_recover
         text=True,
     )
     try:
-        deadline = time.monotonic() + 200
-        # Fixed as soon as one batch has failed all its attempts (3 requests): later, the
-        # breaker's doubling cool-down could outlast the run.
-        while server.mode == "http500" and time.monotonic() < deadline:
-            if server.requests >= 3:
-                server.mode = "ok"
-            assert proc.poll() is None, proc.stdout.read()
-            time.sleep(0.1)
-        output, _ = proc.communicate(timeout=max(deadline - time.monotonic(), 1))
+        output, _ = proc.communicate(timeout=200)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, output[-3000:]
-    assert server.mode == "ok", "the annotator never asked the failing server"
+    assert server.failing_left == 0, "the annotator never asked the failing server"
     assert "annotator: stopped:" in output, "the annotator was killed, not stopped"
     stats = train_records(tmp_path)
     assert stats[-1]["oni_annotator_failed_batches"] >= 1

@@ -110,6 +110,12 @@ def test_http500(llm: MisbehavingLLMServer) -> None:
     assert response.status_code == 500 and "error" in response.json()
 
 
+def test_fail_next_fails_exactly_that_many_requests(llm: MisbehavingLLMServer) -> None:
+    llm.fail_next(2)
+    assert [complete(llm, "gold").status_code for _ in range(3)] == [500, 500, 200]
+    assert llm.failing_left == 0 and llm.mode == "ok"
+
+
 def test_timeout_never_answers(llm: MisbehavingLLMServer) -> None:
     llm.mode = "timeout"
     with pytest.raises(httpx.ReadTimeout):
