@@ -16,7 +16,12 @@ import torch
 from trainer.rewards import reward_model
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.classification import ClassificationReward, classification_reward
-from trainer.rewards.ranking import RankingReward, RunningMeanStd, ranking_reward
+from trainer.rewards.ranking import (
+    RankingReward,
+    RunningMeanStd,
+    bradley_terry_logits,
+    ranking_reward,
+)
 from trainer.rewards.retrieval import RetrievalReward
 from trainer.rewards.reward_model import ScoreCache, is_held_out, score_captions
 
@@ -138,19 +143,21 @@ def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:
     noise up to full-size rewards. It pays only once held-out pairs show it ranks."""
     kills = [f"You kill the {m}!" for m in ("newt", "jackal", "rat", "lichen", "gnome", "kobold")]
     walls = [f"You hear {s} in the distance." for s in ("noises", "a door", "bubbling", "digging")]
-    pairs = [(k, w, 1) for k in kills for w in walls] + [(w, k, 2) for k in kills for w in walls]
-    pairs = [(f"{a} {i}", f"{b} {i}", p) for i in range(8) for a, b, p in pairs]
+    base = [(k, w, 1) for k in kills for w in walls] + [(w, k, 2) for k in kills for w in walls]
     coin = np.random.default_rng(0)
-    noise = [(a, b, int(coin.integers(1, 3))) for a, b, _ in pairs]  # preferences at random
+    noise = [(f"{a} {i}", f"{b} {i}", int(coin.integers(1, 3))) for i in range(16)
+             for a, b, _ in base]  # fmt: skip  # preferences at random
+    # Other pairs than the noise's: a pair's first answer is the one validated.
+    pairs = [(f"{a} {i}", f"{b} {i}", p) for i in range(16, 64) for a, b, p in base]
     method = RankingReward(lr=1e-3, background=False, val_every=1, batch_size=32)
     method.add_pairs(noise)
     method.update(20)
-    captions = ["You kill the newt! 0", "You hear noises in the distance. 0"]
+    captions = ["You kill the newt! 99", "You hear noises in the distance. 99"]  # never seen
     stats = method.stats()
     assert stats["oni_rm_val_decided"] >= 20 and stats["oni_rm_learned"] == 0.0
     assert method.running.std < 1.0  # scores close together: z would be large
     assert method.rewards(captions).tolist() == [0.0, 0.0]  # published, nothing learned
-    method.add_pairs(pairs * 3)
+    method.add_pairs(pairs)
     method.update(60)
     stats = method.stats()
     assert stats["oni_rm_learned"] == 1.0 and stats["oni_rm_val_accuracy"] > 0.7
@@ -159,6 +166,43 @@ def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:
     method.update(1)
     assert method.stats()["oni_rm_val_decided"] < 20 and method.stats()["oni_rm_learned"] == 1.0
     method.close()
+
+
+def test_ranking_validates_on_each_distinct_decided_held_out_pair_once() -> None:
+    """Most naturally drawn pairs are ties, and a pair is drawn again and again: a verdict from a
+    sample of the whole held-out split would rest on a handful of decided pairs counted several
+    times. Validation ranks the distinct decided ones, and a checkpoint keeps them."""
+    decided: list[tuple[str, str, int]] = []
+    ties: list[tuple[str, str, int]] = []
+    trained: list[tuple[str, str, int]] = []
+    i = 0
+    while len(decided) < 30 or len(ties) < 300:
+        a, b = f"You kill the newt {i}!", f"It's a wall {i}."
+        if not is_held_out(a, b):
+            trained.append((a, b, 1))
+        elif len(decided) < 30:
+            decided.append((a, b, 1) if i % 2 else (b, a, 2))
+        else:
+            ties.append((a, b, 0))
+        i += 1
+    swapped = [(b, a, 3 - p) for a, b, p in decided]
+    method = RankingReward(lr=1e-4, background=False, val_every=1, batch_size=32)
+    method.add_pairs(decided * 4 + swapped * 4 + ties + trained)
+    method.update(1)
+    stats = method.stats()
+    assert stats["oni_rm_val_decided"] == 30
+    a, b = encode_captions([x for x, _, _ in decided]), encode_captions([y for _, y, _ in decided])
+    with torch.inference_mode():
+        logits = bradley_terry_logits(method.train_model, a, b)
+    targets = torch.tensor([1.0 if p == 1 else 0.0 for *_, p in decided])
+    loss = torch.nn.functional.binary_cross_entropy_with_logits(logits, targets).item()
+    assert stats["oni_rm_val_loss"] == pytest.approx(loss, rel=1e-5)  # ties left out
+    resumed = RankingReward(lr=1e-4, background=False, val_every=1, batch_size=32)
+    resumed.load_state_dict(method.state_dict())
+    resumed.update(1)
+    assert resumed.stats()["oni_rm_val_decided"] == 30
+    method.close()
+    resumed.close()
 
 
 def test_validation_metrics_expose_a_model_that_answers_negative_everywhere() -> None:

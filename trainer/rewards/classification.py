@@ -80,7 +80,7 @@ class ClassificationReward(OnlineRewardModel):
         split = self._splits[held_out]
         if split.x.size == 0:
             return None
-        rows = self._draw(split.x.size, n)
+        rows = self._draw(split.x.size, n, replace=not held_out)
         return split.x.data[rows], split.y.data[rows]
 
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:

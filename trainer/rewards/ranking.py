@@ -17,7 +17,9 @@ whose scores differ only by initialisation noise would pay a quarter of all capt
 in a 150k-step run whose loss never left ln 2). r_int = 0 until the held-out pairs show the model
 ranks better than chance (``oni_rm_learned``: a one-sided binomial test at p < 0.01 on the
 decided held-out pairs, reward_model.validation_metrics), and again whenever a validation finds it
-no better. Before the first update nothing is published (reward_model.py says why).
+no better. Validation ranks the distinct held-out pairs that have a preference (``_DecidedPairs``
+says why ties are left out); its loss is then against ln 2, a model at chance. Before the first
+update nothing is published (reward_model.py says why).
 
 wants_annotation is True for every caption: the learner then offers every caption with its
 occurrence count, so the annotator's pair sampler keeps the captions' natural frequency, which the
@@ -89,6 +91,38 @@ class _Pairs:
         self.targets.append(targets)
 
 
+class _DecidedPairs(_Pairs):
+    """What validation ranks: each held-out pair with a preference, once (either order).
+
+    A tie says nothing about ranking (its best loss is ln 2 whatever the model knows), and with
+    scripted or LLM labels most pairs of the natural distribution are ties: a 512-pair held-out
+    sample of a 500k-step run held fewer decided pairs than the verdict needs, so the gate never
+    opened. A pair drawn again is one piece of evidence, not several: the binomial test of
+    reward_model.validation_metrics assumes independent examples."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._keys: set[tuple[int, int]] = set()
+
+    def add(self, rows: list[tuple[int, int]] | list[list[int]], targets: list[float]) -> None:
+        new = []
+        for (a, b), target in zip(rows, targets, strict=True):
+            key = (min(a, b), max(a, b))
+            if target == 0.5 or key in self._keys:
+                continue
+            self._keys.add(key)
+            # Each pair in an order of its own, not the order it first came in: validation's
+            # chance is the majority answer, which must stay a coin flip whatever the arrivals.
+            if (a, b) != (key if hash(key) & 1 else key[::-1]):
+                a, b, target = b, a, 1.0 - target
+            new.append((a, b, target))
+        if new:
+            self.append(
+                torch.tensor([(a, b) for a, b, _ in new], dtype=torch.int64),
+                torch.tensor([t for *_, t in new], dtype=torch.float32),
+            )
+
+
 class RankingReward(OnlineRewardModel):
     name = "ranking"
 
@@ -100,6 +134,7 @@ class RankingReward(OnlineRewardModel):
         self._rows: dict[str, int] = {}  # caption -> row of _x; insertion order is row order
         self._x = GrowingTensor((MESSAGE_BYTES,), torch.uint8)
         self._splits = (_Pairs(), _Pairs())  # (train, held out)
+        self._validation = _DecidedPairs()
 
     def wants_annotation(self, caption: str) -> bool:
         return True
@@ -110,10 +145,13 @@ class RankingReward(OnlineRewardModel):
             for held_out, split in enumerate(self._splits):
                 chosen = [(a, b, p) for a, b, p in pairs if is_held_out(a, b) == held_out]
                 rows = [(self._rows[a], self._rows[b]) for a, b, _ in chosen]
+                targets = [PREFERENCE_TARGET[p] for *_, p in chosen]
                 split.append(
                     torch.tensor(rows, dtype=torch.int64).reshape(-1, 2),
-                    torch.tensor([PREFERENCE_TARGET[p] for *_, p in chosen], dtype=torch.float32),
+                    torch.tensor(targets, dtype=torch.float32),
                 )
+                if held_out:
+                    self._validation.add(rows, targets)
         self._examples_arrived()
 
     def _add_captions(self, captions: list[str]) -> None:
@@ -148,13 +186,15 @@ class RankingReward(OnlineRewardModel):
             self._splits, state["pairs"], state["targets"], strict=True
         ):
             split.append(pairs, targets)
+        self._validation = _DecidedPairs()
+        self._validation.add(state["pairs"][1].tolist(), state["targets"][1].tolist())
         self.running = RunningMeanStd(**state["running"])
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
-        split = self._splits[held_out]
+        split = self._validation if held_out else self._splits[0]
         if split.pairs.size == 0:
             return None
-        drawn = self._draw(split.pairs.size, n)
+        drawn = self._draw(split.pairs.size, n, replace=not held_out)
         pairs = split.pairs.data[drawn]
         return self._x.data[pairs[:, 0]], self._x.data[pairs[:, 1]], split.targets.data[drawn]
 

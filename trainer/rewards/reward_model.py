@@ -135,8 +135,7 @@ def validation_metrics(
     "negative" everywhere cannot hide behind (its accuracy is the share of negatives);
     learned: 1 when the accuracy beats the better constant answer (the majority's share) by a
     one-sided binomial test at p < 0.01 (normal approximation); absent when fewer than
-    MIN_DECIDED examples are decided (a ranking run's held-out sample can hold 18 one time and
-    34 the next: its gate must not flicker shut on the small ones)."""
+    MIN_DECIDED examples are decided, too few for any verdict (the previous one then stands)."""
     metrics = {"oni_rm_val_loss": F.binary_cross_entropy_with_logits(logits, targets).item()}
     decided = targets != 0.5
     n = int(decided.sum())
@@ -230,6 +229,9 @@ class OnlineRewardModel(LabelTable):
         self.inference_model: CharCNN | None = None
         self.updates = 0
         self._rng = torch.Generator().manual_seed(seed)
+        # Validation draws from its own stream, so that validating never changes which batches
+        # training draws (and a resumed run's next step does not depend on it either).
+        self._val_rng = torch.Generator().manual_seed(seed + 1)
         # _data_lock: the dataset and _rng (held for appends and batch copies only);
         # _model_lock: train_model, optimizer and the update counter (held for one step).
         self._data_lock = threading.Lock()
@@ -251,8 +253,9 @@ class OnlineRewardModel(LabelTable):
         raise NotImplementedError
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
-        """Up to n examples of a split as (inputs..., targets); None while the split is empty.
-        Called with _data_lock held."""
+        """Up to n examples as (inputs..., targets): a training batch drawn with replacement, or
+        distinct held-out examples for validation; None while there are none. Called with
+        _data_lock held."""
         raise NotImplementedError
 
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
@@ -380,9 +383,12 @@ class OnlineRewardModel(LabelTable):
             metrics.update(validation_metrics(logits, targets, self.decision_prob))
         self._metrics = metrics  # one assignment: stats() never sees a half-written dict
 
-    def _draw(self, size: int, n: int) -> torch.Tensor:
-        """min(n, size) row indices drawn uniformly with replacement (data lock held)."""
-        return torch.randint(size, (min(n, size),), generator=self._rng)
+    def _draw(self, size: int, n: int, replace: bool = True) -> torch.Tensor:
+        """min(n, size) row indices drawn uniformly, with replacement for training batches,
+        without for validation, whose verdict counts distinct examples (data lock held)."""
+        if replace:
+            return torch.randint(size, (min(n, size),), generator=self._rng)
+        return torch.randperm(size, generator=self._val_rng)[:n]
 
     # -- the feedback thread --------------------------------------------------------------------
 
