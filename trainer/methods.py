@@ -114,7 +114,9 @@ def _llm_source(cfg: Any, feedback: Feedback) -> LabelSource:
 
 LABEL_SOURCES: dict[str, Callable[[Any, Feedback], LabelSource]] = {
     "llm": _llm_source,
-    "scripted": lambda cfg, feedback: ScriptedLabelSource(feedback),
+    "scripted": lambda cfg, feedback: ScriptedLabelSource(
+        feedback, pairs_per_offer=cfg.oni_llm_pairs_per_batch
+    ),
 }
 
 TASK_OPTIONS = (

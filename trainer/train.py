@@ -305,6 +305,8 @@ class WorkerWatchdog(threading.Thread, AlgoObserver):
 
 def _check_args(args: argparse.Namespace) -> str | None:
     """What is wrong with the arguments that their parser cannot see, before anything starts."""
+    if args.llm_pairs_per_batch < 1:
+        return f"--pairs-per-batch must be at least 1, not {args.llm_pairs_per_batch}"
     if args.method == "motif":
         if args.motif_model is None:
             return "--method motif needs --motif-model MODEL.pt (write one with `oni motif train`)"

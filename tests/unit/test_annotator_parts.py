@@ -158,6 +158,10 @@ def test_pair_draws_are_paced_by_the_learner_and_answers_are_remembered() -> Non
     sampler.remember("b", "a", 1)  # b preferred to a
     assert (sampler.known("b", "a"), sampler.known("a", "b")) == (1, 2)
     assert sampler.known("a", "c") is None
+    faster = PairSampler(per_offer=40)
+    for _ in range(30):
+        faster.add({"a": 1})
+    assert len(faster.sample(10_000)) == 20 * 40  # 20 batches' worth wait, whatever the pace
 
 
 def test_prompt_renders_captions_verbatim_with_chat_format() -> None:

@@ -7,8 +7,8 @@ import pytest
 
 from backend.cli import build_parser
 from trainer.annotator.options import annotator_config
-from trainer.methods import is_reward_free, paper_beta
-from trainer.train import ONI_OPTIONS, build_cfg
+from trainer.methods import LABEL_SOURCES, is_reward_free, paper_beta
+from trainer.train import ONI_OPTIONS, _check_args, build_cfg
 
 
 def _cfg(tmp_path: Path, *argv: str):
@@ -22,6 +22,7 @@ def test_given_values_reach_the_config(tmp_path: Path) -> None:
         "--no-threshold", "--warm-start", "--annotation-order", "frequency",
         "--annotation-queue-size", "7", "--llm-url", "http://llm:8000/v1", "--llm-mode", "score",
         "--motif-model", "model.pt", "--max-episode-steps", "50", "--run-id", "9",
+        "--pairs-per-batch", "40",
     )  # fmt: skip
     assert (cfg.oni_task, cfg.oni_method, cfg.oni_beta, cfg.oni_eta) == (
         "oracle", "classification", 0.25, 0.3,
@@ -32,6 +33,13 @@ def test_given_values_reach_the_config(tmp_path: Path) -> None:
     annotator = annotator_config(cfg)
     assert (annotator.order, annotator.queue_size) == ("frequency", 7)
     assert (annotator.url, annotator.mode) == ("http://llm:8000/v1", "score")
+    assert annotator.pairs_per_batch == 40
+    assert LABEL_SOURCES["scripted"](cfg, "pairs").sampler.per_offer == 40
+
+
+def test_pairs_per_batch_below_1_is_refused_before_anything_starts(tmp_path: Path) -> None:
+    args = build_parser().parse_args(["train", "--out", str(tmp_path), "--pairs-per-batch", "0"])
+    assert _check_args(args) == "--pairs-per-batch must be at least 1, not 0"
 
 
 def test_defaults(tmp_path: Path) -> None:

@@ -52,6 +52,7 @@ class AnnotatorConfig:
     annotate: Literal["labels", "pairs"] = "labels"
     batch_size: int | None = None  # None: 100 for vLLM, 1 for servers that take one prompt
     concurrency: int = 2  # requests in flight
+    pairs_per_batch: int = 10  # pairs drawn per learner batch (pairs.PairSampler's per_offer)
     order: Order = "lifo"
     queue_size: int = 10_000
     temperature: float = 0.1
@@ -112,7 +113,7 @@ class Annotator:
         )  # fmt: skip
         self.format = chat_format_for(self.config.model, self.config.chat_format)
         self.queue = AnnotationQueue(self.config.queue_size, self.config.order)
-        self.pairs = PairSampler()
+        self.pairs = PairSampler(per_offer=self.config.pairs_per_batch)
         self._waiting: dict[tuple[str, str], list[tuple[str, str]]] = {}  # asked: later draws
         self.batch_size = self.config.batch_size or 1
         self.answered: set[str] = set()  # checked independently of the queue's own bookkeeping

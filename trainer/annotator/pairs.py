@@ -28,11 +28,18 @@ def pair_key(a: str, b: str) -> Key:
 
 class PairSampler:
     def __init__(
-        self, capacity: int = 10_000, seed: int = 0, per_offer: int = 10, max_credit: int = 200
+        self,
+        capacity: int = 10_000,
+        seed: int = 0,
+        per_offer: int = 10,
+        max_credit: int | None = None,
     ) -> None:
+        """max_credit: draws that may wait, by default 20 batches' worth (the authors' 200)."""
+        if per_offer < 1:
+            raise ValueError(f"pairs per batch must be at least 1, not {per_offer}")
         self.capacity = capacity
         self.per_offer = per_offer
-        self.max_credit = max_credit
+        self.max_credit = 20 * per_offer if max_credit is None else max_credit
         self.occurrences: list[str] = []
         self.seen = 0
         self.credit = 0
