@@ -8,6 +8,7 @@ then spin forever on the CPU. Linux's parent-death signal has the kernel stop th
 import contextlib
 import ctypes
 import multiprocessing
+import os
 import signal
 import sys
 
@@ -24,6 +25,15 @@ def die_with_parent(sig: signal.Signals = signal.SIGKILL) -> None:
 
 def die_with_parent_if_worker() -> None:
     """``die_with_parent`` in a multiprocessing child; nothing in a top-level process, whose
-    parent is a shell that may legitimately exit first (``nohup``)."""
-    if multiprocessing.parent_process() is not None:
-        die_with_parent()
+    parent is a shell that may legitimately exit first (``nohup``).
+
+    The kernel only signals a death that happens after the request: a worker reaches this call
+    seconds after it was spawned (imports, model or env construction; many seconds on a loaded
+    machine), and a trainer killed in that window would leave it running for good. So a worker
+    whose parent has already gone exits here."""
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+    die_with_parent()
+    if sys.platform == "linux" and os.getppid() != parent.pid:
+        os._exit(1)  # reparented: the trainer died before the request was made
