@@ -1,4 +1,4 @@
-"""Backend API budgets (DESIGN §8) on SQLite and PostgreSQL, measured through the real app.
+"""Backend API budgets (docs/architecture.md) on SQLite and PostgreSQL, through the real app.
 
     .venv/bin/python bench/api.py --db both --labels 1000000 --metric-points 10000000
     .venv/bin/python bench/api.py --db both --captions 170000   # the realistic caption shape

@@ -13,9 +13,9 @@ Labels are scripted (``trainer.labels.ScriptedLabelSource``: a caption matching 
 is 1; pairs prefer the matching caption), so new labels arrive with every batch: the reward
 model's busiest case. "rm steps / 1k" (reward-model gradient steps per 1,000 env steps) shows
 what the reward model got in return; a ratio near 1 from a starved reward model would mean
-nothing. "reward ms" is the learner's time in the intrinsic reward per batch (DESIGN §8: at most
-2% of the learner's time). With the intrinsic reward in use (``--beta 0.5``) each row's agent
-learns from another reward and plays differently, which moves FPS too (episode lengths, hence
+nothing. "reward ms" is the learner's time in the intrinsic reward per batch (the budget: at
+most 2% of the learner's time). With the intrinsic reward in use (``--beta 0.5``) each row's
+agent learns from another reward and plays differently, which moves FPS too (episode lengths, hence
 NLE resets); ``--beta 0`` removes that difference.
 
 Offline Motif rewards with a model trained beforehand: the bench fits one to scripted pairs of

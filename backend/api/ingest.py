@@ -4,7 +4,7 @@ All of them take the run's own token (or an admin's). The ingest body is bounded
 read: a declared length past ``MAX_BODY_BYTES`` is a 413, a POST that declares none a 411. A
 valid body is validated by pydantic straight from its bytes (``model_validate_json``): FastAPI's
 own path (``json.loads`` into dicts, then validating the dicts) took three times as long for a
-batch of 1,000 labels, up to a fifth of the request (DESIGN §8: >= 10k label rows/s).
+batch of 1,000 labels, up to a fifth of the request (the ingest budget: >= 10k label rows/s).
 """
 
 from collections.abc import Callable, Coroutine

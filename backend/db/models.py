@@ -1,4 +1,4 @@
-"""The SQL schema (DESIGN §6). Alembic migrations in ``migrations/`` must match this file."""
+"""The SQL schema. Alembic migrations in ``migrations/`` must match this file."""
 
 from __future__ import annotations
 
@@ -194,7 +194,8 @@ class MetricRollup(Base):
     """Pre-aggregated blocks of a series: at ``level`` (a shift), row ``bucket`` holds the points
     with ``env_step >> level == bucket``. Count, min, max and sums merge exactly, so ingest adds a
     batch into them (ON CONFLICT DO UPDATE) and a curve over millions of points groups a few
-    thousand of these rows instead of scanning its points (DESIGN §8: <= 200 ms over 10M)."""
+    thousand of these rows instead of scanning its points (a budget:
+    <= 200 ms over 10M, docs/architecture.md)."""
 
     __tablename__ = "metric_rollups"
 

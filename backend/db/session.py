@@ -30,7 +30,7 @@ def make_engine(url: str) -> Engine:
         # Safe in WAL mode: a commit no longer waits for an fsync of the WAL (only checkpoints
         # do), and the database stays consistent whatever happens; a process crash loses
         # nothing, only a power cut or OS crash can lose the last commits. That fsync was a
-        # fifth to a quarter of an ingest request (DESIGN §8: >= 10k label rows/s).
+        # fifth to a quarter of an ingest request (the ingest budget: >= 10k rows/s).
         cursor.execute("PRAGMA synchronous=NORMAL")
         # A million captions' indexes are far past the default 2 MiB page cache: each ingest
         # batch inserts into random pages of the caption hash index.

@@ -3,8 +3,8 @@
 A batch is applied in one transaction, exactly once per (run, batch id): its ``ingest_batches``
 row is inserted first with ON CONFLICT DO NOTHING, so a replay (or a concurrent duplicate, which
 PostgreSQL makes wait on the unique index) writes nothing. Every table is written with one bulk
-statement per batch, never a row at a time (DESIGN §8: >= 10k label rows/s), from one list per
-column built straight from the records. Rows are sorted by
+statement per batch, never a row at a time (the ingest budget: >= 10k label rows/s), from one
+list per column built straight from the records. Rows are sorted by
 their unique key before upserts so that two runs ingesting the same captions on PostgreSQL take
 their row locks in the same order and cannot deadlock.
 """

@@ -1,4 +1,4 @@
-"""A run's own labels, read back from SQL when its trainer starts again (DESIGN §9).
+"""A run's own labels, read back from SQL when its trainer starts again (a reliability rule).
 
 A resumed trainer takes its earlier answers from its run dir's ``labels.jsonl``; SQL holds every
 one the backend acknowledged, so it also brings them back when that file is gone or behind (a

@@ -1,4 +1,4 @@
-"""The LLM server killed for 60 s and started again on the same port, mid-run (DESIGN §9):
+"""The LLM server killed for 60 s and started again on the same port, mid-run (a reliability rule):
 training goes on at its pace, the annotator's breaker opens and it reconnects by itself, labels
 resume, and the run does not fail. The FPS before, during and after the outage is printed (and
 kept in docs/reliability.md). The one long test of tests/faults/."""

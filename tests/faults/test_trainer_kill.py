@@ -1,5 +1,5 @@
-"""kill -9 of a trainer mid-run (DESIGN §9): the backend marks the run failed; resumed, it goes on
-from its last checkpoint with its own labels reloaded from SQL, and no label the backend had
+"""kill -9 of a trainer mid-run (a reliability rule): the backend marks the run failed; resumed, it
+goes on from its last checkpoint with its own labels reloaded from SQL, and no label the backend had
 acknowledged before the kill is missing afterwards, or asked of the LLM again."""
 
 import json

@@ -1,7 +1,7 @@
 """`oni --help`, `oni --version` and `oni token ...` start without torch or Sample Factory: the
 command line is built from ONI's light option tables, and the heavy libraries load only in the
-commands that run them (issue 18: `oni token create` took ~15 s). NLE still loads (the task
-table's action sets); that is issue 18's remaining step."""
+commands that run them (`oni token create` took ~15 s when they did). NLE still loads (the task
+table's action sets)."""
 
 import subprocess
 import sys

@@ -5,7 +5,7 @@ A caption is the text of NLE's 256-byte ``message`` observation, decoded by
 table keys, annotator queue, SQL ``captions.text``), so it must stay stable:
 
 * bytes are decoded as latin-1, which maps every byte to one character and never fails;
-* the text ends at the first NUL. NLE zero-pads the buffer, so this equals DESIGN §3's
+* the text ends at the first NUL. NLE zero-pads the buffer, so this equals
   ``rstrip("\\x00")`` and additionally ignores any stale bytes after a NUL;
 * trailing whitespace is stripped: NetHack leaves a space after prompts
   ("... [yn] (n) ") and the padding must not make two captions differ. Leading and inner

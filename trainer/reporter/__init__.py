@@ -1,4 +1,4 @@
-"""The trainer's side of the backend (DESIGN §2): it ships the run dir's records to the ingest API
+"""The trainer's side of the backend : it ships the run dir's records to the ingest API
 and brings label overrides and warm-start labels back.
 
     client.py    the HTTP client of the trainer endpoints (timeouts, error classes)

@@ -1,4 +1,4 @@
-"""The reporter: ships the run dir's records to the backend, batch by batch (DESIGN §9).
+"""The reporter: ships the run dir's records to the backend, batch by batch.
 
 It runs as a thread in the trainer's main process (``oni train --report-url``) and as ``oni
 report`` (replaying what a finished run left unacknowledged). Each file is shipped in byte

@@ -71,8 +71,8 @@ def score_captions(model: CharCNN, x: torch.Tensor) -> torch.Tensor:
 
 class ScoreCache:
     """f(c) per caption for the current inference model, so a caption the agent keeps seeing is
-    scored once per published model rather than once per batch (a learner-time budget: DESIGN
-    §8 allows the intrinsic reward 2% of it).
+    scored once per published model rather than once per batch (a learner-time budget:
+    docs/architecture.md allows the intrinsic reward 2% of it).
 
     ``get`` runs in the learner thread; ``warm`` in the feedback thread, which scores the captions
     of the current cache under a model it is about to publish. The lock guards only dict swaps and
