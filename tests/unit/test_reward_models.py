@@ -162,9 +162,6 @@ def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:
     stats = method.stats()
     assert stats["oni_rm_learned"] == 1.0 and stats["oni_rm_val_accuracy"] > 0.7
     assert method.rewards(captions).tolist()[0] > 0.0  # the preferred caption pays
-    method.val_size = 4  # a validation too small for a verdict keeps the last one
-    method.update(1)
-    assert method.stats()["oni_rm_val_decided"] < 20 and method.stats()["oni_rm_learned"] == 1.0
     method.close()
 
 
@@ -222,8 +219,19 @@ def test_validation_metrics_expose_a_model_that_answers_negative_everywhere() ->
     assert good["oni_rm_val_precision"] == pytest.approx(40 / 60)
     assert good["oni_rm_val_balanced_accuracy"] == pytest.approx((0.8 + 930 / 950) / 2)
     assert good["oni_rm_learned"] == 1.0
-    few = reward_model.validation_metrics(torch.ones(4), torch.tensor([1.0, 0, 1, 0]))
-    assert "oni_rm_learned" not in few  # too few decided examples for any verdict
+    # Exact, the test needs no minimum sample: 4 of 4 right is p = 1/16 at a coin flip's chance.
+    few = reward_model.validation_metrics(torch.tensor([3.0, -3, 3, -3]), torch.tensor([1.0, 0, 1, 0]))
+    assert few["oni_rm_val_accuracy"] == 1.0 and few["oni_rm_learned"] == 0.0
+    eight = torch.tensor([1.0, 0] * 4)  # 8 of 8: p = 1/256
+    assert reward_model.validation_metrics(eight * 6 - 3, eight)["oni_rm_learned"] == 1.0
+
+
+def test_binomial_tail_is_exact() -> None:
+    assert reward_model.binomial_tail(7, 7, 0.5) == pytest.approx(1 / 128)
+    assert reward_model.binomial_tail(13, 15, 0.5) == pytest.approx((105 + 15 + 1) / 2**15)
+    assert reward_model.binomial_tail(0, 10, 0.3) == 1.0
+    assert reward_model.binomial_tail(5, 5, 1.0) == 1.0  # chance 1: nothing beats it
+    assert reward_model.binomial_tail(950, 1000, 0.95) == pytest.approx(0.54, abs=0.03)
 
 
 def test_ranking_nu_is_a_standard_normal_quantile() -> None:

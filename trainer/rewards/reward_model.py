@@ -35,6 +35,7 @@ most ``val_size`` held-out examples, so ``stats()`` itself costs nothing.
 """
 
 import copy
+import math
 import threading
 import time
 import zlib
@@ -119,10 +120,23 @@ def held_out_metrics(
     return metrics["oni_rm_val_loss"], metrics.get("oni_rm_val_accuracy")
 
 
-# One-sided z of a binomial test against chance; 2.326: p < 0.01. Below MIN_DECIDED held-out
-# examples no verdict is drawn.
-LEARNED_Z = 2.326
-MIN_DECIDED = 20
+# The significance of the one-sided exact binomial test against chance. Being exact, it needs no
+# minimum sample: at a coin flip's chance, 7 pairs all ranked right are the fewest that pass.
+LEARNED_P = 0.01
+
+
+def binomial_tail(k: int, n: int, p: float) -> float:
+    """P(X >= k) for X ~ Binomial(n, p), summed in log space (n is at most a few thousand)."""
+    if p >= 1.0:
+        return 1.0 if k <= n else 0.0
+    if k <= 0:
+        return 1.0
+    log_p, log_q, log_n = np.log(p), np.log1p(-p), math.lgamma(n + 1)
+    terms = (
+        log_n - math.lgamma(i + 1) - math.lgamma(n - i + 1) + i * log_p + (n - i) * log_q
+        for i in range(k, n + 1)
+    )
+    return min(1.0, float(sum(math.exp(t) for t in terms)))
 
 
 def validation_metrics(
@@ -134,8 +148,7 @@ def validation_metrics(
     precision, recall (of the positives t > 1/2) and balanced accuracy, which a model answering
     "negative" everywhere cannot hide behind (its accuracy is the share of negatives);
     learned: 1 when the accuracy beats the better constant answer (the majority's share) by a
-    one-sided binomial test at p < 0.01 (normal approximation); absent when fewer than
-    MIN_DECIDED examples are decided, too few for any verdict (the previous one then stands)."""
+    one-sided exact binomial test at p < LEARNED_P; absent when no example is decided."""
     metrics = {"oni_rm_val_loss": F.binary_cross_entropy_with_logits(logits, targets).item()}
     decided = targets != 0.5
     n = int(decided.sum())
@@ -150,10 +163,7 @@ def validation_metrics(
     # Chance is the better of the constant answers: a coin flip for ranking's pairs (drawn in
     # either order), "negative" for a set of 95% negatives.
     chance = max(positives, negatives) / n
-    spread = (n * chance * (1 - chance)) ** 0.5
-    z = (correct - n * chance) / spread if spread > 0 else 0.0
-    if n >= MIN_DECIDED:  # below, no verdict: the previous one stands (_validate merges)
-        metrics["oni_rm_learned"] = float(z > LEARNED_Z)
+    metrics["oni_rm_learned"] = float(binomial_tail(correct, n, chance) < LEARNED_P)
     true_positives = int((predicted & truth).sum())
     if predicted.any():
         metrics["oni_rm_val_precision"] = true_positives / int(predicted.sum())

@@ -33,9 +33,9 @@ describe("rewardModelStatus", () => {
     );
   });
 
-  it("says when there are too few held-out examples for any verdict", () => {
-    expect(rewardModelStatus("ranking", { learned: 0, decided: 12, accuracy: 0.75 })?.text).toBe(
-      "reward model: no verdict yet (12 of 20 held-out pairs needed) — ranking pays no intrinsic reward until it beats chance",
+  it("gives the sample size with the verdict: an exact test on a few pairs cannot pass yet", () => {
+    expect(rewardModelStatus("ranking", { learned: 0, decided: 4, accuracy: 1 })?.text).toBe(
+      "reward model: not better than chance yet — ranking pays no intrinsic reward until it is (held-out accuracy 1.00 on 4 pairs)",
     );
   });
 

@@ -9,9 +9,6 @@ export const REWARD_MODEL_METHODS: ReadonlySet<string> = new Set(["classificatio
 /** Keys the line reads beyond those the panels draw. */
 export const STATUS_KEYS = ["oni_rm_learned", "oni_rm_val_decided"] as const;
 
-/** The trainer draws no verdict on fewer decided held-out examples (reward_model.MIN_DECIDED). */
-export const MIN_DECIDED = 20;
-
 export interface RewardModelLatest {
   learned?: number;
   decided?: number;
@@ -75,10 +72,6 @@ export function rewardModelStatus(method: string, latest: RewardModelLatest): Re
     ] as const).flatMap(([name, v]) => (v === undefined ? [] : [`${name} ${f2(v)}`]));
     const details = rates.length ? `${scored}; ${rates.join(", ")}` : scored;
     return { text: `reward model: learned (${details})`, tone: "ok" };
-  }
-  if (decided < MIN_DECIDED) {
-    const wait = ranking ? " — ranking pays no intrinsic reward until it beats chance" : "";
-    return { text: `reward model: no verdict yet (${decided} of ${MIN_DECIDED} held-out ${unit} needed)${wait}`, tone: "muted" };
   }
   const gate = ranking ? " — ranking pays no intrinsic reward until it is" : "";
   return { text: `reward model: not better than chance yet${gate} (${scored})`, tone: "muted" };
