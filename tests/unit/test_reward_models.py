@@ -220,7 +220,9 @@ def test_validation_metrics_expose_a_model_that_answers_negative_everywhere() ->
     assert good["oni_rm_val_balanced_accuracy"] == pytest.approx((0.8 + 930 / 950) / 2)
     assert good["oni_rm_learned"] == 1.0
     # Exact, the test needs no minimum sample: 4 of 4 right is p = 1/16 at a coin flip's chance.
-    few = reward_model.validation_metrics(torch.tensor([3.0, -3, 3, -3]), torch.tensor([1.0, 0, 1, 0]))
+    few = reward_model.validation_metrics(
+        torch.tensor([3.0, -3, 3, -3]), torch.tensor([1.0, 0, 1, 0])
+    )
     assert few["oni_rm_val_accuracy"] == 1.0 and few["oni_rm_learned"] == 0.0
     eight = torch.tensor([1.0, 0] * 4)  # 8 of 8: p = 1/256
     assert reward_model.validation_metrics(eight * 6 - 3, eight)["oni_rm_learned"] == 1.0
