@@ -33,7 +33,7 @@ WORKDIR /opt/oni
 # The pinned dependencies in a layer of their own, so a code change does not reinstall torch:
 # pyproject.toml alone, with empty packages in place of the code. The editable install keeps
 # REPO_ROOT at /opt/oni, where the backend finds migrations/ and frontend/dist/.
-COPY pyproject.toml README.md ./
+COPY pyproject.toml README.md LICENSE ./
 RUN python -m venv /opt/oni/.venv \
     && mkdir backend trainer \
     && touch backend/__init__.py trainer/__init__.py \

@@ -413,6 +413,12 @@ def check_builds_and_volumes(d: Deployment) -> None:
         for pin in re.findall(r"--no-deps ([\w.-]+==[\w.]+)", " ".join(stage.runs)):
             if pin not in pins:
                 d.fail(f"{DOCKERFILE} installs {pin}; the Makefile's DATA_PACKAGES are {pins}")
+        # Building the project reads the files its metadata names: they must be in the image.
+        if "pyproject.toml" in stage.copy_sources:
+            project = d.pyproject["project"]
+            for needed in [project.get("readme"), *project.get("license-files", [])]:
+                if needed and needed not in stage.copy_sources:
+                    d.fail(f"{DOCKERFILE} {stage.name} builds the project without {needed}")
 
 
 CHECKS = (
@@ -490,6 +496,8 @@ BREAKAGES = {
     "undeclared volume": (COMPOSE, "  oni-data:\n", "  oni-dat:\n", "'oni-data', which is not"),
     "undocumented variable": (ENV_EXAMPLE, "ONI_VLLM_MAX_MODEL_LEN=8192\n", "",
                               "${ONI_VLLM_MAX_MODEL_LEN}, which .env.example does not document"),
+    "license not copied": (DOCKERFILE, "COPY pyproject.toml README.md LICENSE ./",
+                           "COPY pyproject.toml README.md ./", "without LICENSE"),
     "health check path": (DOCKERFILE, "8000/api/health", "8000/health", "health check"),
     "shell-form CMD": (DOCKERFILE, 'CMD ["oni", "serve", "--no-llm"]', "CMD oni serve",
                        "exec form"),
