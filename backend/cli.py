@@ -1,4 +1,5 @@
-"""The ``oni`` command line: serve the backend, migrate the database, manage tokens."""
+"""The ``oni`` command line: serve the backend, migrate the database, manage tokens, print the
+API schema."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from backend.logs import log_config
@@ -187,6 +189,19 @@ def _token_revoke(args: argparse.Namespace) -> int:
     return 0
 
 
+def _openapi(args: argparse.Namespace) -> int:
+    import json
+
+    from backend.app import create_app
+
+    schema = json.dumps(create_app().openapi(), indent=2, sort_keys=True) + "\n"
+    if args.out is None:
+        sys.stdout.write(schema)
+    else:
+        args.out.write_text(schema)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from backend import __version__
 
@@ -230,6 +245,12 @@ def build_parser() -> argparse.ArgumentParser:
     revoke = token.add_parser("revoke", help="revoke a token: refused from its next request on")
     revoke.add_argument("id", type=int)
     revoke.set_defaults(func=_token_revoke)
+
+    openapi = commands.add_parser(
+        "openapi", help="print the REST API's OpenAPI schema (the dashboard's types come from it)"
+    )
+    openapi.add_argument("--out", type=Path, help="write it to this file instead")
+    openapi.set_defaults(func=_openapi)
 
     from trainer.cli import add_train_parser
     from trainer.llm_server import add_llm_parser

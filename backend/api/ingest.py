@@ -18,7 +18,7 @@ from pydantic import ValidationError
 from backend.api.deps import RunReporterToken, SessionDep, get_run_or_404
 from backend.api.run_labels import ndjson_labels
 from backend.schemas.common import Offset
-from backend.schemas.ingest import MAX_BODY_BYTES, IngestBatchIn, IngestResult, OverrideOut
+from backend.schemas.ingest import MAX_BODY_BYTES, IngestBatchIn, IngestResult, RunOverride
 from backend.services.ingest import IngestError, ingest, overrides_after, warm_start_labels
 
 
@@ -83,7 +83,7 @@ def ingest_batch(
     return result
 
 
-@router.get("/{run_id}/overrides", response_model=list[OverrideOut])
+@router.get("/{run_id}/overrides", response_model=list[RunOverride])
 def overrides(
     run_id: int,
     session: SessionDep,

@@ -3,7 +3,9 @@
 from datetime import datetime
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import ConfigDict, Field, StringConstraints
+
+from backend.schemas.common import Schema
 
 # Bounds of the SQL columns the records land in (a longer value would fail in the database).
 MAX_CAPTION_CHARS = 1024  # NetHack messages are 256 bytes; room for other environments
@@ -12,7 +14,7 @@ MAX_MODEL_CHARS = 256  # labels.model
 CaptionText = Annotated[str, StringConstraints(max_length=MAX_CAPTION_CHARS)]
 
 
-class AnnotationRecord(BaseModel):
+class AnnotationRecord(Schema):
     """One LLM answer, as the annotator writes it to its sink (a file, or the ingest API).
 
     ``status`` is ``ok`` (a label), ``parse_failure`` (the answer, and the follow-up question's

@@ -6,9 +6,9 @@ import json
 from datetime import datetime
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import ConfigDict, Field, ValidationInfo, field_validator
 
-from backend.schemas.common import SQL_INT_MAX, InputModel
+from backend.schemas.common import SQL_INT_MAX, InputModel, Schema
 
 CaptionSort = Literal["seen", "text"]
 LabelClass = Literal["helpful", "unhelpful", "unlabelled"]
@@ -74,7 +74,7 @@ class CaptionQuery(Page):
     parse_status: ParseStatus | None = None
 
 
-class LabelOut(BaseModel):
+class LabelOut(Schema):
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -97,7 +97,7 @@ class OverrideIn(InputModel):
     note: str = Field(default="", max_length=2000)
 
 
-class OverrideOut(BaseModel):
+class OverrideOut(Schema):
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -117,7 +117,7 @@ class OverrideQuery(InputModel):
     limit: int = Field(default=100, ge=1, le=MAX_PAGE)
 
 
-class CaptionOut(BaseModel):
+class CaptionOut(Schema):
     id: int
     text: str
     seen: int
@@ -126,25 +126,25 @@ class CaptionOut(BaseModel):
     override: OverrideOut | None
 
 
-class CaptionPage(BaseModel):
+class CaptionPage(Schema):
     items: list[CaptionOut]
     next_cursor: str | None
 
 
-class LabelChange(BaseModel):
+class LabelChange(Schema):
     model: str
     label: LabelOut  # under the version asked about
     against_label: LabelOut  # under ``against``
 
 
-class ChangedCaption(BaseModel):
+class ChangedCaption(Schema):
     id: int
     text: str
     seen: int
     changes: list[LabelChange]  # one per model whose label flipped
 
 
-class ChangedLabelsPage(BaseModel):
+class ChangedLabelsPage(Schema):
     items: list[ChangedCaption]
     next_cursor: str | None
 

@@ -31,7 +31,15 @@ def nul_path(value: Any, path: str = "") -> str | None:
     return None
 
 
-class InputModel(BaseModel):
+class Schema(BaseModel):
+    """Every wire contract. In the OpenAPI schema a response's fields are all required (the backend
+    always sends them, defaults included) and a request's defaulted fields optional, which is what
+    the dashboard's generated types (frontend/src/generated/openapi.ts) then say."""
+
+    model_config = ConfigDict(json_schema_serialization_defaults_required=True)
+
+
+class InputModel(Schema):
     """A request body: unknown fields refused, no NUL characters in any text."""
 
     model_config = ConfigDict(extra="forbid")

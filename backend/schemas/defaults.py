@@ -1,11 +1,12 @@
 """GET /api/defaults: what a launch form offers and the paper's defaults, from one place."""
 
-from pydantic import BaseModel, Field
+from pydantic import Field
 
+from backend.schemas.common import Schema
 from backend.schemas.runs import SchedulerName
 
 
-class Defaults(BaseModel):
+class Defaults(Schema):
     tasks: list[str]
     methods: list[str] = Field(description="Methods a launch may name (motif with motif_model).")
     presets: list[str]

@@ -2,10 +2,12 @@
 
 from typing import Literal
 
-from pydantic import BaseModel, Field
+from pydantic import Field
+
+from backend.schemas.common import Schema
 
 
-class LLMHealth(BaseModel):
+class LLMHealth(Schema):
     state: Literal["ok", "busy", "down"] = Field(
         description="busy: no answer to /models in time (llama.cpp answers between completions)."
     )
@@ -13,7 +15,7 @@ class LLMHealth(BaseModel):
     detail: str = Field(description="Why it is busy or down.")
 
 
-class Health(BaseModel):
+class Health(Schema):
     status: Literal["ok"]
     version: str
     database: str

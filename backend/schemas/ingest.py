@@ -8,9 +8,10 @@ the field, a body past ``MAX_BODY_BYTES`` a 413.
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from backend.schemas.annotations import CaptionText, LabelRecord, PairLabelRecord
+from backend.schemas.common import Schema
 
 MAX_METRICS = 50_000
 MAX_LABELS = 10_000
@@ -21,7 +22,7 @@ MAX_BODY_BYTES = 64 * 1024 * 1024
 CountDelta = Annotated[int, Field(ge=1, le=2**40)]
 
 
-class MetricPoint(BaseModel):
+class MetricPoint(Schema):
     model_config = ConfigDict(extra="forbid")
 
     key: str = Field(min_length=1, max_length=128)
@@ -31,7 +32,7 @@ class MetricPoint(BaseModel):
     value: float = Field(allow_inf_nan=False)
 
 
-class EventIn(BaseModel):
+class EventIn(Schema):
     model_config = ConfigDict(extra="forbid")
 
     kind: str = Field(min_length=1, max_length=64)
@@ -39,7 +40,7 @@ class EventIn(BaseModel):
     payload: dict[str, Any] = Field(default_factory=dict)
 
 
-class IngestBatchIn(BaseModel):
+class IngestBatchIn(Schema):
     model_config = ConfigDict(extra="forbid")
 
     # "<file>:<start>-<end>" from the trainer's reporter; any unique string from other clients.
@@ -54,19 +55,22 @@ class IngestBatchIn(BaseModel):
     events: list[EventIn] = Field(default_factory=list, max_length=MAX_EVENTS)
 
 
-class IngestResult(BaseModel):
+class IngestResult(Schema):
     batch_id: str
     applied: bool  # false: this batch had been applied before, nothing was written now
     rows: int  # rows the batch wrote (or wrote the first time, for a replay)
 
 
-class OverrideOut(BaseModel):
+class RunOverride(Schema):
+    """A human label a trainer takes in: the caption and its value (the dashboard's OverrideOut
+    says who set it, when, and why)."""
+
     id: int
     caption: str
     value: float
 
 
-class WarmStartLabel(BaseModel):
+class WarmStartLabel(Schema):
     """One line of the warm-start NDJSON stream."""
 
     caption: str

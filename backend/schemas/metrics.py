@@ -5,7 +5,7 @@ Values that are not finite (a NaN loss, an infinite ratio) are sent as null: JSO
 
 from typing import Any, Literal
 
-from pydantic import BaseModel
+from backend.schemas.common import Schema
 
 # env steps; seconds since each run's first point; the clock (Unix seconds)
 Axis = Literal["env_step", "relative_time", "wall_time"]
@@ -14,7 +14,7 @@ Axis = Literal["env_step", "relative_time", "wall_time"]
 BandKind = Literal["ci95", "se", "sd", "minmax", "iqm"]
 
 
-class MetricSeries(BaseModel):
+class MetricSeries(Schema):
     key: str
     stored: int  # points stored for (run, key)
     shown: int  # points in this response (at most max_points)
@@ -25,17 +25,17 @@ class MetricSeries(BaseModel):
     wall_time: list[float] | None = None  # mean Unix time of each bucket, when asked for
 
 
-class RunMetrics(BaseModel):
+class RunMetrics(Schema):
     run_id: int
     series: list[MetricSeries]
 
 
-class MetricKey(BaseModel):
+class MetricKey(Schema):
     key: str
     count: int
 
 
-class Stat(BaseModel):
+class Stat(Schema):
     """One value per run (its final or best value) summarised as the band is: centre, interval."""
 
     value: float | None
@@ -43,7 +43,7 @@ class Stat(BaseModel):
     hi: float | None
 
 
-class CompareRun(BaseModel):
+class CompareRun(Schema):
     run_id: int
     name: str
     seed: int
@@ -56,7 +56,7 @@ class CompareRun(BaseModel):
     config: dict[str, Any]  # its values of the fields in which the compared runs differ
 
 
-class CompareSeries(BaseModel):
+class CompareSeries(Schema):
     label: str
     run_ids: list[int]
     n: int  # runs that have the key (the most that any grid point can count)
@@ -70,7 +70,7 @@ class CompareSeries(BaseModel):
     runs: list[CompareRun]
 
 
-class Compare(BaseModel):
+class Compare(Schema):
     key: str
     axis: Axis
     band: BandKind

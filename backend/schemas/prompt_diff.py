@@ -1,11 +1,10 @@
 """How two prompt versions differ: unified diffs of their texts, and their metadata."""
 
-from pydantic import BaseModel
-
+from backend.schemas.common import Schema
 from backend.schemas.prompts import PromptVersionOut
 
 
-class PromptDiff(BaseModel):
+class PromptDiff(Schema):
     version: PromptVersionOut
     against: PromptVersionOut
     # Any two versions may be compared; these say whether they annotate the same thing.

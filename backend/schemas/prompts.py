@@ -3,13 +3,13 @@
 from datetime import datetime
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
+from pydantic import ConfigDict, Field, StringConstraints, model_validator
 
 from backend.schemas.annotations import MAX_CAPTION_CHARS
-from backend.schemas.common import Id, InputModel, Name, PromptKind
+from backend.schemas.common import Id, InputModel, Name, PromptKind, Schema
 
 
-class GoalOut(BaseModel):
+class GoalOut(Schema):
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -23,7 +23,7 @@ class GoalCreate(InputModel):
     description: str = Field(min_length=1, max_length=2000)
 
 
-class PromptVersionOut(BaseModel):
+class PromptVersionOut(Schema):
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -100,7 +100,7 @@ class PromptTrialIn(InputModel):
 TrialStatus = Literal["ok", "parse_failure", "rejected", "no_answer"]
 
 
-class PromptTrialResult(BaseModel):
+class PromptTrialResult(Schema):
     caption: str
     label: float | None  # 1 FOO, 0 BAR, P(FOO) in score mode; None unless parse_status is ok
     raw: str
@@ -113,7 +113,7 @@ class PromptTrialResult(BaseModel):
     current_parse_status: str | None
 
 
-class PromptTrialOut(BaseModel):
+class PromptTrialOut(Schema):
     llm_url: str
     model: str
     mode: Literal["generate", "score"]

@@ -3,10 +3,12 @@
 from datetime import datetime
 from typing import Literal
 
-from pydantic import BaseModel, Field
+from pydantic import Field
+
+from backend.schemas.common import Schema
 
 
-class RunFileOut(BaseModel):
+class RunFileOut(Schema):
     model_config = {"from_attributes": True}
 
     path: str = Field(description="Relative to the run directory; download it under .../files/.")
@@ -15,7 +17,7 @@ class RunFileOut(BaseModel):
     kind: Literal["checkpoint", "tensorboard", "records", "log", "config", "other"]
 
 
-class RunFiles(BaseModel):
+class RunFiles(Schema):
     run_id: int
     run_dir: str | None = Field(description="Where the run's files are, on the backend's host.")
     tensorboard: str | None = Field(description="The command that opens its TensorBoard logs.")

@@ -7,7 +7,6 @@ from datetime import datetime
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    BaseModel,
     ConfigDict,
     Field,
     HttpUrl,
@@ -16,7 +15,7 @@ from pydantic import (
     model_validator,
 )
 
-from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel
+from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel, Schema
 from trainer.envs.tasks import TASKS
 from trainer.methods import METHODS, is_reward_free
 from trainer.policy.presets import PRESETS
@@ -252,13 +251,13 @@ class GroupListQuery(InputModel):
         return cursor
 
 
-class SummaryValue(BaseModel):
+class SummaryValue(Schema):
     last: float = Field(description="The value at the largest env step reported.")
     step: int = Field(description="That env step.")
     best: float = Field(description="The largest value reported.")
 
 
-class RunOut(BaseModel):
+class RunOut(Schema):
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -302,12 +301,12 @@ class RunOut(BaseModel):
     )
 
 
-class RunPage(BaseModel):
+class RunPage(Schema):
     items: list[RunOut]
     next_cursor: str | None
 
 
-class RunDeleted(BaseModel):
+class RunDeleted(Schema):
     run_id: int
     rows: dict[str, int] = Field(description="Rows deleted, per table.")
     labels_kept: int = Field(
@@ -323,7 +322,7 @@ class RunDetail(RunOut):
     script: str | None = Field(description="The Slurm batch script, for Slurm runs.")
 
 
-class RunGroupOut(BaseModel):
+class RunGroupOut(Schema):
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -336,17 +335,17 @@ class RunGroupOut(BaseModel):
     statuses: dict[str, int] = Field(description="How many of its runs are in each status.")
 
 
-class RunGroupPage(BaseModel):
+class RunGroupPage(Schema):
     items: list[RunGroupOut]
     next_cursor: str | None
 
 
-class RunsLaunched(BaseModel):
+class RunsLaunched(Schema):
     group: RunGroupOut
     runs: list[RunOut]
 
 
-class EventOut(BaseModel):
+class EventOut(Schema):
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -357,7 +356,7 @@ class EventOut(BaseModel):
     created_at: datetime
 
 
-class LogTail(BaseModel):
+class LogTail(Schema):
     run_id: int
     path: str | None
     lines: list[str]

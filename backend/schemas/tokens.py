@@ -3,9 +3,9 @@
 from datetime import datetime
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
-from backend.schemas.common import InputModel, Role
+from backend.schemas.common import InputModel, Role, Schema
 
 
 class TokenCreate(InputModel):
@@ -13,14 +13,14 @@ class TokenCreate(InputModel):
     role: Role
 
 
-class TokenCreated(BaseModel):
+class TokenCreated(Schema):
     id: int
     name: str
     role: Role
     token: str = Field(description="The secret; shown only in this response.")
 
 
-class TokenOut(BaseModel):
+class TokenOut(Schema):
     """A token without its secret, which only its creation showed."""
 
     model_config = ConfigDict(from_attributes=True)

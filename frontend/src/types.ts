@@ -1,64 +1,24 @@
-// Shapes of the backend's JSON (the pydantic schemas in backend/schemas/ are the source of truth).
+// Shapes of the backend's JSON: generated from its OpenAPI schema (src/generated/openapi.ts, from the
+// pydantic schemas in backend/schemas/; `make api-types` regenerates it), under the names the
+// dashboard uses, plus what only the dashboard needs.
+import type { components } from "./generated/openapi";
 
-export interface Health {
-  status: string;
-  version: string;
-  database: string;
-  /** The LLM server the annotators of launched runs talk to; null when none is configured. */
-  llm_url: string | null;
-  /** The LLM server asked now: busy means no answer in time (llama.cpp answers between requests). */
-  llm: { state: "ok" | "busy" | "down"; models: string[]; detail: string } | null;
-}
+type Schemas = components["schemas"];
 
-export interface Goal {
-  id: number;
-  name: string;
-  description: string;
-  created_at: string;
-}
+export type Health = Schemas["Health"];
 
-export interface GoalCreate {
-  name: string;
-  description: string;
-}
+export type Goal = Schemas["GoalOut"];
+
+export type GoalCreate = Schemas["GoalCreate"];
 
 export type PromptKind = "label" | "pair";
 
-export interface PromptVersion {
-  id: number;
-  goal: string;
-  kind: PromptKind;
-  version: number;
-  system_prompt: string;
-  template: string;
-  parser: string;
-  parent_id: number | null;
-  author: string;
-  note: string;
-  created_at: string;
-  /** What launches of its goal and kind pin when they name no version (until another is promoted). */
-  production: boolean;
-}
+export type PromptVersion = Schemas["PromptVersionOut"];
 
 /** An edit (parent_id) inherits what it leaves out; a first version names goal and kind. */
-export interface PromptVersionCreate {
-  parent_id?: number | null;
-  goal?: string | null;
-  kind?: PromptKind | null;
-  template?: string | null;
-  system_prompt?: string | null;
-  note?: string;
-}
+export type PromptVersionCreate = Schemas["PromptVersionCreate"];
 
-export interface PromptDiff {
-  version: PromptVersion;
-  against: PromptVersion;
-  same_goal: boolean;
-  same_kind: boolean;
-  /** difflib.unified_diff lines from `against` to `version`. */
-  system_prompt_diff: string[];
-  template_diff: string[];
-}
+export type PromptDiff = Schemas["PromptDiff"];
 
 // ---- runs -------------------------------------------------------------------------------------
 
@@ -72,82 +32,11 @@ export type LabelSource = "llm" | "scripted" | "none";
 export type LlmMode = "generate" | "score";
 
 /** POST /api/runs: one config, trained once per seed (a seed group). */
-export interface RunCreate {
-  name?: string;
-  task?: string;
-  method?: string;
-  goal?: string;
-  prompt_version_id?: number | null;
-  seeds?: number[];
-  steps?: number;
-  preset?: string;
-  workers?: number | null;
-  device?: "cpu" | "gpu";
-  beta?: number | null;
-  /** The paper's reward-free agent: the Score task with ext_coeff 0 (β: the sparse tasks'). */
-  reward_free?: boolean;
-  /** Extrinsic reward coefficient; left out, the task's (0.1 Score, 10 the sparse tasks). */
-  ext_coeff?: number | null;
-  eta?: number;
-  threshold?: boolean;
-  nu_quantile?: number;
-  label_source?: LabelSource;
-  llm_url?: string | null;
-  llm_model?: string | null;
-  /** Left out: what the run's LLM server serves well (Defaults.llm_mode for the backend's). */
-  llm_mode?: LlmMode;
-  /** Generate mode: the longest answer asked for (the trainer's default: 4096 tokens). */
-  llm_max_tokens?: number;
-  /** method motif: the reward model `oni motif train` wrote (a path on the trainer's host). */
-  motif_model?: string;
-  /** Sample Factory's own flags by name ({gamma: "0.995"}), checked by its parser at launch. */
-  sf_args?: Record<string, string | number | boolean>;
-  warm_start?: boolean;
-  scheduler?: SchedulerName;
-  max_episode_steps?: number | null;
-}
+export type RunCreate = Schemas["RunCreate"];
 
-export interface Run {
-  id: number;
-  group_id: number | null;
-  name: string;
-  task: string;
-  method: string;
-  seed: number;
-  status: RunStatus;
-  scheduler: SchedulerName;
-  scheduler_id: string | null;
-  config: Record<string, unknown>;
-  prompt_version_id: number | null;
-  llm_url: string | null;
-  llm_model: string | null;
-  warm_start: boolean;
-  env_steps: number;
-  created_at: string;
-  started_at: string | null;
-  finished_at: string | null;
-  exit_code: number | null;
-  exit_reason: string | null;
-  tags: string[];
-  note: string;
-  archived_at: string | null;
-  /** Per headline metric (reward, success, fps): the last value, its env step, the best. */
-  summary: Partial<Record<"reward" | "success" | "fps", SummaryValue>>;
-  /** LLM labels stored that parsed, and answers that gave none. */
-  labels: number;
-  label_failures: number;
-  /** When the newest of them was made; null before the first. */
-  last_label_at: string | null;
-  fps: number | null;
-  /** The seed group's tags: a tag search finds the run through them too. */
-  group_tags: string[];
-}
+export type Run = Schemas["RunOut"];
 
-export interface SummaryValue {
-  last: number;
-  step: number;
-  best: number;
-}
+export type SummaryValue = Schemas["SummaryValue"];
 
 /** One keyset page, as the captions' and the runs' list endpoints answer. */
 export interface Page<T> {
@@ -156,59 +45,20 @@ export interface Page<T> {
 }
 
 /** PATCH /api/runs/{id} (and /api/groups/{id}, without `archived`): fields left out are kept. */
-export interface RunPatch {
-  name?: string;
-  tags?: string[];
-  note?: string;
-  archived?: boolean;
-}
+export type RunPatch = Schemas["RunPatch"];
 
 /** DELETE /api/runs/{id}: what was removed, and what became of the run's directory. */
-export interface RunDeleted {
-  run_id: number;
-  rows: Record<string, number>;
-  labels_kept: number;
-  group_deleted: boolean;
-  files: "deleted" | "kept" | "none";
-  run_dir: string | null;
-}
+export type RunDeleted = Schemas["RunDeleted"];
 
-export interface RunDetail extends Run {
-  /** The Slurm batch script, for Slurm runs. */
-  script: string | null;
-}
+export type RunDetail = Schemas["RunDetail"];
 
-export interface RunGroup {
-  id: number;
-  name: string;
-  config: Record<string, unknown>;
-  created_at: string;
-  tags: string[];
-  note: string;
-  run_ids: number[];
-  statuses: Record<string, number>;
-}
+export type RunGroup = Schemas["RunGroupOut"];
 
-export interface RunsLaunched {
-  group: RunGroup;
-  runs: Run[];
-}
+export type RunsLaunched = Schemas["RunsLaunched"];
 
-export interface RunEvent {
-  id: number;
-  run_id: number | null;
-  kind: string;
-  message: string;
-  payload: Record<string, unknown>;
-  created_at: string;
-}
+export type RunEvent = Schemas["EventOut"];
 
-export interface LogTail {
-  run_id: number;
-  path: string | null;
-  lines: string[];
-  truncated: boolean;
-}
+export type LogTail = Schemas["LogTail"];
 
 export type RunSort =
   | "created" | "name" | "status" | "task" | "method" | "env_steps" | "progress"
@@ -237,56 +87,15 @@ export interface GroupQuery {
 }
 
 /** GET /api/defaults: what the launch form offers and the paper's defaults. */
-export interface Defaults {
-  tasks: string[];
-  methods: string[];
-  presets: string[];
-  schedulers: SchedulerName[];
-  llm_modes: LlmMode[];
-  /** The mode a run on the backend's LLM server gets by default, and why (shown by the field). */
-  llm_mode: LlmMode;
-  llm_mode_why: string;
-  /** β per method, then per task (the paper's appendix A). */
-  paper_beta: Record<string, Record<string, number>>;
-  /** β per method for a reward-free run (Score with ext_coeff 0): the sparse tasks'. */
-  paper_beta_reward_free: Record<string, number>;
-  /** Extrinsic coefficient per task (0 for a reward-free run). */
-  ext_coeff: Record<string, number>;
-  eta: number;
-  nu_quantile: number;
-  steps: number;
-  seeds: number[];
-  task: string;
-  method: string;
-  preset: string;
-  goal: string;
-}
+export type Defaults = Schemas["Defaults"];
 
 // ---- metrics ----------------------------------------------------------------------------------
 
-export interface MetricSeries {
-  key: string;
-  /** Points stored for (run, key). */
-  stored: number;
-  /** Points in this response (buckets). */
-  shown: number;
-  env_step: number[];
-  value: (number | null)[];
-  min: (number | null)[];
-  max: (number | null)[];
-  /** Mean Unix time of each bucket, when asked for (wall_time=true). */
-  wall_time?: number[] | null;
-}
+export type MetricSeries = Schemas["MetricSeries"];
 
-export interface RunMetrics {
-  run_id: number;
-  series: MetricSeries[];
-}
+export type RunMetrics = Schemas["RunMetrics"];
 
-export interface MetricKey {
-  key: string;
-  count: number;
-}
+export type MetricKey = Schemas["MetricKey"];
 
 /** Env steps; seconds since each run's first point; the clock (Unix seconds). */
 export type Axis = "env_step" | "relative_time" | "wall_time";
@@ -295,55 +104,13 @@ export type Axis = "env_step" | "relative_time" | "wall_time";
 export type BandKind = "ci95" | "se" | "sd" | "minmax" | "iqm";
 
 /** One value per run (final or best) summarised as the band is. */
-export interface Stat {
-  value: number | null;
-  lo: number | null;
-  hi: number | null;
-}
+export type Stat = Schemas["Stat"];
 
-export interface CompareRun {
-  run_id: number;
-  name: string;
-  seed: number;
-  status: RunStatus;
-  /** Its points of the key; 0: it reported none. */
-  stored: number;
-  x_last: number | null;
-  final: number | null;
-  best: number | null;
-  /** On the series' grid; null outside the run's own range. */
-  y: (number | null)[];
-  /** Its values of the fields in which the compared runs differ. */
-  config: Record<string, unknown>;
-}
+export type CompareRun = Schemas["CompareRun"];
 
-export interface CompareSeries {
-  label: string;
-  run_ids: number[];
-  /** Runs that have the key. */
-  n: number;
-  x: number[];
-  /** The centre: the mean, or the interquartile mean with band "iqm". */
-  mean: (number | null)[];
-  lo: (number | null)[];
-  hi: (number | null)[];
-  /** Runs present at each x. */
-  count: number[];
-  final: Stat | null;
-  best: Stat | null;
-  runs: CompareRun[];
-}
+export type CompareSeries = Schemas["CompareSeries"];
 
-export interface Compare {
-  key: string;
-  axis: Axis;
-  band: BandKind;
-  by: string[];
-  differing: string[];
-  series: CompareSeries[];
-  points_stored: number;
-  points_shown: number;
-}
+export type Compare = Schemas["Compare"];
 
 export interface CompareQuery {
   key: string;
@@ -359,12 +126,7 @@ export interface CompareQuery {
 
 // ---- live (SSE) -------------------------------------------------------------------------------
 
-export interface MetricPoint {
-  key: string;
-  env_step: number;
-  wall_time: number;
-  value: number;
-}
+export type MetricPoint = Schemas["MetricPoint"];
 
 export interface LabelPoint {
   id: number;
@@ -379,38 +141,11 @@ export type LabelClass = "helpful" | "unhelpful" | "unlabelled";
 export type ParseStatus = "ok" | "parse_failure";
 export type CaptionSort = "seen" | "text";
 
-export interface Label {
-  id: number;
-  prompt_version_id: number;
-  model: string;
-  value: number | null;
-  parse_status: string;
-  raw_response: string;
-  latency_ms: number | null;
-  run_id: number | null;
-  created_at: string;
-  /** generate or score; null for labels stored before the backend kept it. */
-  mode: string | null;
-  /** Why an answer gave no label (null for a label). */
-  failure: string | null;
-}
+export type Label = Schemas["LabelOut"];
 
-export interface Override {
-  id: number;
-  caption_id: number;
-  prompt_version_id: number;
-  value: number;
-  author: string;
-  note: string;
-  created_at: string;
-}
+export type Override = Schemas["OverrideOut"];
 
-export interface OverrideCreate {
-  caption_id: number;
-  prompt_version_id: number;
-  value: number;
-  note?: string;
-}
+export type OverrideCreate = Schemas["OverrideIn"];
 
 export interface OverrideQuery {
   caption_id?: number;
@@ -418,18 +153,9 @@ export interface OverrideQuery {
   limit?: number;
 }
 
-export interface Caption {
-  id: number;
-  text: string;
-  seen: number;
-  labels: Label[];
-  override: Override | null;
-}
+export type Caption = Schemas["CaptionOut"];
 
-export interface CaptionPage {
-  items: Caption[];
-  next_cursor: string | null;
-}
+export type CaptionPage = Schemas["CaptionPage"];
 
 export interface CaptionQuery {
   q?: string;
@@ -443,23 +169,11 @@ export interface CaptionQuery {
   cursor?: string;
 }
 
-export interface LabelChange {
-  model: string;
-  label: Label;
-  against_label: Label;
-}
+export type LabelChange = Schemas["LabelChange"];
 
-export interface ChangedCaption {
-  id: number;
-  text: string;
-  seen: number;
-  changes: LabelChange[];
-}
+export type ChangedCaption = Schemas["ChangedCaption"];
 
-export interface ChangedLabelsPage {
-  items: ChangedCaption[];
-  next_cursor: string | null;
-}
+export type ChangedLabelsPage = Schemas["ChangedLabelsPage"];
 
 export interface ChangedLabelsQuery {
   against: number;
@@ -472,38 +186,13 @@ export interface ChangedLabelsQuery {
 
 export type Role = "admin" | "automation";
 
-export interface TokenCreated {
-  id: number;
-  name: string;
-  role: Role;
-  token: string;
-}
+export type TokenCreated = Schemas["TokenCreated"];
 
 /** A token as listed: never its secret. */
-export interface ApiToken {
-  id: number;
-  name: string;
-  role: Role | "run";
-  run_id: number | null;
-  created_at: string;
-  revoked_at: string | null;
-}
+export type ApiToken = Schemas["TokenOut"];
 
 // ---- a run's files --------------------------------------------------------------------------
 
-export interface RunFile {
-  /** Relative to the run directory. */
-  path: string;
-  size: number;
-  modified: string;
-  kind: "checkpoint" | "tensorboard" | "records" | "log" | "config" | "other";
-}
+export type RunFile = Schemas["RunFileOut"];
 
-export interface RunFiles {
-  run_id: number;
-  run_dir: string | null;
-  /** The command that opens the run's TensorBoard summaries. */
-  tensorboard: string | null;
-  files: RunFile[];
-  truncated: boolean;
-}
+export type RunFiles = Schemas["RunFiles"];

@@ -39,7 +39,7 @@ function serve(run: RunDetail, latest: Record<string, number>) {
       const keys = url.searchParams.getAll("key");
       asked.push(keys);
       const series: MetricSeries[] = keys.map((key) => ({
-        key, stored: 2, shown: 2, env_step: [100000, 300000], value: [0.5, latest[key]],
+        key, wall_time: null, stored: 2, shown: 2, env_step: [100000, 300000], value: [0.5, latest[key]],
         min: [0.5, latest[key]], max: [0.5, latest[key]],
       }));
       return jsonResponse({ run_id: 9, series });

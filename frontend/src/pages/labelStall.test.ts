@@ -12,7 +12,7 @@ const run = (patch: Partial<Run> = {}): Run => ({
   last_label_at: null, fps: 100, group_tags: [], ...patch,
 });
 const latest = (values: Record<string, number>): Record<string, MetricSeries> =>
-  Object.fromEntries(Object.entries(values).map(([key, v]) => [key, { key, stored: 1, shown: 1, env_step: [1], value: [v], min: [v], max: [v] }]));
+  Object.fromEntries(Object.entries(values).map(([key, v]) => [key, { key, wall_time: null, stored: 1, shown: 1, env_step: [1], value: [v], min: [v], max: [v] }]));
 
 describe("labelStall", () => {
   it("says nothing while labels come, or for a run without an LLM", () => {

@@ -141,7 +141,9 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
   if (steps === undefined) errors.steps = "required";
   else if (!errors.steps && !Number.isInteger(steps)) errors.steps = "a whole number of env steps";
   const body: RunCreate = {
-    task: form.task, method: form.method, goal: form.goal, preset: form.preset,
+    // The form's choices are the server's own lists (GET /api/defaults), so these narrow safely.
+    task: form.task as RunCreate["task"], method: form.method as RunCreate["method"], goal: form.goal,
+    preset: form.preset as RunCreate["preset"],
     scheduler: form.scheduler as RunCreate["scheduler"], llm_mode: form.llmMode as RunCreate["llm_mode"],
     warm_start: form.warmStart, seeds: typeof seeds === "string" ? [] : seeds, steps,
   };

@@ -3,7 +3,7 @@ import type { MetricSeries } from "../types";
 import { appendLivePoints, emptySeries, hasSpread, pointsShownText, seriesTraces } from "./downsample";
 
 const downsampled: MetricSeries = {
-  key: "reward", stored: 1_000_000, shown: 3,
+  key: "reward", wall_time: null, stored: 1_000_000, shown: 3,
   env_step: [100, 200, 300], value: [1, 2, 3], min: [0, 1.5, -10], max: [2, 2.5, 3],
 };
 

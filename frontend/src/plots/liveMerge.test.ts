@@ -9,7 +9,7 @@ function history(points: MetricPoint[], key = "reward"): MetricSeries {
   const mine = points.filter((p) => p.key === key);
   const values = mine.map((p) => p.value);
   return {
-    key, stored: mine.length, shown: mine.length, env_step: mine.map((p) => p.env_step),
+    key, wall_time: null, stored: mine.length, shown: mine.length, env_step: mine.map((p) => p.env_step),
     value: values, min: values, max: values,
   };
 }

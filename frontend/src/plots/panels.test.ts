@@ -23,7 +23,7 @@ describe("resolvePanels", () => {
 });
 
 const series = (key: string, env_step: number[], value: number[]): MetricSeries => ({
-  key, stored: value.length, shown: value.length, env_step, value, min: value, max: value,
+  key, wall_time: null, stored: value.length, shown: value.length, env_step, value, min: value, max: value,
 });
 
 describe("reward-model panels", () => {

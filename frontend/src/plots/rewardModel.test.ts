@@ -3,7 +3,7 @@ import type { MetricSeries } from "../types";
 import { latestRewardModel, latestValue, rewardModelStatus } from "./rewardModel";
 
 const series = (key: string, value: (number | null)[]): MetricSeries => ({
-  key, stored: value.length, shown: value.length, env_step: value.map((_, i) => 1000 * (i + 1)), value,
+  key, wall_time: null, stored: value.length, shown: value.length, env_step: value.map((_, i) => 1000 * (i + 1)), value,
   min: value, max: value,
 });
 

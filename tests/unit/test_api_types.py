@@ -1,0 +1,28 @@
+"""The dashboard's wire types (frontend/src/generated/openapi.ts) are the backend's OpenAPI schema
+as it is now: a schema changed in backend/schemas/ without `make api-types` fails here."""
+
+import json
+import subprocess
+from pathlib import Path
+
+from backend.app import create_app
+from backend.settings import REPO_ROOT
+
+FRONTEND = REPO_ROOT / "frontend"
+GENERATED = FRONTEND / "src" / "generated" / "openapi.ts"
+
+
+def test_the_generated_types_match_the_backends_schema(tmp_path: Path) -> None:
+    assert (FRONTEND / "node_modules" / ".bin" / "openapi-typescript").exists(), (
+        "frontend/node_modules is not installed: run `make install`"
+    )
+    schema = tmp_path / "openapi.json"
+    schema.write_text(json.dumps(create_app().openapi(), indent=2, sort_keys=True))
+    fresh = tmp_path / "openapi.ts"
+    subprocess.run(
+        ["npm", "run", "--silent", "api-types", "--", str(schema), "-o", str(fresh)],
+        cwd=FRONTEND, check=True, capture_output=True, timeout=120,
+    )  # fmt: skip
+    assert fresh.read_text() == GENERATED.read_text(), (
+        f"{GENERATED.relative_to(REPO_ROOT)} is stale: run `make api-types` and commit it"
+    )
