@@ -287,9 +287,7 @@ export function fetchRunMetrics(
 }
 
 export function fetchCompare(query: CompareQuery, signal?: AbortSignal): Promise<Compare> {
-  const { key, runs, groups, axis, grid, smooth, band, by, best } = query;
-  const text = queryString({ key, run: runs, group: groups, axis, grid, smooth, band, by, best });
-  return getJson<Compare>(`/api/compare${text}`, opts(signal));
+  return getJson<Compare>(`/api/compare${queryString(query)}`, opts(signal));
 }
 
 // ---- live streams (Server-Sent Events) --------------------------------------------------------

@@ -1,9 +1,11 @@
 // Shapes of the backend's JSON: generated from its OpenAPI schema (src/generated/openapi.ts, from the
 // pydantic schemas in backend/schemas/; `make api-types` regenerates it), under the names the
 // dashboard uses, plus what only the dashboard needs.
-import type { components } from "./generated/openapi";
+import type { components, operations } from "./generated/openapi";
 
 type Schemas = components["schemas"];
+/** The query parameters of an endpoint, by its OpenAPI operation id. */
+type Query<Op extends keyof operations> = NonNullable<operations[Op]["parameters"]["query"]>;
 
 export type Health = Schemas["Health"];
 
@@ -11,7 +13,7 @@ export type Goal = Schemas["GoalOut"];
 
 export type GoalCreate = Schemas["GoalCreate"];
 
-export type PromptKind = "label" | "pair";
+export type PromptKind = Schemas["PromptVersionOut"]["kind"];
 
 export type PromptVersion = Schemas["PromptVersionOut"];
 
@@ -22,14 +24,14 @@ export type PromptDiff = Schemas["PromptDiff"];
 
 // ---- runs -------------------------------------------------------------------------------------
 
-export type RunStatus = "queued" | "starting" | "running" | "succeeded" | "failed" | "cancelled";
+export type RunStatus = Schemas["RunOut"]["status"];
 export const RUN_STATUSES: readonly RunStatus[] = [
   "queued", "starting", "running", "succeeded", "failed", "cancelled",
 ];
 export const FINAL_STATUSES: ReadonlySet<RunStatus> = new Set(["succeeded", "failed", "cancelled"]);
-export type SchedulerName = "local" | "slurm";
-export type LabelSource = "llm" | "scripted" | "none";
-export type LlmMode = "generate" | "score";
+export type SchedulerName = Schemas["RunOut"]["scheduler"];
+export type LabelSource = NonNullable<Schemas["RunCreate"]["label_source"]>;
+export type LlmMode = NonNullable<Schemas["RunCreate"]["llm_mode"]>;
 
 /** POST /api/runs: one config, trained once per seed (a seed group). */
 export type RunCreate = Schemas["RunCreate"];
@@ -60,31 +62,12 @@ export type RunEvent = Schemas["EventOut"];
 
 export type LogTail = Schemas["LogTail"];
 
-export type RunSort =
-  | "created" | "name" | "status" | "task" | "method" | "env_steps" | "progress"
-  | "reward_last" | "reward_best" | "success_last" | "fps" | "eta";
-export type ArchivedFilter = "hide" | "include" | "only";
+export type RunSort = NonNullable<RunQuery["sort"]>;
+export type ArchivedFilter = NonNullable<RunQuery["archived"]>;
 
-export interface RunQuery {
-  /** Search terms (name, tag:, task:, method:, status:, prompt:, model:, beta>0.1, ...). */
-  q?: string;
-  status?: RunStatus[];
-  group_id?: number;
-  task?: string;
-  method?: string;
-  tag?: string[];
-  archived?: ArchivedFilter;
-  sort?: RunSort;
-  order?: "asc" | "desc";
-  limit?: number;
-  cursor?: string;
-}
+export type RunQuery = Query<"list_runs_api_runs_get">;
 
-export interface GroupQuery {
-  q?: string;
-  limit?: number;
-  cursor?: string;
-}
+export type GroupQuery = Query<"list_groups_api_groups_get">;
 
 /** GET /api/defaults: what the launch form offers and the paper's defaults. */
 export type Defaults = Schemas["Defaults"];
@@ -98,10 +81,10 @@ export type RunMetrics = Schemas["RunMetrics"];
 export type MetricKey = Schemas["MetricKey"];
 
 /** Env steps; seconds since each run's first point; the clock (Unix seconds). */
-export type Axis = "env_step" | "relative_time" | "wall_time";
+export type Axis = NonNullable<CompareQuery["axis"]>;
 
 /** 95% t interval of the mean, standard error, standard deviation, min–max, IQM + bootstrap. */
-export type BandKind = "ci95" | "se" | "sd" | "minmax" | "iqm";
+export type BandKind = NonNullable<CompareQuery["band"]>;
 
 /** One value per run (final or best) summarised as the band is. */
 export type Stat = Schemas["Stat"];
@@ -112,17 +95,7 @@ export type CompareSeries = Schemas["CompareSeries"];
 
 export type Compare = Schemas["Compare"];
 
-export interface CompareQuery {
-  key: string;
-  runs?: number[];
-  groups?: number[];
-  axis?: Axis;
-  grid?: number;
-  smooth?: number;
-  band?: BandKind;
-  by?: string[];
-  best?: "max" | "min";
-}
+export type CompareQuery = Query<"compare_api_compare_get">;
 
 // ---- live (SSE) -------------------------------------------------------------------------------
 
@@ -137,9 +110,9 @@ export interface LabelPoint {
 
 // ---- captions, labels, overrides --------------------------------------------------------------
 
-export type LabelClass = "helpful" | "unhelpful" | "unlabelled";
-export type ParseStatus = "ok" | "parse_failure";
-export type CaptionSort = "seen" | "text";
+export type LabelClass = NonNullable<CaptionQuery["label"]>;
+export type ParseStatus = NonNullable<CaptionQuery["parse_status"]>;
+export type CaptionSort = NonNullable<CaptionQuery["sort"]>;
 
 export type Label = Schemas["LabelOut"];
 
@@ -147,27 +120,13 @@ export type Override = Schemas["OverrideOut"];
 
 export type OverrideCreate = Schemas["OverrideIn"];
 
-export interface OverrideQuery {
-  caption_id?: number;
-  prompt_version_id?: number;
-  limit?: number;
-}
+export type OverrideQuery = Query<"list__api_overrides_get">;
 
 export type Caption = Schemas["CaptionOut"];
 
 export type CaptionPage = Schemas["CaptionPage"];
 
-export interface CaptionQuery {
-  q?: string;
-  prompt_version_id?: number;
-  model?: string;
-  run_id?: number;
-  label?: LabelClass;
-  parse_status?: ParseStatus;
-  sort?: CaptionSort;
-  limit?: number;
-  cursor?: string;
-}
+export type CaptionQuery = Query<"search_api_captions_get">;
 
 export type LabelChange = Schemas["LabelChange"];
 
@@ -175,12 +134,7 @@ export type ChangedCaption = Schemas["ChangedCaption"];
 
 export type ChangedLabelsPage = Schemas["ChangedLabelsPage"];
 
-export interface ChangedLabelsQuery {
-  against: number;
-  model?: string;
-  limit?: number;
-  cursor?: string;
-}
+export type ChangedLabelsQuery = Query<"changed_api_prompt_versions__version_id__changed_labels_get">;
 
 // ---- tokens -----------------------------------------------------------------------------------
 

@@ -4,7 +4,7 @@ import { queryString } from "../api";
 
 export type ExportTable = "metrics" | "episodes" | "labels" | "pairs" | "captions" | "caption-search";
 export type ExportFormat = "csv" | "jsonl";
-type Params = Record<string, string | number | undefined | readonly number[] | readonly string[]>;
+type Params = Record<string, string | number | null | undefined | readonly number[] | readonly string[]>;
 
 const LABELS: Record<ExportTable, string> = {
   metrics: "Metrics (every point)",

@@ -32,7 +32,7 @@ export default function ComparePage({ params }: { params: URLSearchParams }) {
   const firstRun = runs[0] ?? firstGroup.data?.run_ids[0] ?? null;
   const keys = useApi(firstRun === null ? null : `keys-${firstRun}`, (signal) => fetchMetricKeys(firstRun ?? 0, signal));
   const selection = runs.length + groups.length;
-  const query = { runs, groups, axis, smooth, band, by, best: view.best, grid: 200 };
+  const query = { run: runs, group: groups, axis, smooth, band, by, best: view.best, grid: 200 };
   const compareKey = selection ? JSON.stringify({ ...query, metricKeys }) : null;
   // One comparison per metric: the plots of the grid.
   const result = useApi(compareKey, (signal) =>
