@@ -226,6 +226,11 @@ def test_validation_metrics_expose_a_model_that_answers_negative_everywhere() ->
     assert few["oni_rm_val_accuracy"] == 1.0 and few["oni_rm_learned"] == 0.0
     eight = torch.tensor([1.0, 0] * 4)  # 8 of 8: p = 1/256
     assert reward_model.validation_metrics(eight * 6 - 3, eight)["oni_rm_learned"] == 1.0
+    # Against a majority of 5 in 8, 8 of 8 is p = 0.023; ranking's chance is a coin flip.
+    five = torch.tensor([1.0] * 5 + [0.0] * 3)
+    assert reward_model.validation_metrics(five * 6 - 3, five)["oni_rm_learned"] == 0.0
+    assert reward_model.validation_metrics(five * 6 - 3, five, chance=0.5)["oni_rm_learned"] == 1.0
+    assert RankingReward.chance == 0.5
 
 
 def test_binomial_tail_is_exact() -> None:

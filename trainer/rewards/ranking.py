@@ -125,6 +125,10 @@ class _DecidedPairs(_Pairs):
 
 class RankingReward(OnlineRewardModel):
     name = "ranking"
+    # Each validation pair's order is a coin flip (_DecidedPairs), so a constant answer is right
+    # half the time in expectation; a small sample's majority share (5 of 8 pairs, say) is not
+    # the chance a model must beat, and would hold a verdict back that 8 of 8 right deserves.
+    chance = 0.5
 
     def __init__(self, nu_quantile: float = 0.5, lr: float = 1e-5, **kwargs: Any) -> None:
         """kwargs go to OnlineRewardModel; its continuous_after counts pairs here."""

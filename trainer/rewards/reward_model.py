@@ -140,15 +140,19 @@ def binomial_tail(k: int, n: int, p: float) -> float:
 
 
 def validation_metrics(
-    logits: torch.Tensor, targets: torch.Tensor, decision_prob: float = 0.5
+    logits: torch.Tensor,
+    targets: torch.Tensor,
+    decision_prob: float = 0.5,
+    chance: float | None = None,
 ) -> dict[str, float]:
     """What a held-out set says of a model fitted to soft targets t, as ``oni_rm_val_*`` keys.
 
     accuracy: sigmoid(s) > decision_prob taken as predicting t > 1/2, ties (t = 1/2) skipped;
     precision, recall (of the positives t > 1/2) and balanced accuracy, which a model answering
     "negative" everywhere cannot hide behind (its accuracy is the share of negatives);
-    learned: 1 when the accuracy beats the better constant answer (the majority's share) by a
-    one-sided exact binomial test at p < LEARNED_P; absent when no example is decided."""
+    learned: 1 when the accuracy beats ``chance`` by a one-sided exact binomial test at
+    p < LEARNED_P; absent when no example is decided. chance None: the better constant answer's
+    accuracy on this sample, the majority's share ("negative" on a set of 95% negatives)."""
     metrics = {"oni_rm_val_loss": F.binary_cross_entropy_with_logits(logits, targets).item()}
     decided = targets != 0.5
     n = int(decided.sum())
@@ -160,9 +164,7 @@ def validation_metrics(
     correct = int((predicted == truth).sum())
     metrics["oni_rm_val_accuracy"] = correct / n
     positives, negatives = int(truth.sum()), int((~truth).sum())
-    # Chance is the better of the constant answers: a coin flip for ranking's pairs (drawn in
-    # either order), "negative" for a set of 95% negatives.
-    chance = max(positives, negatives) / n
+    chance = max(positives, negatives) / n if chance is None else chance
     metrics["oni_rm_learned"] = float(binomial_tail(correct, n, chance) < LEARNED_P)
     true_positives = int((predicted & truth).sum())
     if predicted.any():
@@ -202,8 +204,10 @@ class GrowingTensor:
 class OnlineRewardModel(LabelTable):
     """Subclasses store their examples and define ``_sample``, ``_logits``, ``_reward``."""
 
-    # validation_metrics' accuracy threshold on sigmoid(s).
+    # validation_metrics' accuracy threshold on sigmoid(s), and the accuracy the verdict must beat
+    # (None: the majority's share of each validation sample).
     decision_prob = 0.5
+    chance: float | None = None
 
     def __init__(
         self,
@@ -390,7 +394,7 @@ class OnlineRewardModel(LabelTable):
             *inputs, targets = batch
             with torch.inference_mode():
                 logits = self._logits(self.train_model, tuple(inputs))
-            metrics.update(validation_metrics(logits, targets, self.decision_prob))
+            metrics.update(validation_metrics(logits, targets, self.decision_prob, self.chance))
         self._metrics = metrics  # one assignment: stats() never sees a half-written dict
 
     def _draw(self, size: int, n: int, replace: bool = True) -> torch.Tensor:
