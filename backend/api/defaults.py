@@ -3,8 +3,9 @@ task, method and preset registries, PAPER_BETA), so the dashboard never keeps it
 
 from typing import Any, get_args
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 
+from backend.api.deps import SettingsDep
 from backend.schemas.defaults import Defaults
 from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
 from backend.services.llm_check import default_mode, probe_own_server
@@ -21,8 +22,7 @@ def _default(field: str) -> Any:
 
 
 @router.get("/defaults", response_model=Defaults)
-def defaults(request: Request) -> Defaults:
-    settings = request.app.state.settings
+def defaults(settings: SettingsDep) -> Defaults:
     server = probe_own_server(settings)
     engine = server.engine if server is not None else None
     mode, why = default_mode(engine or llm_engine_of(RunCreate(), settings.llm_url, settings))

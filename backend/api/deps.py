@@ -1,24 +1,51 @@
-"""Request dependencies: a database session per request, and token auth by role.
+"""Request dependencies: what the app holds (settings, schedulers, the database), a session per
+request, and token auth by role. Routes take these as parameters, never from ``request.app``.
 
 Roles: ``admin`` may do everything; ``automation`` launches, cancels and reads (scripts, CI);
 ``run`` is the token a trainer gets for its own run and may only report into that run.
 """
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy.orm import Session
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session, sessionmaker
 
 from backend.db.models import Run, Token
 from backend.db.session import session_scope
+from backend.scheduler.base import Scheduler
 from backend.schemas.common import Id
 from backend.services.tokens import find_token
+from backend.settings import Settings
 
 
-def get_session(request: Request) -> Iterator[Session]:
-    yield from session_scope(request.app.state.session_factory)
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_schedulers(request: Request) -> Mapping[str, Scheduler]:
+    return request.app.state.schedulers
+
+
+def get_engine(request: Request) -> Engine:
+    return request.app.state.engine
+
+
+def get_session_factory(request: Request) -> sessionmaker[Session]:
+    """For the routes that stream: their response outlives the request's own session."""
+    return request.app.state.session_factory
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+SchedulersDep = Annotated[Mapping[str, Scheduler], Depends(get_schedulers)]
+EngineDep = Annotated[Engine, Depends(get_engine)]
+SessionFactoryDep = Annotated[sessionmaker[Session], Depends(get_session_factory)]
+
+
+def get_session(factory: SessionFactoryDep) -> Iterator[Session]:
+    yield from session_scope(factory)
 
 
 SessionDep = Annotated[Session, Depends(get_session)]

@@ -3,10 +3,11 @@ JSON lines, streamed (backend/services/exports.py)."""
 
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, Request, status
+from fastapi import APIRouter, HTTPException, Query, status
 from fastapi.responses import StreamingResponse
 from pydantic import Field
 
+from backend.api.deps import SessionFactoryDep
 from backend.api.errors import field_error
 from backend.schemas.common import Id
 from backend.schemas.exports import CaptionExportQuery, ExportFormat, RunExportKind
@@ -28,18 +29,18 @@ def _download(export: exports.Export, fmt: ExportFormat, name: str) -> Streaming
 
 @router.get("/caption-search", response_class=StreamingResponse)
 def caption_search(
-    request: Request, query: Annotated[CaptionExportQuery, Query()]
+    factory: SessionFactoryDep, query: Annotated[CaptionExportQuery, Query()]
 ) -> StreamingResponse:
     """Every caption ``GET /api/captions`` finds with the same filters and sort, one row per
     label in the query's label scope, with the override in force; a caption without a label is
     one row with empty label fields."""
-    export = exports.caption_search_export(request.app.state.session_factory, query)
+    export = exports.caption_search_export(factory, query)
     return _download(export, query.format, "oni-captions")
 
 
 @router.get("/{kind}", response_class=StreamingResponse)
 def run_tables(
-    request: Request,
+    factory: SessionFactoryDep,
     kind: RunExportKind,
     run: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
     group: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
@@ -53,7 +54,6 @@ def run_tables(
     runs)."""
     if not run and not group:
         raise field_error(422, "query", "run", "give at least one run or group")
-    factory = request.app.state.session_factory
     # A session of its own, closed before the body streams: a request-scoped one would stay
     # checked out (and, on SQLite, keep a read transaction open) for the whole download.
     with factory() as session:

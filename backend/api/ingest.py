@@ -15,7 +15,7 @@ from fastapi.responses import JSONResponse, StreamingResponse
 from fastapi.routing import APIRoute
 from pydantic import ValidationError
 
-from backend.api.deps import RunReporterToken, SessionDep, get_run_or_404
+from backend.api.deps import RunReporterToken, SessionDep, SessionFactoryDep, get_run_or_404
 from backend.api.run_labels import ndjson_labels
 from backend.schemas.common import Offset
 from backend.schemas.ingest import MAX_BODY_BYTES, IngestBatchIn, IngestResult, RunOverride
@@ -101,9 +101,9 @@ def overrides(
     responses={200: {"content": {"application/x-ndjson": {}}}},
 )
 def warm_start(
-    run_id: int, request: Request, session: SessionDep, _token: RunReporterToken
+    run_id: int, session: SessionDep, factory: SessionFactoryDep, _token: RunReporterToken
 ) -> StreamingResponse:
     """Every ok label of the run's prompt version and LLM model, as NDJSON lines
     ``{"caption", "value"}`` (the newest human override of a caption replaces its value)."""
     get_run_or_404(session, run_id)
-    return ndjson_labels(request.app.state.session_factory, run_id, warm_start_labels)
+    return ndjson_labels(factory, run_id, warm_start_labels)

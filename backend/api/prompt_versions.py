@@ -3,10 +3,10 @@ them)."""
 
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, Request, status
+from fastapi import APIRouter, HTTPException, Query, status
 from sqlalchemy import select
 
-from backend.api.deps import AdminToken, SessionDep
+from backend.api.deps import AdminToken, SessionDep, SettingsDep
 from backend.api.errors import field_error
 from backend.db.models import Goal, PromptVersion
 from backend.schemas.captions import ChangedLabelsPage, ChangedLabelsQuery
@@ -114,11 +114,11 @@ def promote_version(version_id: Id, session: SessionDep, token: AdminToken) -> P
 
 @router.post("/try", response_model=PromptTrialOut)
 def try_draft(
-    body: PromptTrialIn, request: Request, session: SessionDep, _token: AdminToken
+    body: PromptTrialIn, session: SessionDep, settings: SettingsDep, _token: AdminToken
 ) -> PromptTrialOut:
     """Label captions with a draft through the configured LLM, as a run's annotator would;
     nothing is saved. 503 when no LLM server is configured or it does not answer."""
     try:
-        return try_prompt(session, body, request.app.state.settings)
+        return try_prompt(session, body, settings)
     except LLMUnavailable as err:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(err)) from err

@@ -8,11 +8,11 @@ half, for any label query of a run.
 import json
 from collections.abc import Callable, Iterable, Iterator
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 from fastapi.responses import StreamingResponse
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.api.deps import RunReporterToken, SessionDep, get_run_or_404
+from backend.api.deps import RunReporterToken, SessionDep, SessionFactoryDep, get_run_or_404
 from backend.db.models import Run
 from backend.db.session import session_scope
 from backend.schemas.common import Id
@@ -52,9 +52,9 @@ def ndjson_labels(
     responses={200: {"content": {"application/x-ndjson": {}}}},
 )
 def run_own_labels(
-    run_id: Id, request: Request, session: SessionDep, _token: RunReporterToken
+    run_id: Id, session: SessionDep, factory: SessionFactoryDep, _token: RunReporterToken
 ) -> StreamingResponse:
     """Every ok label this run stored, as NDJSON lines ``{"caption", "value"}``: what a resumed
     trainer puts back in its hash table before it asks the LLM anything."""
     get_run_or_404(session, run_id)
-    return ndjson_labels(request.app.state.session_factory, run_id, own_labels)
+    return ndjson_labels(factory, run_id, own_labels)

@@ -5,10 +5,17 @@ from datetime import datetime
 from pathlib import Path
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query, Request, Response, status
+from fastapi import APIRouter, Query, Response, status
 from sqlalchemy import case, func, select
 
-from backend.api.deps import AdminToken, AutomationToken, SessionDep, get_run_or_404
+from backend.api.deps import (
+    AdminToken,
+    AutomationToken,
+    SchedulersDep,
+    SessionDep,
+    SettingsDep,
+    get_run_or_404,
+)
 from backend.db.models import Event, Label, PairLabel, Run, RunGroup
 from backend.schemas.common import Id, Offset
 from backend.schemas.runs import (
@@ -44,9 +51,8 @@ router = APIRouter(prefix="/runs", tags=["runs"])
 
 @router.post("", response_model=RunsLaunched, status_code=status.HTTP_201_CREATED)
 def launch(
-    body: RunCreate, request: Request, session: SessionDep, _token: AutomationToken
+    body: RunCreate, session: SessionDep, settings: SettingsDep, _token: AutomationToken
 ) -> RunsLaunched:
-    settings = request.app.state.settings
     check_sf_args(body)  # before any row: a refusal changes nothing
     llm = check_llm_for_launch(body, settings)
     group = create_runs(session, body, settings, llm.engine if llm is not None else None)
@@ -87,8 +93,8 @@ def patch_run(run_id: Id, body: RunPatch, session: SessionDep, _token: Automatio
 @router.delete("/{run_id}", response_model=RunDeleted)
 def delete(
     run_id: Id,
-    request: Request,
     session: SessionDep,
+    settings: SettingsDep,
     _token: AdminToken,
     files: Annotated[
         Literal["keep", "delete"],
@@ -97,16 +103,18 @@ def delete(
 ) -> RunDeleted:
     """Delete a finished run and its rows (admin); its labels stay, without their run."""
     run = get_run_or_404(session, run_id)
-    deleted = delete_run(session, run, request.app.state.settings, files == "delete")
+    deleted = delete_run(session, run, settings, files == "delete")
     session.commit()
     delete_run_files(deleted)
     return deleted
 
 
 @router.post("/{run_id}/cancel", response_model=RunOut)
-def cancel(run_id: Id, request: Request, session: SessionDep, _token: AutomationToken) -> RunOut:
+def cancel(
+    run_id: Id, session: SessionDep, schedulers: SchedulersDep, _token: AutomationToken
+) -> RunOut:
     run = get_run_or_404(session, run_id)
-    cancel_run(session, run, request.app.state.schedulers)
+    cancel_run(session, run, schedulers)
     session.commit()
     return run_outs(session, [run])[0]
 

@@ -23,13 +23,13 @@ from collections.abc import AsyncIterator, Callable
 from datetime import UTC, datetime
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Header, Request
+from fastapi import APIRouter, Depends, Header
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from pydantic import BaseModel
 from sqlalchemy import func, select, true
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.api.deps import get_run_or_404
+from backend.api.deps import SessionFactoryDep, get_run_or_404
 from backend.api.errors import field_error
 from backend.api.runs import run_outs
 from backend.db.models import FINAL_STATUSES, Event, Label, Metric, MetricRollup, Run
@@ -57,9 +57,9 @@ class RunCursor(BaseModel):
         return f"m{self.metric}-l{self.label}-e{self.event}"
 
 
-def _existing_run(run_id: Id, request: Request) -> int:
+def _existing_run(run_id: Id, factory: SessionFactoryDep) -> int:
     # Its own short session: a request-scoped one would stay open as long as the stream.
-    with request.app.state.session_factory() as session:
+    with factory() as session:
         get_run_or_404(session, run_id)
     return run_id
 
@@ -86,13 +86,12 @@ def _resume_since(last_event_id: LastEventId = None) -> datetime | None:
 @router.get("/runs/{run_id}/stream", response_class=EventSourceResponse)
 async def run_stream(
     run_id: Annotated[int, Depends(_existing_run)],
-    request: Request,
+    factory: SessionFactoryDep,
     resume: Annotated[RunCursor | None, Depends(_resume_at)],
 ) -> AsyncIterator[ServerSentEvent]:
     """Events ``status`` (the run), ``metrics`` (new points), ``labels`` (new labels) and
     ``events`` (lifecycle); the stream ends after the run's final status. Send a message's id
     back as ``Last-Event-ID`` to resume after it."""
-    factory = request.app.state.session_factory
     yield ServerSentEvent(comment="connected")
     if resume is None:
         cursor, counts = await asyncio.to_thread(_run_cursor, factory, run_id)
@@ -105,10 +104,9 @@ async def run_stream(
 
 @router.get("/stream/runs", response_class=EventSourceResponse)
 async def runs_stream(
-    request: Request, since: Annotated[datetime | None, Depends(_resume_since)]
+    factory: SessionFactoryDep, since: Annotated[datetime | None, Depends(_resume_since)]
 ) -> AsyncIterator[ServerSentEvent]:
     """Event ``runs``: the runs whose status or progress changed since the last message."""
-    factory = request.app.state.session_factory
     seen = await asyncio.to_thread(_baseline, factory, since)
     newest = [since]
     yield ServerSentEvent(comment="connected")
