@@ -4,11 +4,10 @@ them)."""
 from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, status
-from sqlalchemy import select
 
 from backend.api.deps import AdminToken, SessionDep, SettingsDep
 from backend.api.errors import field_error
-from backend.db.models import Goal, PromptVersion
+from backend.db.models import PromptVersion
 from backend.schemas.captions import ChangedLabelsPage, ChangedLabelsQuery
 from backend.schemas.common import Id, PromptKind
 from backend.schemas.prompt_diff import PromptDiff
@@ -20,7 +19,13 @@ from backend.schemas.prompts import (
 )
 from backend.services.captions import changed_labels
 from backend.services.prompt_trial import LLMUnavailable, try_prompt
-from backend.services.prompts import create_version, diff_versions, production_ids, promote
+from backend.services.prompts import (
+    create_version,
+    diff_versions,
+    list_versions_of,
+    production_ids,
+    promote,
+)
 
 router = APIRouter(prefix="/prompt-versions", tags=["prompts"])
 
@@ -39,13 +44,7 @@ def list_versions(
     goal: Annotated[str | None, Query(max_length=64)] = None,
     kind: PromptKind | None = None,
 ) -> list[PromptVersionOut]:
-    query = select(PromptVersion).join(Goal)
-    if goal is not None:
-        query = query.where(Goal.name == goal)
-    if kind is not None:
-        query = query.where(PromptVersion.kind == kind)
-    query = query.order_by(Goal.id, PromptVersion.kind, PromptVersion.version.desc())
-    return _outs(session, list(session.scalars(query)))
+    return _outs(session, list_versions_of(session, goal, kind))
 
 
 def _version(session: SessionDep, version_id: int) -> PromptVersion:

@@ -1,12 +1,10 @@
 """Runs: launch (a seed group), search and page, read, edit, archive, delete, cancel, resume;
 their events and log."""
 
-from datetime import datetime
 from pathlib import Path
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query, Response, status
-from sqlalchemy import case, func, select
 
 from backend.api.deps import (
     AdminToken,
@@ -16,7 +14,7 @@ from backend.api.deps import (
     SettingsDep,
     get_run_or_404,
 )
-from backend.db.models import Event, Label, PairLabel, Run, RunGroup
+from backend.db.models import Event
 from backend.schemas.common import Id, Offset
 from backend.schemas.runs import (
     EventOut,
@@ -34,6 +32,7 @@ from backend.services.groups import group_out
 from backend.services.jobs import LOG_FILE
 from backend.services.run_log import tail
 from backend.services.run_search import list_runs as search_runs
+from backend.services.run_views import run_events, run_outs
 from backend.services.runs import (
     add_event,
     cancel_run,
@@ -136,13 +135,7 @@ def events(
     limit: Annotated[int, Query(ge=1, le=1000)] = 200,
 ) -> list[Event]:
     get_run_or_404(session, run_id)
-    query = (
-        select(Event)
-        .where(Event.run_id == run_id, Event.id > after)
-        .order_by(Event.id)
-        .limit(limit)
-    )
-    return list(session.scalars(query))
+    return run_events(session, run_id, after, limit)
 
 
 @router.get("/{run_id}/log", response_model=LogTail)
@@ -155,44 +148,3 @@ def log_tail(
         return LogTail(run_id=run_id, path=None, lines=[], truncated=False)
     shown, truncated = tail(path, lines)
     return LogTail(run_id=run_id, path=str(path), lines=shown, truncated=truncated)
-
-
-def run_outs(session: SessionDep, runs: list[Run]) -> list[RunOut]:
-    """The page's label counts and group tags in one query each, not one per run; the rest is on
-    the run rows."""
-    ids = [run.id for run in runs]
-    if not ids:
-        return []
-    # Per run: answers, those that gave no label, the newest; of captions and of pairs alike.
-    counts: dict[int, tuple[int, int, datetime | None]] = {}
-    for table in (Label, PairLabel):
-        failed = func.sum(case((table.parse_status != "ok", 1), else_=0))
-        query = (
-            select(table.run_id, func.count(), failed, func.max(table.created_at))
-            .where(table.run_id.in_(ids))
-            .group_by(table.run_id)
-        )
-        for run_id, total, failures, newest in session.execute(query):
-            known = counts.get(run_id, (0, 0, None))
-            latest = max(filter(None, (known[2], newest)), default=None)
-            counts[run_id] = (known[0] + total, known[1] + (failures or 0), latest)
-    group_ids = {run.group_id for run in runs if run.group_id is not None}
-    group_tags: dict[int, list[str]] = (
-        dict(
-            session.execute(
-                select(RunGroup.id, RunGroup.tags).where(RunGroup.id.in_(group_ids))
-            ).all()
-        )
-        if group_ids
-        else {}
-    )
-    outs = []
-    for run in runs:
-        out = RunOut.model_validate(run)
-        fps = run.summary.get("fps")
-        total, failures, out.last_label_at = counts.get(run.id, (0, 0, None))
-        out.labels, out.label_failures = total - failures, failures
-        out.fps = fps["last"] if fps else None
-        out.group_tags = group_tags.get(run.group_id, []) if run.group_id is not None else []
-        outs.append(out)
-    return outs

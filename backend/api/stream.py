@@ -31,10 +31,10 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.api.deps import SessionFactoryDep, get_run_or_404
 from backend.api.errors import field_error
-from backend.api.runs import run_outs
 from backend.db.models import FINAL_STATUSES, Event, Label, Metric, MetricRollup, Run
 from backend.schemas.common import Id
 from backend.services import metrics as metrics_service
+from backend.services.run_views import run_outs
 
 router = APIRouter(tags=["live"])
 

@@ -168,3 +168,14 @@ def diff_versions(version: PromptVersion, against: PromptVersion) -> PromptDiff:
         system_prompt_diff=diff(against.system_prompt, version.system_prompt, "system_prompt"),
         template_diff=diff(against.template, version.template, "template"),
     )
+
+
+def list_versions_of(session: Session, goal: str | None, kind: str | None) -> list[PromptVersion]:
+    """Versions of a goal (all goals: None) and kind, newest first within each goal and kind."""
+    query = select(PromptVersion).join(Goal)
+    if goal is not None:
+        query = query.where(Goal.name == goal)
+    if kind is not None:
+        query = query.where(PromptVersion.kind == kind)
+    query = query.order_by(Goal.id, PromptVersion.kind, PromptVersion.version.desc())
+    return list(session.scalars(query))
