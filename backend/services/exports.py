@@ -29,7 +29,7 @@ from backend.services.captions import search_captions
 MEDIA_TYPES = {"csv": "text/csv; charset=utf-8", "jsonl": "application/x-ndjson"}
 CHUNK_ROWS = 20_000
 
-# The fields of an episode record in metrics.jsonl (trainer/train.py MetricsRecorder.on_episode):
+# The fields of an episode record in metrics.jsonl (trainer/observers.py, MetricsRecorder):
 # Sample Factory's episodic statistics, then trainer/envs/stats.py STAT_FIELDS (a unit test keeps
 # the two lists in step; the backend does not import the trainer's NetHack code). Ingest stores
 # a record as one point per field, all with the record's env_step and wall_time.

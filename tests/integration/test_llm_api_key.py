@@ -18,13 +18,13 @@ from backend.services.jobs import LLM_KEY_FILE, prepare_job
 from backend.services.llm_check import probe
 from tests.conftest import LLM_READY_TIMEOUT_S, _issue_token, free_port, make_settings
 from trainer.annotator.options import annotator_config
+from trainer.config import build_cfg
 from trainer.llm_server import (
     ServerProcess,
     embedded_server_command,
     start_server,
     wait_until_ready,
 )
-from trainer.train import build_cfg
 
 KEY = "sk-oni-test-0123456789"
 

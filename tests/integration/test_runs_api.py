@@ -9,7 +9,7 @@ from backend.cli import build_parser
 from backend.db.models import Run
 from backend.services.jobs import TRAINER, trainer_command
 from tests.conftest import _issue_token, create_run_row
-from trainer.train import build_cfg
+from trainer.config import build_cfg
 
 LAUNCH = {"task": "score", "method": "retrieval", "label_source": "scripted", "steps": 2000}
 

@@ -97,7 +97,12 @@ def test_resume_continues_steps_and_hash_table(tmp_path: Path) -> None:
 
 
 def start_training(out: Path) -> tuple[subprocess.Popen, list[psutil.Process]]:
-    """A long run, once its Sample Factory workers are up: (trainer, its worker processes)."""
+    """A long run, once its Sample Factory workers are up: (trainer, its worker processes).
+
+    Up means a training record: the learner has trained on what the rollout and inference
+    workers produced. A metrics file alone can come before the last worker has started, and a
+    worker killed while still starting exits only once it reaches ONI's code
+    (trainer/lifetime.py), which on a loaded machine takes longer than the test waits."""
     proc = subprocess.Popen(
         [*ONI, "train", "--out", str(out), "--steps", "1e7", *TINY],
         env=ENV,
@@ -106,7 +111,7 @@ def start_training(out: Path) -> tuple[subprocess.Popen, list[psutil.Process]]:
         text=True,
     )
     deadline = time.monotonic() + 120
-    while not (out / "metrics.jsonl").exists() and not list(out.rglob("*.pth")):
+    while not _has_train_record(out / "metrics.jsonl"):
         assert proc.poll() is None, proc.stdout.read()
         assert time.monotonic() < deadline, "training did not start"
         time.sleep(1)
@@ -118,6 +123,10 @@ def start_training(out: Path) -> tuple[subprocess.Popen, list[psutil.Process]]:
     ]
     assert len(workers) >= 3, "expected learner, inference and rollout worker processes"
     return proc, workers
+
+
+def _has_train_record(path: Path) -> bool:
+    return path.exists() and '"kind": "train"' in path.read_text()
 
 
 def kill_all(proc: subprocess.Popen, workers: list[psutil.Process]) -> None:

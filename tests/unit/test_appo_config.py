@@ -1,14 +1,14 @@
 """The APPO a run trains with, read from the real Sample Factory config `oni train` builds: each
 value as the paper's table 2 or, where it is silent, the authors' configuration gives it
 (docs/trainer.md, "APPO as the paper ran it"). Written out here rather than read from
-trainer/train.py, so that a typo there or a changed Sample Factory default fails."""
+trainer/config.py, so that a typo there or a changed Sample Factory default fails."""
 
 from pathlib import Path
 
 import pytest
 
 from backend.cli import build_parser
-from trainer.train import build_cfg
+from trainer.config import build_cfg
 
 # The paper's table 2 and the authors' configuration (reference notes §3.1 and §2).
 PAPER_APPO = {

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from backend.cli import main
+from trainer.config import build_cfg
 from trainer.sf_args import SfArgError, argv_of, validate
-from trainer.train import build_cfg
 
 
 def _cfg(tmp_path: Path, *extra: str):  # type: ignore[no-untyped-def]

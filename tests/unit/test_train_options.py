@@ -7,8 +7,8 @@ import pytest
 
 from backend.cli import build_parser
 from trainer.annotator.options import annotator_config
+from trainer.config import ONI_OPTIONS, build_cfg, check_args
 from trainer.methods import LABEL_SOURCES, is_reward_free, paper_beta
-from trainer.train import ONI_OPTIONS, _check_args, build_cfg
 
 
 def _cfg(tmp_path: Path, *argv: str):
@@ -39,7 +39,7 @@ def test_given_values_reach_the_config(tmp_path: Path) -> None:
 
 def test_pairs_per_batch_below_1_is_refused_before_anything_starts(tmp_path: Path) -> None:
     args = build_parser().parse_args(["train", "--out", str(tmp_path), "--pairs-per-batch", "0"])
-    assert _check_args(args) == "--pairs-per-batch must be at least 1, not 0"
+    assert check_args(args) == "--pairs-per-batch must be at least 1, not 0"
 
 
 def test_defaults(tmp_path: Path) -> None:
