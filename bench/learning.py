@@ -14,8 +14,11 @@ For each method the table gives, over the episodes that ended in the last ``--ta
 each run's env steps, pooled over seeds, the mean and a 95% t interval of the rewarded behaviours
 (kills, gold per episode) and the paper's progress metrics (experience level, dungeon level,
 scout, episode length), and the difference to `none` with its 95% Welch interval. A second table
-shows what each reward model had learned by the end (``oni_rm_*``: updates, held-out accuracy,
-balanced accuracy, recall, whether it beats chance) and the intrinsic reward it paid.
+gives the same behaviours per 1,000 env steps: an agent that lives longer kills more per episode
+without killing more often, and reward-free agents' episode lengths differ by tenfold between
+seeds. A third shows what each reward model had learned by the end (``oni_rm_*``: updates,
+held-out accuracy, balanced accuracy, recall, whether it beats chance) and the intrinsic reward
+it paid.
 
 Runs live under ``--out`` (one directory per method and seed); a run already finished there is
 not trained again, so the bench resumes after an interruption and ``--report-only`` reprints the
@@ -26,6 +29,7 @@ import argparse
 import json
 import math
 import os
+import random
 import statistics
 import subprocess
 import sys
@@ -114,6 +118,26 @@ def mean_ci(values: list[float]) -> tuple[float, float]:
     )
 
 
+def rate(episodes: list[dict], key: str) -> float:
+    """``key`` per 1,000 env steps over the episodes: a ratio of sums, so long episodes weigh
+    as much as the steps they took."""
+    steps = sum(e["episode_length"] for e in episodes)
+    return 1000 * sum(e[key] for e in episodes) / steps if steps else math.nan
+
+
+def rate_diff(a: list[dict], b: list[dict], key: str, draws: int = 2000) -> tuple[float, float]:
+    """rate(a) - rate(b) and the half-width of a 95% bootstrap interval over episodes."""
+    if len(a) < 2 or len(b) < 2:
+        return math.nan, math.nan
+    rng = random.Random(0)
+    diffs = sorted(
+        rate(rng.choices(a, k=len(a)), key) - rate(rng.choices(b, k=len(b)), key)
+        for _ in range(draws)
+    )
+    low, high = diffs[int(0.025 * draws)], diffs[int(0.975 * draws) - 1]
+    return rate(a, key) - rate(b, key), (high - low) / 2
+
+
 def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
     """mean(a) - mean(b) and the half-width of its 95% Welch interval."""
     if len(a) < 2 or len(b) < 2:
@@ -157,6 +181,18 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
         share_cell = f"{share:g}" if method in RM_METHODS else "—"
         print(f"| {method} | {beta:g} | {share_cell} | {len(eps)} | {' | '.join(cells)} | "
               f"{' | '.join(deltas)} | {verdict} |")  # fmt: skip
+    print("\nper 1,000 env steps over the same episodes; Δ ± 95% bootstrap interval over episodes")
+    head = "| method | steps | " + " | ".join(f"{k} / 1k | Δ {k} / 1k" for k in BEHAVIOURS) + " |"
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for method in args.methods:
+        eps = episodes[method]
+        cells = []
+        for k in BEHAVIOURS:
+            d, h = rate_diff(eps, episodes.get("none", []), k)
+            cells += [f"{rate(eps, k):.2f}", f"{d:+.2f} ± {h:.2f}"]
+        steps = int(sum(e["episode_length"] for e in eps))
+        print(f"| {method} | {steps:,} | {' | '.join(cells)} |")
     print("\nat the end of each run (seeds separated by /)")
     head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
             " | r_int mean | labels | steps/s | wall |")  # fmt: skip
