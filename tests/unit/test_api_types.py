@@ -26,3 +26,11 @@ def test_the_generated_types_match_the_backends_schema(tmp_path: Path) -> None:
     assert fresh.read_text() == GENERATED.read_text(), (
         f"{GENERATED.relative_to(REPO_ROOT)} is stale: run `make api-types` and commit it"
     )
+
+
+def test_oni_openapi_writes_the_schema_the_app_serves(tmp_path: Path) -> None:
+    from backend.cli import main
+
+    out = tmp_path / "openapi.json"
+    assert main(["openapi", "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == create_app().openapi()
