@@ -35,7 +35,7 @@ run: install
 test: install system-deps
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	cd frontend && npm test
+	cd frontend && npm run --silent lint && npm test
 	$(BIN)/python -m pytest
 
 install: $(VENV)/.installed frontend/dist/index.html
@@ -91,6 +91,7 @@ frontend/dist/index.html: frontend/node_modules/.package-lock.json $(FRONTEND_SR
 lint: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	cd frontend && npm run --silent lint
 
 format: install
 	$(BIN)/ruff format .

@@ -35,6 +35,7 @@ export function useApi<T>(
     );
     return () => controller.abort();
     // `load` is intentionally not a dependency: callers pass inline closures keyed by `key`.
+    // eslint-disable-next-line react-hooks/exhaustive-deps -- see above
   }, [key]);
 
   return state;

@@ -33,6 +33,7 @@ function usePaged<T>(q: string, load: (q: string, cursor: string | undefined, si
       },
     );
     return () => controller.abort();
+    // eslint-disable-next-line react-hooks/exhaustive-deps -- `load` is the caller's inline fetcher; q is what it fetches
   }, [q]);
   const more = cursor
     ? () => {

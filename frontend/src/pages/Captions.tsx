@@ -115,6 +115,7 @@ export default function CaptionsPage() {
     window.history.replaceState(null, "", href("captions", captionParams(filters)));
     return () => controller.abort();
     // filterKey stands for filters: a new object with the same values must not refetch.
+    // eslint-disable-next-line react-hooks/exhaustive-deps -- see above
   }, [filterKey]);
 
   const loadMore = () => {

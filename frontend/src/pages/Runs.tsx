@@ -100,7 +100,10 @@ export default function RunsPage() {
   const token = useAdminToken();
   const defaults = useApi("defaults", fetchDefaults);
 
-  const query = useMemo(() => viewQuery(view), [JSON.stringify(view)]);
+  // The keys stand for the objects: a new view or query with the same values must not refetch.
+  const viewKey = JSON.stringify(view);
+  // eslint-disable-next-line react-hooks/exhaustive-deps -- viewKey stands for view
+  const query = useMemo(() => viewQuery(view), [viewKey]);
   const key = JSON.stringify(query);
   useEffect(() => {
     const controller = new AbortController();
@@ -121,6 +124,7 @@ export default function RunsPage() {
       },
     );
     return () => controller.abort();
+    // eslint-disable-next-line react-hooks/exhaustive-deps -- key stands for query
   }, [key, reload]);
 
   useEffect(
@@ -138,6 +142,7 @@ export default function RunsPage() {
         () => setLive(false),
         () => setLive(true),
       ),
+    // eslint-disable-next-line react-hooks/exhaustive-deps -- key stands for query
     [key],
   );
 
