@@ -15,9 +15,9 @@ them but then rewards the raw r(c) (the paper, and this module, apply them).
 What a model at chance pays (our choice, docs/rewards.md): nothing. z divides by sigma, so a model
 whose scores differ only by initialisation noise would pay a quarter of all captions in full (seen
 in a 150k-step run whose loss never left ln 2). r_int = 0 until the held-out pairs show the model
-ranks better than chance (``oni_rm_learned``: a one-sided binomial test at p < 0.01 on the
-decided held-out pairs, reward_model.validation_metrics), and again whenever a validation finds it
-no better. Validation ranks the distinct held-out pairs that have a preference (``_DecidedPairs``
+ranks better than chance (``oni_rm_learned``: a one-sided exact binomial test at p < 0.01
+against a coin flip on the decided held-out pairs, reward_model.validation_metrics), and again
+whenever a validation finds it no better. Validation ranks the distinct held-out pairs that have a preference (``_DecidedPairs``
 says why ties are left out); its loss is then against ln 2, a model at chance. Before the first
 update nothing is published (reward_model.py says why).
 
@@ -111,8 +111,8 @@ class _DecidedPairs(_Pairs):
             if target == 0.5 or key in self._keys:
                 continue
             self._keys.add(key)
-            # Each pair in an order of its own, not the order it first came in: validation's
-            # chance is the majority answer, which must stay a coin flip whatever the arrivals.
+            # Each pair in an order of its own, not the order it first came in, so that a
+            # constant answer is right half the time whatever the arrivals (RankingReward.chance).
             if (a, b) != (key if hash(key) & 1 else key[::-1]):
                 a, b, target = b, a, 1.0 - target
             new.append((a, b, target))
