@@ -17,9 +17,9 @@ whose scores differ only by initialisation noise would pay a quarter of all capt
 in a 150k-step run whose loss never left ln 2). r_int = 0 until the held-out pairs show the model
 ranks better than chance (``oni_rm_learned``: a one-sided exact binomial test at p < 0.01
 against a coin flip on the decided held-out pairs, reward_model.validation_metrics), and again
-whenever a validation finds it no better. Validation ranks the distinct held-out pairs that have a preference (``_DecidedPairs``
-says why ties are left out); its loss is then against ln 2, a model at chance. Before the first
-update nothing is published (reward_model.py says why).
+whenever a validation finds it no better. Validation ranks the distinct held-out pairs that have
+a preference (``_DecidedPairs`` says why ties are left out); its loss is then against ln 2, a
+model at chance. Before the first update nothing is published (reward_model.py says why).
 
 wants_annotation is True for every caption: the learner then offers every caption with its
 occurrence count, so the annotator's pair sampler keeps the captions' natural frequency, which the
