@@ -25,7 +25,7 @@ from pathlib import Path
 
 import httpx
 
-from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_PORT
+from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_PORT, llm_auth_headers
 from trainer.lifetime import die_with_parent
 
 ENGINES = ("llama-cpp", "vllm")
@@ -169,7 +169,7 @@ def wait_until_ready(
     """
     deadline = time.monotonic() + timeout_s
     models = f"{url.rstrip('/')}/models"
-    headers = {"Authorization": f"Bearer {api_key}"} if api_key else None
+    headers = llm_auth_headers(api_key)
     while True:
         if process is not None and process.poll() is not None:
             raise RuntimeError(f"LLM server exited with status {process.returncode} before ready")

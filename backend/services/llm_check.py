@@ -16,6 +16,7 @@ import httpx
 from backend.schemas.runs import LLMMode
 from backend.services.errors import FieldError
 from backend.settings import Settings, llm_key
+from trainer.annotator import llm_auth_headers
 
 # How long a read that must answer fast (/api/health, /api/defaults) waits for /models.
 QUICK_PROBE_S = 2.0
@@ -62,7 +63,7 @@ def default_mode(engine: str | None, method: str | None = None) -> tuple[LLMMode
 
 def probe(url: str, timeout_s: float, api_key: str | None = None) -> LLMServerState:
     """One ``GET {url}/models`` under ``timeout_s``."""
-    headers = {"Authorization": f"Bearer {api_key}"} if api_key else None
+    headers = llm_auth_headers(api_key)
     try:
         response = httpx.get(f"{url.rstrip('/')}/models", timeout=timeout_s, headers=headers)
     except httpx.TimeoutException:

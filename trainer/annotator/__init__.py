@@ -17,3 +17,9 @@ EMBEDDED_LLM_URL = f"http://127.0.0.1:{EMBEDDED_LLM_PORT}/v1"
 EMBEDDED_LLM_MODEL = "SmolLM2-135M-Instruct"
 # The LLM server's API key, where a standalone `oni train` (and the backend) read it.
 LLM_API_KEY_ENV = "ONI_LLM_API_KEY"
+
+
+def llm_auth_headers(api_key: str | None) -> dict[str, str] | None:
+    """The headers that carry an LLM server's key (vLLM ``--api-key``, hosted OpenAI-compatible
+    endpoints), or None for a server without one. httpx never logs headers."""
+    return {"Authorization": f"Bearer {api_key}"} if api_key else None

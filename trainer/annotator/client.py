@@ -15,6 +15,8 @@ from typing import Any
 
 import httpx
 
+from trainer.annotator import llm_auth_headers
+
 
 class ServerUnavailable(Exception):
     """No answer now (down, timing out, 5xx, malformed body, breaker open): try again later."""
@@ -108,8 +110,7 @@ class LLMClient:
             base_url=base_url.rstrip("/"),
             timeout=httpx.Timeout(timeout_s, connect=min(timeout_s, 5.0)),
             limits=httpx.Limits(max_connections=max_connections),
-            # vLLM --api-key, hosted OpenAI-compatible endpoints; httpx never logs headers.
-            headers={"Authorization": f"Bearer {api_key}"} if api_key else None,
+            headers=llm_auth_headers(api_key),
         )
 
     async def aclose(self) -> None:
