@@ -6,6 +6,7 @@ import subprocess
 from pathlib import Path
 
 from backend.app import create_app
+from backend.cli import main
 from backend.settings import REPO_ROOT
 
 FRONTEND = REPO_ROOT / "frontend"
@@ -17,7 +18,7 @@ def test_the_generated_types_match_the_backends_schema(tmp_path: Path) -> None:
         "frontend/node_modules is not installed: run `make install`"
     )
     schema = tmp_path / "openapi.json"
-    schema.write_text(json.dumps(create_app().openapi(), indent=2, sort_keys=True))
+    assert main(["openapi", "--out", str(schema)]) == 0  # what `make api-types` feeds the generator
     fresh = tmp_path / "openapi.ts"
     subprocess.run(
         ["npm", "run", "--silent", "api-types", "--", str(schema), "-o", str(fresh)],
@@ -29,8 +30,6 @@ def test_the_generated_types_match_the_backends_schema(tmp_path: Path) -> None:
 
 
 def test_oni_openapi_writes_the_schema_the_app_serves(tmp_path: Path) -> None:
-    from backend.cli import main
-
     out = tmp_path / "openapi.json"
     assert main(["openapi", "--out", str(out)]) == 0
     assert json.loads(out.read_text()) == create_app().openapi()
