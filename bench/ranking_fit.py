@@ -12,7 +12,8 @@ would (batch 256, validation every 32 updates). Printed per setting, every ``--r
 updates: the distinct decided held-out pairs (the verdict needs 20), their loss (ln 2 = 0.693 is
 chance) and accuracy, the verdict, and what the scores would pay: the share of the corpus's
 helpful captions with z > 0 and the share of unhelpful occurrences with z > 0 (z normalised over
-the corpus's occurrences, as the run's running statistics are over its experience).
+the corpus's occurrences, as the run's running statistics are over its experience, and paid as the
+run pays: ``ranking_reward``).
 """
 
 import argparse
@@ -24,7 +25,7 @@ import numpy as np
 
 from trainer.labels import ScriptedLabelSource
 from trainer.rewards.char_cnn import encode_captions
-from trainer.rewards.ranking import RankingReward
+from trainer.rewards.ranking import RankingReward, RunningMeanStd, ranking_reward
 from trainer.rewards.reward_model import score_captions
 
 CAPTIONS_TSV = Path(__file__).resolve().parents[1] / "data" / "nethack_captions.tsv"
@@ -55,11 +56,12 @@ def scripted_pairs(
 def what_it_pays(
     method: RankingReward, captions: list[str], counts: np.ndarray, helpful: np.ndarray
 ) -> tuple[float, float]:
-    """(share of helpful captions paid, share of unhelpful occurrences paid) at nu = 0."""
+    """(share of helpful captions paid, share of unhelpful occurrences paid), by the run's own
+    reward with its statistics taken over the corpus's occurrences."""
     scores = score_captions(method.train_model, encode_captions(captions)).double().numpy()
-    mean = np.average(scores, weights=counts)
-    std = np.sqrt(np.average((scores - mean) ** 2, weights=counts)) + 1e-8
-    paid = (scores - mean) / std > method.nu
+    running = RunningMeanStd()
+    running.update(scores, counts)
+    paid = ranking_reward(scores, running, method.nu) > 0
     unhelpful = ~helpful
     paid_unhelpful = counts[paid & unhelpful].sum() / counts[unhelpful].sum()
     return float(paid[helpful].mean()), float(paid_unhelpful)
