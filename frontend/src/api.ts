@@ -126,7 +126,7 @@ export function postJson<T>(path: string, body: unknown, init?: RequestInit): Pr
   return request<T>("POST", path, body, init);
 }
 
-type QueryValue = string | number | boolean | null | undefined | readonly (string | number)[];
+export type QueryValue = string | number | boolean | null | undefined | readonly (string | number)[];
 
 /** `?a=1&b=x&b=y` from an object; undefined, null and "" are left out, arrays repeat the key. */
 export function queryString(params: Record<string, QueryValue>): string {

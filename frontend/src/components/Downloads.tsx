@@ -1,10 +1,10 @@
 // Download links of the backend's full-resolution exports (GET /api/exports/..., docs/api.md):
 // plain links, so the browser streams the file to disk instead of the page holding it.
-import { queryString } from "../api";
+import { queryString, type QueryValue } from "../api";
 
 export type ExportTable = "metrics" | "episodes" | "labels" | "pairs" | "captions" | "caption-search";
 export type ExportFormat = "csv" | "jsonl";
-type Params = Record<string, string | number | null | undefined | readonly number[] | readonly string[]>;
+type Params = Record<string, QueryValue>;
 
 const LABELS: Record<ExportTable, string> = {
   metrics: "Metrics (every point)",
