@@ -131,7 +131,9 @@ def binomial_tail(k: int, n: int, p: float) -> float:
         return 1.0 if k <= n else 0.0
     if k <= 0:
         return 1.0
-    log_p, log_q, log_n = np.log(p), np.log1p(-p), math.lgamma(n + 1)
+    if p <= 0.0:
+        return 0.0
+    log_p, log_q, log_n = math.log(p), math.log1p(-p), math.lgamma(n + 1)
     terms = (
         log_n - math.lgamma(i + 1) - math.lgamma(n - i + 1) + i * log_p + (n - i) * log_q
         for i in range(k, n + 1)
