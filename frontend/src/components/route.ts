@@ -40,13 +40,22 @@ export function runHref(id: number): string {
   return `#/runs/${id}`;
 }
 
+/** Listeners of useRoute, told at once by navigate: the browser's hashchange event comes a task
+ * later, and a controlled input (a picker's checkbox) would meanwhile snap back to the old state. */
+const listeners = new Set<() => void>();
+
 export function navigate(hash: string): void {
   window.location.hash = hash;
+  listeners.forEach((listener) => listener());
 }
 
 function subscribe(listener: () => void): () => void {
+  listeners.add(listener);
   window.addEventListener("hashchange", listener);
-  return () => window.removeEventListener("hashchange", listener);
+  return () => {
+    listeners.delete(listener);
+    window.removeEventListener("hashchange", listener);
+  };
 }
 
 const currentHash = () => window.location.hash;
