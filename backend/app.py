@@ -16,6 +16,7 @@ from backend.api import (
     captions,
     defaults,
     docs,
+    episodes,
     exports,
     goals,
     groups,
@@ -107,7 +108,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (
         health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
-        overrides, defaults, run_labels, exports, run_files, docs,
+        overrides, defaults, run_labels, exports, run_files, episodes, docs,
     ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 

@@ -252,12 +252,13 @@ def build_parser() -> argparse.ArgumentParser:
     openapi.add_argument("--out", type=Path, help="write it to this file instead")
     openapi.set_defaults(func=_openapi)
 
-    from trainer.cli import add_train_parser
+    from trainer.cli import add_eval_parser, add_train_parser
     from trainer.llm_server import add_llm_parser
     from trainer.motif_cli import add_motif_parser
     from trainer.reporter.cli import add_report_parser
 
     add_train_parser(commands)
+    add_eval_parser(commands)
     add_report_parser(commands)
     add_motif_parser(commands)
     add_llm_parser(commands)

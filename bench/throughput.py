@@ -20,7 +20,9 @@ NLE resets); ``--beta 0`` removes that difference.
 
 Offline Motif rewards with a model trained beforehand: the bench fits one to scripted pairs of
 the caption corpus first (quality is beside the point; the model's size is what costs).
-The two presets can be compared the same way with ``--compare-presets``.
+The two presets can be compared the same way with ``--compare-presets``, and episode traces
+(the run page's viewer, trainer/traces/) on against off with ``--compare-traces`` (budget: on
+keeps at least 0.98 of off's env steps/s); the other rows record traces as a run does.
 """
 
 import argparse
@@ -47,6 +49,7 @@ class Config:
     method: str
     priority: str = "paper"
     extra: tuple[str, ...] = ()
+    note: str = ""  # shown beside the method
 
 
 @dataclass
@@ -99,6 +102,9 @@ def fit_motif_model(path: Path) -> None:
 def configs(args: argparse.Namespace, motif_model: Path) -> list[Config]:
     if args.compare_presets:
         return [Config("small", "none"), Config("cdgpt5", "none")]
+    if args.compare_traces:
+        off = Config(args.preset, "none", extra=("--trace-every", "0"), note="traces off")
+        return [off, Config(args.preset, "none", note="traces on")]
     rows = [Config(args.preset, "none")]
     for method in (m for m in args.methods if m != "none"):
         if method in RM_METHODS:
@@ -108,6 +114,10 @@ def configs(args: argparse.Namespace, motif_model: Path) -> list[Config]:
         else:
             rows.append(Config(args.preset, method))
     return rows
+
+
+def _name(cfg: Config) -> str:
+    return f"{cfg.method} ({cfg.note})" if cfg.note else cfg.method
 
 
 def main() -> None:
@@ -125,6 +135,7 @@ def main() -> None:
     # row's agent plays alike and only the methods' machinery differs.
     parser.add_argument("--beta", type=float, default=0.5)
     parser.add_argument("--compare-presets", action="store_true")
+    parser.add_argument("--compare-traces", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
     parser.add_argument("--device", default="cpu", choices=["cpu", "gpu"])
     args = parser.parse_args()
@@ -151,14 +162,15 @@ def main() -> None:
 
     base = statistics.median(results[rows[0]].fps)
     print(f"\n{args.repeats} run(s) each, medians; {args.steps:,} steps, {args.workers} workers")
-    columns = ["preset", "method", "rm priority", "env steps/s", "ratio to none", "rm steps / 1k"]
+    columns = ["preset", "method", "rm priority", "env steps/s", f"ratio to {_name(rows[0])}",
+               "rm steps / 1k"]  # fmt: skip
     print(f"\n| {' | '.join(columns)} | reward ms |\n|{'---|' * (len(columns) + 1)}")
     for cfg in rows:
         result = results[cfg]
         fps = statistics.median(result.fps)
         priority = cfg.priority if cfg.method in RM_METHODS else ""
         print(
-            f"| {cfg.preset} | {cfg.method} | {priority} | {fps:,.0f} | {fps / base:.2f} "
+            f"| {cfg.preset} | {_name(cfg)} | {priority} | {fps:,.0f} | {fps / base:.2f} "
             f"| {statistics.median(result.rm_steps_per_1k):.2f} "
             f"| {statistics.median(result.reward_ms):.1f} |"
         )

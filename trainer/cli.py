@@ -8,12 +8,19 @@ from trainer.annotator.options import ANNOTATOR_OPTIONS, REPORTING_OPTIONS
 from trainer.methods import REWARD_OPTIONS, TASK_OPTIONS
 from trainer.options import DefaultsHelpFormatter, add_cli_options
 from trainer.policy.presets import PRESETS
+from trainer.traces.recorder import TRACE_OPTIONS
 
 
 def _train(args: argparse.Namespace) -> int:
     from trainer.train import train
 
     return train(args)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from trainer.traces.evaluate import evaluate
+
+    return evaluate(args)
 
 
 def add_train_parser(commands: Any) -> None:
@@ -35,7 +42,28 @@ def add_train_parser(commands: Any) -> None:
     add_cli_options(parser, "task", TASK_OPTIONS)
     add_cli_options(parser, "reward methods", REWARD_OPTIONS)
     add_cli_options(parser, "annotator (label source llm)", ANNOTATOR_OPTIONS)
+    add_cli_options(parser, "episode traces (the run page's viewer)", TRACE_OPTIONS)
     add_cli_options(
         parser, "reporting to the ONI Lab backend (off without --report-url)", REPORTING_OPTIONS
     )
     parser.set_defaults(func=_train)
+
+
+def add_eval_parser(commands: Any) -> None:
+    parser = commands.add_parser(
+        "eval", help="play a trained policy and record its episodes (no training)",
+        formatter_class=DefaultsHelpFormatter,
+    )  # fmt: skip
+    parser.add_argument("--run", type=Path, required=True, help="the run directory (--out)")
+    parser.add_argument("--checkpoint", type=Path, default=None,
+                        help="a checkpoint_*.pth (default: the run's latest)")  # fmt: skip
+    parser.add_argument("--episodes", type=int, default=1, help="episodes to play")
+    parser.add_argument("--task", default=None, help="NetHack task (default: the run's)")
+    parser.add_argument("--seed", type=int, default=None, help="seed of the games")
+    parser.add_argument("--max-episode-steps", type=int, default=None,
+                        help="end episodes after this many steps (default: the run's)")  # fmt: skip
+    parser.add_argument("--deterministic", action="store_true",
+                        help="take the most likely action instead of sampling")  # fmt: skip
+    parser.add_argument("--ttyrec", action="store_true",
+                        help="also write NLE ttyrecs under traces/ttyrec/")  # fmt: skip
+    parser.set_defaults(func=_eval)

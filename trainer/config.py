@@ -18,6 +18,7 @@ from trainer.options import add_sf_options, sf_values
 from trainer.policy.presets import PRESETS, RNN_SIZES
 from trainer.reporter.client import read_token
 from trainer.sf_args import SfArgError, check_names, raise_instead_of_exit
+from trainer.traces.recorder import TRACE_OPTIONS
 
 ENV_NAME = "oni_nethack"
 EXPERIMENT = "run"
@@ -74,7 +75,9 @@ SCALE_ARGS = {
 }
 
 
-ONI_OPTIONS = (*TASK_OPTIONS, *REWARD_OPTIONS, *ANNOTATOR_OPTIONS, *REPORTING_OPTIONS)
+ONI_OPTIONS = (
+    *TASK_OPTIONS, *REWARD_OPTIONS, *ANNOTATOR_OPTIONS, *REPORTING_OPTIONS, *TRACE_OPTIONS
+)  # fmt: skip
 
 
 def add_oni_args(parser: argparse.ArgumentParser) -> None:
@@ -127,6 +130,9 @@ def _sf_argv(sf_args: dict[str, Any]) -> list[str]:
 
 def check_args(args: argparse.Namespace) -> str | None:
     """What is wrong with the arguments that their parser cannot see, before anything starts."""
+    for option in TRACE_OPTIONS:
+        if getattr(args, option.name) < 0:
+            return f"{option.cli_flag} must be 0 or more, not {getattr(args, option.name)}"
     if args.llm_pairs_per_batch < 1:
         return f"--pairs-per-batch must be at least 1, not {args.llm_pairs_per_batch}"
     if args.method == "motif":

@@ -8,6 +8,8 @@ runner is built is the one place where ONI substitutes its subclass; nothing els
 import hashlib
 import json
 import multiprocessing.util
+import queue
+import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -23,6 +25,7 @@ from sample_factory.algo.utils.tensor_dict import TensorDict
 from trainer.labels import LabelSource
 from trainer.methods import make_label_source, make_method
 from trainer.rewards.composite import RewardConfig, composite_reward, decode_captions
+from trainer.traces.store import TRACES_DIR, append_tagged_rewards
 
 CHECKPOINT_KEY = "oni_reward"
 CAPTIONS_FILE = "captions.jsonl"
@@ -39,6 +42,7 @@ class OniLearner(Learner):
         self.label_source: LabelSource | None = make_label_source(self.cfg)
         self.subsampler = LabelSubsampler(self.cfg.oni_label_subsample, self.cfg.seed)
         self.caption_counts = CaptionCounts(Path(self.cfg.train_dir) / CAPTIONS_FILE)
+        self.traced_rewards = TracedRewards(Path(self.cfg.train_dir) / TRACES_DIR)
         # Sample Factory has no learner stop hook. Finalizers with an exit priority run when the
         # learner process exits, before multiprocessing terminates its daemonic children: the
         # annotator gets to stop cleanly (its last records whole) and the feedback thread ends.
@@ -51,6 +55,7 @@ class OniLearner(Learner):
 
     def _close_oni(self) -> None:
         self.caption_counts.flush()
+        self.traced_rewards.close()
         if self.label_source is not None:
             self.label_source.close()
         self.method.close()
@@ -86,6 +91,7 @@ class OniLearner(Learner):
         env_rewards = batch["rewards"].cpu().numpy()
         total = composite_reward(self.reward_cfg, env_rewards, r_int, counts)
         batch["rewards"].copy_(torch.from_numpy(total))
+        self.traced_rewards.add(obs["trace_tag"][:, 1:].cpu().numpy(), r_int, total)
 
         unlabelled = np.array([self.method.wants_annotation(c) for c in captions])
         if self.label_source is not None:
@@ -168,6 +174,32 @@ class CaptionCounts:
         with self.path.open("a") as f:  # one write: a crash leaves whole lines
             f.write(line)
         self.counts = Counter()
+
+
+class TracedRewards:
+    """The rewards of a batch's recorded steps (trainer/traces/), appended to their traces by a
+    thread of their own: the learner only masks its batch by the steps' ``trace_tag``."""
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = directory
+        self.queue: queue.SimpleQueue[tuple[np.ndarray, ...] | None] = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._write, name="oni-trace-rewards", daemon=True)
+        self.thread.start()
+
+    def add(self, tags: np.ndarray, r_int: np.ndarray, total: np.ndarray) -> None:
+        tags = tags.reshape(-1, 3)
+        traced = tags[:, 0] >= 0
+        if traced.any():
+            self.queue.put((tags[traced], r_int.reshape(-1)[traced], total.reshape(-1)[traced]))
+
+    def _write(self) -> None:
+        while (item := self.queue.get()) is not None:
+            append_tagged_rewards(self.directory, *item)
+
+    def close(self, timeout_s: float = 10.0) -> None:
+        """Write what is queued, then stop."""
+        self.queue.put(None)
+        self.thread.join(timeout_s)
 
 
 class LabelSubsampler:

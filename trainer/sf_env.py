@@ -1,9 +1,12 @@
-"""The NetHack env as Sample Factory sees it: the policy's observation keys plus N(c).
+"""The NetHack env as Sample Factory sees it: the policy's observation keys plus N(c) and the
+trace tag.
 
-``caption_count`` rides in the observation (not the info dict) because only observations reach
-the learner's batch, where the episodic normalisation r_int / N(c)^z is applied.
+``caption_count`` and ``trace_tag`` ride in the observation (not the info dict) because only
+observations reach the learner's batch, where the episodic normalisation r_int / N(c)^z is applied
+and traced steps get their rewards written (trainer/traces/). The policy reads neither.
 """
 
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -11,6 +14,8 @@ import numpy as np
 
 from trainer.envs.factory import make_env
 from trainer.lifetime import die_with_parent_if_worker
+from trainer.traces.recorder import NO_TAG, EpisodeRecorder
+from trainer.traces.store import TRACES_DIR, worker_prefix
 
 POLICY_KEYS = ("tty_chars", "tty_colors", "tty_cursor", "blstats", "message")
 
@@ -20,11 +25,13 @@ class SampleFactoryNetHack(gym.Wrapper):
         super().__init__(env)
         spaces = {key: env.observation_space[key] for key in POLICY_KEYS}
         spaces["caption_count"] = gym.spaces.Box(0, np.inf, (1,), np.float32)
+        spaces["trace_tag"] = gym.spaces.Box(-1, np.inf, (3,), np.float32)
         self.observation_space = gym.spaces.Dict(spaces)
 
     def _obs(self, obs: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
         out = {key: obs[key] for key in POLICY_KEYS}
         out["caption_count"] = np.array([info["caption_count"]], dtype=np.float32)
+        out["trace_tag"] = info.get("trace_tag", NO_TAG)
         return out
 
     def reset(self, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -46,4 +53,11 @@ def make_sf_env(full_env_name: str, cfg: Any, env_config: Any, render_mode: str 
         # Distinct, reproducible seeds per env instance.
         seed = cfg.seed * 10_000 + env_config.worker_index * 100 + env_config.env_id
     env = make_env(cfg.oni_task, seed=seed, max_episode_steps=cfg.oni_max_episode_steps)
+    # The first env of each rollout worker records episodes for the run page's viewer.
+    if env_config is not None and env_config.vector_index == 0 and cfg.oni_trace_every > 0:
+        worker = env_config.worker_index
+        env = EpisodeRecorder(
+            env, Path(cfg.train_dir) / TRACES_DIR, worker_prefix(worker),
+            every=cfg.oni_trace_every, keep=cfg.oni_trace_keep, tag_worker=worker,
+        )  # fmt: skip
     return SampleFactoryNetHack(env)

@@ -23,6 +23,7 @@ LLM_KEY_FILE = "llm-api-key"  # the backend's LLM API key, for runs on its serve
 PROMPT_FILE = "prompt.json"
 LOG_FILE = "train.log"
 TRAINER = [sys.executable, "-m", "backend.cli", "train"]
+TRAINER_OUT = "train"  # the trainer's --out, inside the run's directory
 
 
 def prepare_job(session: Session, run: Run, settings: Settings) -> JobSpec:
@@ -60,7 +61,7 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
     run_dir = Path(run.run_dir or ".")
     command = [
         *TRAINER,
-        "--out", str(run_dir / "train"),
+        "--out", str(run_dir / TRAINER_OUT),
         "--task", run.task,
         "--method", run.method,
         "--seed", str(run.seed),

@@ -2,7 +2,7 @@
 import { getAdminToken } from "./auth";
 import type {
   CaptionPage, CaptionQuery, Caption, ChangedLabelsPage, ChangedLabelsQuery, Compare, CompareQuery,
-  Defaults, Goal, GoalCreate, GroupQuery, Health, LabelPoint, LogTail, MetricKey, MetricPoint,
+  Defaults, EpisodeFrames, EpisodeList, EpisodeSteps, Goal, GoalCreate, GroupQuery, Health, LabelPoint, LogTail, MetricKey, MetricPoint,
   Override, OverrideCreate, OverrideQuery, Page, PromptDiff, PromptKind, PromptVersion,
   PromptVersionCreate, Role, Run, RunCreate, RunDeleted, RunDetail, RunEvent, RunGroup, RunMetrics,
   RunFiles, RunPatch, RunQuery, RunsLaunched, ApiToken, TokenCreated,
@@ -359,6 +359,24 @@ export function fetchTokens(signal?: AbortSignal): Promise<ApiToken[]> {
 /** A run's files (config, log, checkpoints, TensorBoard summaries); needs a token. */
 export function fetchRunFiles(runId: number, signal?: AbortSignal): Promise<RunFiles> {
   return getJson<RunFiles>(`/api/runs/${runId}/files`, withToken(signal));
+}
+
+/** A run's recorded episodes, newest first; needs a token like its files. */
+export function fetchEpisodes(runId: number, signal?: AbortSignal): Promise<EpisodeList> {
+  return getJson<EpisodeList>(`/api/runs/${runId}/episodes`, withToken(signal));
+}
+
+/** One episode's per-step captions, actions and rewards (no frames). */
+export function fetchEpisode(runId: number, episode: string, signal?: AbortSignal): Promise<EpisodeSteps> {
+  return getJson<EpisodeSteps>(`/api/runs/${runId}/episodes/${encodeURIComponent(episode)}`, withToken(signal));
+}
+
+/** Frames start .. start + count - 1 of an episode: each terminal screen and its colours. */
+export function fetchEpisodeFrames(
+  runId: number, episode: string, start: number, count: number, signal?: AbortSignal,
+): Promise<EpisodeFrames> {
+  const path = `/api/runs/${runId}/episodes/${encodeURIComponent(episode)}/frames${queryString({ start, count })}`;
+  return getJson<EpisodeFrames>(path, withToken(signal));
 }
 
 /** One of them as a download: fetched with the token (a plain link could not send it). */

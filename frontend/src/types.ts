@@ -150,3 +150,13 @@ export type ApiToken = Schemas["TokenOut"];
 export type RunFile = Schemas["RunFileOut"];
 
 export type RunFiles = Schemas["RunFiles"];
+
+export type EpisodeList = Schemas["EpisodeList"];
+
+export type EpisodeSummary = Schemas["EpisodeSummary"];
+
+export type EpisodeSteps = Schemas["EpisodeSteps"];
+
+export type EpisodeFrames = Schemas["EpisodeFrames"];
+
+export type EpisodeFrame = Schemas["Frame"];

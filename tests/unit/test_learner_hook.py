@@ -1,15 +1,16 @@
 """The learner's reward assembly on a hand-made batch (trainer/learner_hook.py): the reward of
 step t is paid for the caption its action produced (observation t + 1), divided by N(c)^z, and a
 step that ends its episode gets no intrinsic reward (its next observation is a new episode's);
-label subsampling by the run's seed."""
+label subsampling by the run's seed; a recorded episode's step gets the reward its tag names."""
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from trainer.learner_hook import CaptionCounts, LabelSubsampler, OniLearner
+from trainer.learner_hook import CaptionCounts, LabelSubsampler, OniLearner, TracedRewards
 from trainer.rewards.composite import RewardConfig
 from trainer.rewards.retrieval import RetrievalReward
 
@@ -31,6 +32,7 @@ def _learner(tmp_path: Path, method: RetrievalReward) -> OniLearner:
     learner.label_source = None
     learner.subsampler = LabelSubsampler(1.0, seed=1)
     learner.caption_counts = CaptionCounts(tmp_path / "captions.jsonl")
+    learner.traced_rewards = TracedRewards(tmp_path / "traces")
     learner.oni_stats = {}
     return learner
 
@@ -43,15 +45,21 @@ def test_reward_of_step_t_is_the_next_captions_and_zero_at_episode_ends(tmp_path
     counts = [[1, 1, 2, 1, 1], [1, 1, 1, 1, 1]]  # N(c) so far in the episode, per observation
     dones = [[False, False, False, True], [False, False, False, False]]
     env = [[1.0, 0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 10.0]]
+    # Observation 2 of trajectory 0 is step 7 of a recorded episode (worker 3's episode 4).
+    tags = np.full((2, 5, 3), -1.0, dtype=np.float32)
+    tags[0, 2] = (3, 4, 7)
     batch = {
         "obs": {
             "message": torch.from_numpy(np.array([[_message(c) for c in t] for t in captions])),
             "caption_count": torch.tensor(counts, dtype=torch.float32).unsqueeze(-1),
+            "trace_tag": torch.from_numpy(tags),
         },
         "dones": torch.tensor(dones),
         "rewards": torch.tensor(env),
     }
-    _learner(tmp_path, method)._add_intrinsic_reward(batch)
+    learner = _learner(tmp_path, method)
+    learner._add_intrinsic_reward(batch)
+    learner.traced_rewards.close()
     expected = [
         # KILL (N 1) pays 0.5; KILL again (N 2) pays 0.5 / 8; GOLD pays 0.5; the terminal step's
         # next observation (KILL) is a new episode's: no intrinsic reward, only 0.1 * r_env.
@@ -60,6 +68,10 @@ def test_reward_of_step_t_is_the_next_captions_and_zero_at_episode_ends(tmp_path
         [0.0, 0.5, 0.0, 0.1 * 10.0 + 0.5],
     ]
     np.testing.assert_allclose(batch["rewards"].numpy(), expected, rtol=1e-6)
+    # The recorded step got the reward of the action that led to observation 2: KILL's r_int 1
+    # (before N(c)), and what the learner trained on, 0.5 / 8.
+    (line,) = (tmp_path / "traces" / "w003-000004.rewards.jsonl").read_text().splitlines()
+    assert json.loads(line) == {"steps": [7], "r_int": [1.0], "total": [0.0625]}
 
 
 def test_label_subsampling_depends_on_the_seed_and_keeps_the_rate() -> None:

@@ -12,7 +12,9 @@ messages ("You die...", "You fry to a crisp!"), so this class records them and r
 
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -86,7 +88,26 @@ class KeyNLE(NLE):
         self._skipped = []
         obs, reward, done, truncated, info = super().step(action)
         info["skipped_messages"] = self._skipped
+        if done:
+            info["death_reason"] = self._death_reason()
         return obs, reward, done, truncated, info
+
+    def _death_reason(self) -> str | None:
+        """The ``death=`` field of the game's xlogfile line (NetHack appends one per game)."""
+        # Where NLE 1.0.0 (pinned) has NetHack write it: its temporary hack dir, or beside the
+        # ttyrecs as nle.<pid>.xlogfile when a savedir is given.
+        if self.savedir:
+            path = Path(self.savedir) / f"nle.{os.getpid()}.xlogfile"
+        else:
+            path = Path(self.nethack._vardir) / "xlogfile"
+        try:
+            with path.open("rb") as f:
+                f.seek(max(0, path.stat().st_size - 4096))
+                last = f.read().decode(errors="replace").rstrip("\n").rsplit("\n", 1)[-1]
+        except OSError:
+            return None
+        fields = dict(field.split("=", 1) for field in last.split("\t") if "=" in field)
+        return fields.get("death") or None
 
     def _perform_known_steps(
         self, observation: tuple[np.ndarray, ...], done: bool, exceptions: bool = True

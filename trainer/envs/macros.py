@@ -94,7 +94,8 @@ class MacroWrapper(gym.Wrapper):
     NLE's score change summed over all keys of the step. ``info["captions"]`` lists every
     message of the step in order: pages and messages shown with an auto-answered question
     first, the caption of the final ``obs["message"]`` (possibly "") last.
-    ``info["macro_keys"]`` is the number of keys sent.
+    ``info["macro_keys"]`` is the number of keys sent; ``info["death_reason"]`` is KeyNLE's, on
+    the step the game ended.
     """
 
     def __init__(self, env: gym.Env, max_keys_per_step: int = MAX_KEYS_PER_STEP) -> None:
@@ -131,6 +132,8 @@ class MacroWrapper(gym.Wrapper):
         if self._wants_enhance():
             self._enhance()
         info = {"captions": self._end_captions(), "macro_keys": self._keys}
+        if self._death_reason is not None:
+            info["death_reason"] = self._death_reason
         return self._policy_obs(), self._reward, self._terminated, self._truncated, info
 
     def _begin_step(self) -> None:
@@ -139,6 +142,7 @@ class MacroWrapper(gym.Wrapper):
         self._terminated = False
         self._truncated = False
         self._keys = 0
+        self._death_reason: str | None = None
         self._menu_keys: list[int] = []
         self._in_menu = False
 
@@ -149,6 +153,7 @@ class MacroWrapper(gym.Wrapper):
         self._truncated = self._truncated or truncated
         self._keys += 1
         self._captions.extend(info["skipped_messages"])
+        self._death_reason = info.get("death_reason", self._death_reason)
         self._message = decode_caption(self._obs["message"])
 
     def _resolve(self) -> None:

@@ -11,6 +11,8 @@ interface Props {
   logY?: boolean;
   height?: number;
   testId?: string;
+  /** A vertical line at this x (the episode viewer's current step). */
+  markerX?: number;
 }
 
 type PlotlyModule = typeof import("plotly.js-dist-min");
@@ -23,7 +25,7 @@ function loadPlotly(): Promise<PlotlyModule> {
 }
 
 /** A Plotly chart redrawn in place (Plotly.react) whenever its traces change. */
-export default function Plot({ traces, xTitle, yTitle, yRange, logY = false, height = 240, testId }: Props) {
+export default function Plot({ traces, xTitle, yTitle, yRange, logY = false, height = 240, testId, markerX }: Props) {
   const ref = useRef<HTMLDivElement>(null);
   const [error, setError] = useState<string | null>(null);
 
@@ -45,6 +47,9 @@ export default function Plot({ traces, xTitle, yTitle, yRange, logY = false, hei
       // Above the plot: below it, a legend of several rows runs into the x axis's title.
       legend: { orientation: "h", x: 0, y: 1.02, yanchor: "bottom" },
       uirevision: "keep", // zoom and pan survive live redraws
+      shapes: markerX === undefined ? [] : [
+        { type: "line", x0: markerX, x1: markerX, yref: "paper", y0: 0, y1: 1, line: { color: "#888", width: 1 } },
+      ],
     };
     loadPlotly()
       .then((mod) => {
@@ -57,7 +62,7 @@ export default function Plot({ traces, xTitle, yTitle, yRange, logY = false, hei
     return () => {
       cancelled = true;
     };
-  }, [traces, xTitle, yTitle, yLow, yHigh, logY, height]);
+  }, [traces, xTitle, yTitle, yLow, yHigh, logY, height, markerX]);
 
   useEffect(() => {
     const root = ref.current;

@@ -387,6 +387,57 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/runs/{run_id}/episodes": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** List Run Episodes */
+        get: operations["list_run_episodes_api_runs__run_id__episodes_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/episodes/{episode}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Episode */
+        get: operations["get_episode_api_runs__run_id__episodes__episode__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/episodes/{episode}/frames": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Episode Frames */
+        get: operations["get_episode_frames_api_runs__run_id__episodes__episode__frames_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs/{run_id}/events": {
         parameters: {
             query?: never;
@@ -851,6 +902,142 @@ export interface components {
             /** Tasks */
             tasks: string[];
         };
+        /** EpisodeFrames */
+        EpisodeFrames: {
+            /** Frames */
+            frames: components["schemas"]["Frame"][];
+            /** Start */
+            start: number;
+            /**
+             * Total
+             * @description Frames the episode has.
+             */
+            total: number;
+        };
+        /** EpisodeList */
+        EpisodeList: {
+            /**
+             * Episodes
+             * @description Newest first.
+             */
+            episodes: components["schemas"]["EpisodeSummary"][];
+            /** Run Id */
+            run_id: number;
+        };
+        /**
+         * EpisodeSteps
+         * @description Per frame i (0 is the reset, which no step produced: its step fields are null): the
+         *     captions shown, and for the step that led to it the action, r_env, N(c), r_int and total.
+         */
+        EpisodeSteps: {
+            /**
+             * Actions
+             * @description Action names (NLE's), null for frame 0.
+             */
+            actions: (string | null)[];
+            /** Captions */
+            captions: string[][];
+            /**
+             * Counts
+             * @description N(c): times the caption was seen so far.
+             */
+            counts: (number | null)[];
+            /**
+             * Death Cause
+             * @description The message that came with 'You die...'.
+             */
+            death_cause: string | null;
+            /**
+             * End
+             * @enum {string}
+             */
+            end: "death" | "success" | "truncated";
+            /** Frames */
+            frames: number;
+            /**
+             * Id
+             * @description w003-000012: episode 12 of rollout worker 3; eval-...: oni eval.
+             */
+            id: string;
+            /** R Env */
+            r_env: (number | null)[];
+            /**
+             * R Int
+             * @description The method's r_int(c); null where the learner has not written it (yet).
+             */
+            r_int: (number | null)[];
+            /**
+             * Recorded
+             * Format: date-time
+             */
+            recorded: string;
+            /**
+             * Return Env
+             * @description Sum of the task's reward over the episode.
+             */
+            return_env: number;
+            /**
+             * Source
+             * @enum {string}
+             */
+            source: "train" | "eval";
+            /**
+             * Stats
+             * @description The episode's stats (kills, gold, scout...).
+             */
+            stats: {
+                [key: string]: number;
+            };
+            /** Steps */
+            steps: number;
+            /**
+             * Total
+             * @description The reward the learner trained on.
+             */
+            total: (number | null)[];
+        };
+        /** EpisodeSummary */
+        EpisodeSummary: {
+            /**
+             * Death Cause
+             * @description The message that came with 'You die...'.
+             */
+            death_cause: string | null;
+            /**
+             * End
+             * @enum {string}
+             */
+            end: "death" | "success" | "truncated";
+            /**
+             * Id
+             * @description w003-000012: episode 12 of rollout worker 3; eval-...: oni eval.
+             */
+            id: string;
+            /**
+             * Recorded
+             * Format: date-time
+             */
+            recorded: string;
+            /**
+             * Return Env
+             * @description Sum of the task's reward over the episode.
+             */
+            return_env: number;
+            /**
+             * Source
+             * @enum {string}
+             */
+            source: "train" | "eval";
+            /**
+             * Stats
+             * @description The episode's stats (kills, gold, scout...).
+             */
+            stats: {
+                [key: string]: number;
+            };
+            /** Steps */
+            steps: number;
+        };
         /** EventIn */
         EventIn: {
             /** Kind */
@@ -884,6 +1071,19 @@ export interface components {
             };
             /** Run Id */
             run_id: number | null;
+        };
+        /** Frame */
+        Frame: {
+            /**
+             * Colors
+             * @description NetHack colour (0-15) of each character.
+             */
+            colors: number[][];
+            /**
+             * Rows
+             * @description The 24 rows of the terminal, 80 characters each.
+             */
+            rows: string[];
         };
         /** GoalCreate */
         GoalCreate: {
@@ -2827,6 +3027,104 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["RunOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    list_run_episodes_api_runs__run_id__episodes_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                run_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["EpisodeList"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    get_episode_api_runs__run_id__episodes__episode__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                run_id: number;
+                episode: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["EpisodeSteps"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    get_episode_frames_api_runs__run_id__episodes__episode__frames_get: {
+        parameters: {
+            query?: {
+                start?: number;
+                count?: number;
+            };
+            header?: never;
+            path: {
+                run_id: number;
+                episode: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["EpisodeFrames"];
                 };
             };
             /** @description Validation Error */

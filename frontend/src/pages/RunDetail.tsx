@@ -6,6 +6,7 @@ import {
 } from "../api";
 import Downloads, { type ExportTable } from "../components/Downloads";
 import ConfirmButton from "../components/ConfirmButton";
+import EpisodeViewer from "../components/EpisodeViewer";
 import RunFilesPanel from "../components/RunFilesPanel";
 import ErrorBanner from "../components/ErrorBanner";
 import Loading from "../components/Loading";
@@ -165,6 +166,7 @@ export default function RunDetailPage({ runId }: { runId: number }) {
       <ErrorBanner message={actionError} />
       <Curves keys={keys} series={series} method={run.method} error={curveError} view={view} onView={setView} />
       <LatencyPanel runId={run.id} active={active} />
+      <EpisodeViewer runId={run.id} />
       <RunFilesPanel runId={run.id} />
       <div className="two-columns">
         <div className="panel">

@@ -1,0 +1,1 @@
+"""Episode traces: the recorder (rollout workers), their files, and `oni eval`."""
