@@ -21,6 +21,7 @@ from backend.api import (
     goals,
     groups,
     health,
+    imports,
     ingest,
     metrics,
     overrides,
@@ -107,8 +108,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse(status_code=err.status, content={"detail": detail})
 
     for module in (
-        health, goals, prompt_versions, tokens, runs, groups, stream, ingest, metrics, captions,
-        overrides, defaults, run_labels, exports, run_files, episodes, docs,
+        health, goals, prompt_versions, tokens, imports, runs, groups, stream, ingest, metrics,
+        captions, overrides, defaults, run_labels, exports, run_files, episodes, docs,
     ):  # fmt: skip
         app.include_router(module.router, prefix="/api")
 

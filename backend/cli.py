@@ -255,11 +255,12 @@ def build_parser() -> argparse.ArgumentParser:
     from trainer.cli import add_eval_parser, add_train_parser
     from trainer.llm_server import add_llm_parser
     from trainer.motif_cli import add_motif_parser
-    from trainer.reporter.cli import add_report_parser
+    from trainer.reporter.cli import add_import_parser, add_report_parser
 
     add_train_parser(commands)
     add_eval_parser(commands)
     add_report_parser(commands)
+    add_import_parser(commands)
     add_motif_parser(commands)
     add_llm_parser(commands)
     return parser

@@ -1,6 +1,7 @@
 """The run page's episode viewer in a real browser (Debian's Chromium driven by playwright-core)
-against a real `oni serve`: a real short `oni train` records episodes, `oni eval` plays its
-checkpoint and records more, and frontend/e2e/watch_episode.mjs plays them back."""
+against a real `oni serve`: a real short standalone `oni train` records episodes, `oni eval`
+plays its checkpoint and records more, `oni import` makes it a run of the backend (records and
+files), and frontend/e2e/watch_episode.mjs plays the episodes back."""
 
 import os
 import subprocess
@@ -10,11 +11,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from backend.db.models import Run
 from tests.backend_process import BackendProcess
 from tests.conftest import free_port
 from tests.dashboard_flow import require_browser, run_flow
-from tests.run_harness import sqlite_engine
 
 ONI = [sys.executable, "-m", "backend.cli"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -34,9 +33,8 @@ def _oni(*args: str, timeout: float) -> str:
     return done.stdout
 
 
-def test_watch_a_recorded_training_and_eval_episode(tmp_path: Path) -> None:
-    run_dir = tmp_path / "run"
-    out = run_dir / "train"  # where the backend's own runs train (backend.services.jobs)
+def test_import_a_standalone_run_and_watch_its_training_and_eval_episodes(tmp_path: Path) -> None:
+    out = tmp_path / "standalone"
     _oni(
         "train", "--out", str(out), "--steps", "1000", "--preset", "small", "--workers", "1",
         "--method", "retrieval", "--label-source", "scripted", "--save-every-sec", "5", *SHORT,
@@ -45,17 +43,17 @@ def test_watch_a_recorded_training_and_eval_episode(tmp_path: Path) -> None:
     evaluated = _oni("eval", "--run", str(out), "--episodes", "1", *SHORT, timeout=120)
     assert "eval-000001" in evaluated, evaluated
 
-    backend = BackendProcess(tmp_path, free_port(), "--no-demo", ONI_SUPERVISE="false")
+    backend = BackendProcess(tmp_path, free_port(), "--no-demo")
     with backend:
         admin = backend.token("admin")
-        body = {"task": "score", "method": "retrieval", "seeds": [0], "label_source": "none"}
-        launched = httpx.post(f"{backend.url}/api/runs", json=body, headers=admin, timeout=10)
-        assert launched.status_code == 201, launched.text
-        run_id = launched.json()["runs"][0]["id"]
-        engine = sqlite_engine(tmp_path)
-        with engine.begin() as db:  # the row now points at the run trained above
-            db.execute(Run.__table__.update().where(Run.id == run_id).values(run_dir=str(run_dir)))
-        engine.dispose()
         token = admin["Authorization"].removeprefix("Bearer ")
+        token_file = tmp_path / "admin.token"
+        token_file.write_text(token)
+        imported = _oni(
+            "import", str(out), "--url", backend.url, "--token-file", str(token_file), timeout=120
+        )  # fmt: skip
+        run_id = int(imported.split(" is run ")[1].split()[0])
+        run = httpx.get(f"{backend.url}/api/runs/{run_id}", timeout=10).json()
+        assert run["status"] == "succeeded" and run["env_steps"] >= 1000, run
         output = run_flow("watch_episode", backend, tmp_path, str(run_id), token=token)
         assert "EPISODE_WATCHED" in output, output

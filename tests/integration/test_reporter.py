@@ -32,6 +32,7 @@ from backend.db.models import (
 )
 from backend.db.session import make_session_factory
 from backend.schemas.annotations import LabelRecord
+from backend.services.tokens import create_token
 from backend.settings import Settings
 from tests.conftest import create_run_row
 from tests.doubles.misbehaving_llm_server import MisbehavingLLMServer
@@ -123,7 +124,7 @@ def run_prompt(backend: LiveBackend, run_id: int) -> PromptVersion:
 class RunDir:
     """Writes a run dir's files the way the trainer's writers do (whole lines, appended)."""
 
-    def __init__(self, path: Path, run_id: int) -> None:
+    def __init__(self, path: Path, run_id: int | None) -> None:
         self.path = path
         self.run_id = run_id
         path.mkdir(parents=True, exist_ok=True)
@@ -145,9 +146,10 @@ class RunDir:
         self.append("metrics.jsonl", [json.dumps(r) for r in records])
 
     def labels(self, captions: list[str], **fields: Any) -> None:
+        fields = {"prompt_sha256": "0" * 64, **fields}
         records = [
             LabelRecord(
-                caption=c, value=float("gold" in c), goal="default", prompt_sha256="0" * 64,
+                caption=c, value=float("gold" in c), goal="default",
                 model="test-model", mode="score", status="ok", raw="{}", latency_s=0.1,
                 llm_calls=1, created_at=datetime.now(UTC), run_id=self.run_id, **fields,
             ).model_dump_json()
@@ -158,8 +160,9 @@ class RunDir:
     def captions(self, counts: dict[str, int]) -> None:
         self.append("captions.jsonl", [json.dumps({"counts": counts})])
 
-    def event(self, kind: str) -> None:
-        self.append("events.jsonl", [json.dumps({"kind": kind, "message": "", "payload": {}})])
+    def event(self, kind: str, **payload: Any) -> None:
+        line = json.dumps({"kind": kind, "message": "", "payload": payload})
+        self.append("events.jsonl", [line])
 
 
 def expected(run_dir: Path) -> dict[str, Any]:
@@ -353,6 +356,82 @@ def test_oni_report_replays_a_finished_run_once(backend: LiveBackend, tmp_path: 
     down = report(link.token_file, timeout=2)
     assert down.returncode == 1 and "unreachable" in down.stderr
     assert down.stderr.count("unreachable") <= 2, "one line per outage, not one per retry"
+
+
+def _admin_token_file(backend: LiveBackend, path: Path, role: str = "admin") -> Path:
+    with make_session_factory(backend.engine)() as session:
+        _, secret = create_token(session, f"test-{role}", role)
+        session.commit()
+    path.write_text(secret + "\n")
+    return path
+
+
+def test_oni_import_makes_a_standalone_run_a_run_of_the_backend(
+    backend: LiveBackend, tmp_path: Path
+) -> None:
+    files = RunDir(tmp_path / "standalone", run_id=None)
+    (files.path / "run").mkdir()
+    config = {
+        "oni_task": "score", "oni_method": "retrieval", "oni_llm_goal": "default", "seed": 3,
+        "train_for_env_steps": 20000, "policy_preset": "small", "device": "cpu",
+        "oni_label_source": "llm", "oni_llm_model": "test-model", "oni_llm_mode": "score",
+        "oni_beta": 0.1, "oni_prompt_file": "", "oni_motif_model": "",
+    }  # fmt: skip
+    (files.path / "run" / "config.json").write_text(json.dumps(config))
+    files.event("trainer_started")
+    files.metrics(4)
+    shipped = PromptSpec.shipped("default", "label")
+    files.labels(["gold x", "plain y"], prompt_sha256=shipped.sha256)
+    files.captions({"gold x": 4, "plain y": 1})
+    files.event("trainer_finished", exit_code=0)
+    admin = _admin_token_file(backend, tmp_path / "admin.token")
+
+    def oni_import(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [*ONI, "import", *args, "--url", backend.url, "--timeout-s", "60"],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+
+    done = oni_import(str(files.path), "--token-file", str(admin), "--name", "from-elsewhere")
+    assert done.returncode == 0, done.stdout + done.stderr
+    run_id = int(done.stdout.split(" is run ")[1].split()[0])
+    assert "every record stored" in done.stdout and "a new prompt version" not in done.stdout
+    got = stored(backend.engine, run_id)
+    assert got["events"].pop("imported") == 1  # the backend's own, beside the trainer's
+    assert got == expected(files.path)
+    with make_session_factory(backend.engine)() as session:
+        run = session.get(Run, run_id)
+        version = session.get(PromptVersion, run.prompt_version_id)
+        assert (run.name, run.status, run.seed, run.task) == (
+            "from-elsewhere",
+            "succeeded",
+            3,
+            "score",
+        )
+        assert run.config["steps"] == 20000 and run.env_steps == 400
+        # Its labels are stored against the shipped prompt's version, matched by its text.
+        assert (version.goal_name, version.template) == ("default", shipped.template)
+        copied = Path(run.run_dir) / "train"
+    assert json.loads((copied / "run" / "config.json").read_text()) == config
+    assert (copied / "metrics.jsonl").read_bytes() == (files.path / "metrics.jsonl").read_bytes()
+
+    # Labels of a prompt text not at hand, or files with an automation token: refused, no row.
+    runs_before = _count_runs(backend)
+    other = RunDir(tmp_path / "other", run_id=None)
+    (other.path / "run").mkdir()
+    (other.path / "run" / "config.json").write_text(json.dumps(config))
+    other.labels(["gold z"])
+    unknown = oni_import(str(other.path), "--token-file", str(admin))
+    assert unknown.returncode == 2 and "prompt sha256 000000000000" in unknown.stderr
+    automation = _admin_token_file(backend, tmp_path / "automation.token", role="automation")
+    files_refused = oni_import(str(files.path), "--token-file", str(automation))
+    assert files_refused.returncode == 1 and "HTTP 403" in files_refused.stderr
+    assert _count_runs(backend) == runs_before
+
+
+def _count_runs(backend: LiveBackend) -> int:
+    with make_session_factory(backend.engine)() as session:
+        return len(session.scalars(select(Run.id)).all())
 
 
 def add_override(engine: Engine, caption: str, version: int, value: float) -> None:

@@ -51,3 +51,29 @@ def add_report_parser(commands: Any) -> None:
         help="give up (exit 1) if the backend has not taken everything by then",
     )  # fmt: skip
     parser.set_defaults(func=_report)
+
+
+def _import(args: argparse.Namespace) -> int:
+    from trainer.reporter.importer import import_dir
+
+    return import_dir(args)
+
+
+def add_import_parser(commands: Any) -> None:
+    parser = commands.add_parser(
+        "import", help="make a standalone `oni train` run directory a run of the backend"
+    )
+    parser.add_argument("dir", type=Path, help="the run directory (oni train --out)")
+    parser.add_argument("--url", required=True, help="backend base URL, e.g. http://127.0.0.1:8000")
+    parser.add_argument(
+        "--token-file", type=Path, required=True,
+        help="file holding an admin token (automation, with --records-only)",
+    )  # fmt: skip
+    parser.add_argument("--name", default=None, help="the run's name (default: task-method)")
+    parser.add_argument(
+        "--records-only", action="store_true",
+        help="the backend cannot see DIR (another host): store the records, not the files",
+    )  # fmt: skip
+    parser.add_argument("--timeout-s", type=float, default=600.0,
+                        help="give up on the records (exit 1) after this long")  # fmt: skip
+    parser.set_defaults(func=_import)

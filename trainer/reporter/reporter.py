@@ -27,7 +27,7 @@ from trainer.reporter.client import (
     BatchRejected,
     ReportingRefused,
 )
-from trainer.reporter.spool import FILES, Range, SpoolState, read_lines
+from trainer.reporter.spool import FILES, STATE_FILE, Range, SpoolState, read_lines
 
 REJECTED_FILE = "reporter-rejected.jsonl"
 NOT_STATS = ("kind", "env_step", "wall_time")
@@ -112,13 +112,16 @@ class Reporter(threading.Thread):
         link: BackendLink,
         interval_s: float = INTERVAL_S,
         client: BackendClient | None = None,
+        state_file: str = STATE_FILE,
     ) -> None:
+        """``state_file``: where the acknowledged offsets live in ``run_dir``; another backend
+        the same files go to (``oni import``) keeps its own."""
         super().__init__(name="oni-reporter", daemon=True)
         self.run_dir = run_dir
         self.link = link
         self.interval_s = interval_s
         self.client = client or BackendClient(link)
-        self.state = SpoolState(run_dir)
+        self.state = SpoolState(run_dir, state_file)
         self.batches_sent = 0
         self.batches_rejected = 0
         self.refused: str | None = None

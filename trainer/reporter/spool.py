@@ -35,8 +35,8 @@ class Range:
 class SpoolState:
     """Acknowledged offsets per file, and the range in flight; saved atomically (rename)."""
 
-    def __init__(self, run_dir: Path) -> None:
-        self.path = run_dir / STATE_FILE
+    def __init__(self, run_dir: Path, state_file: str = STATE_FILE) -> None:
+        self.path = run_dir / state_file
         self.offsets: dict[str, int] = {}
         self.pending: dict[str, tuple[int, int]] = {}
         if self.path.exists():

@@ -345,6 +345,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/runs/import": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Import A Run
+         * @description A finished run with its config, prompt and (from ``path``) files; its records follow
+         *     through ``POST /api/runs/{id}/ingest`` with the token this returns.
+         */
+        post: operations["import_a_run_api_runs_import_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/runs/{run_id}": {
         parameters: {
             query?: never;
@@ -1417,6 +1438,13 @@ export interface components {
             template_diff: string[];
             version: components["schemas"]["PromptVersionOut"];
         };
+        /** PromptText */
+        PromptText: {
+            /** System Prompt */
+            system_prompt: string;
+            /** Template */
+            template: string;
+        };
         /**
          * PromptTrialIn
          * @description ``POST /api/prompt-versions/try``: a draft asked about captions; nothing is saved.
@@ -1916,6 +1944,42 @@ export interface components {
             items: components["schemas"]["RunGroupOut"][];
             /** Next Cursor */
             next_cursor: string | null;
+        };
+        /** RunImport */
+        RunImport: {
+            /** Exit Code */
+            exit_code?: number | null;
+            /**
+             * Path
+             * @description The run's directory (`oni train --out`) on the backend's host, copied into the backend's runs directory (admin token). Left out: records only, no files.
+             */
+            path?: string | null;
+            /** @description The text the run's labels were made with: the prompt version of run.goal with this exact text, or a new version of it (not made the launch default). */
+            prompt?: components["schemas"]["PromptText"] | null;
+            /** @description What the run trained with, one seed (its config.json). */
+            run: components["schemas"]["RunCreate"];
+            /**
+             * Status
+             * @description How the trainer ended: its exit status 0, another, or no word of an end.
+             * @enum {string}
+             */
+            status: "succeeded" | "failed" | "cancelled";
+        };
+        /** RunImported */
+        RunImported: {
+            /**
+             * Files
+             * @enum {string}
+             */
+            files: "copied" | "none";
+            /** Prompt Version Created */
+            prompt_version_created: boolean;
+            run: components["schemas"]["RunOut"];
+            /**
+             * Token
+             * @description The run's token, for shipping its records (ingest).
+             */
+            token: string;
         };
         /** RunMetrics */
         RunMetrics: {
@@ -2896,6 +2960,39 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["RunsLaunched"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    import_a_run_api_runs_import_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["RunImport"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RunImported"];
                 };
             };
             /** @description Validation Error */
