@@ -19,6 +19,7 @@ import json
 import math
 import os
 import re
+import zipfile
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,16 +67,21 @@ class EpisodeRecord:
 
 def write_episode(directory: Path, record: EpisodeRecord) -> None:
     directory.mkdir(parents=True, exist_ok=True)
-    arrays = directory / f"{record.id}.npz"
-    with arrays.open("wb") as f:
-        np.savez_compressed(
-            f,
-            chars=np.stack(record.chars).astype(np.uint8),
-            colors=np.stack(record.colors).astype(np.int8),
-            actions=np.asarray(record.actions, dtype=np.int16),
-            r_env=np.asarray(record.r_env, dtype=np.float32),
-            counts=np.asarray(record.counts, dtype=np.float32),
-        )
+    arrays = {
+        "chars": np.stack(record.chars).astype(np.uint8),
+        "colors": np.stack(record.colors).astype(np.int8),
+        "actions": np.asarray(record.actions, dtype=np.int16),
+        "r_env": np.asarray(record.r_env, dtype=np.float32),
+        "counts": np.asarray(record.counts, dtype=np.float32),
+    }
+    # An .npz as np.savez_compressed writes it, but at deflate level 3, not 6: a quarter of the
+    # time (0.013 against 0.05 ms a frame, measured here) for 65 instead of 38 bytes a frame; the
+    # rollout worker that writes it steps no env meanwhile.
+    path = directory / f"{record.id}.npz"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=3) as archive:
+        for name, array in arrays.items():
+            with archive.open(f"{name}.npy", "w") as f:
+                np.lib.format.write_array(f, array)
     meta = {
         "id": record.id,
         "source": record.source,
