@@ -17,7 +17,6 @@ By default it starts the embedded llama.cpp server (SmolLM2) on a free port; ``-
 
 import argparse
 import asyncio
-import csv
 import json
 import socket
 import sys
@@ -28,19 +27,16 @@ from pathlib import Path
 
 import httpx
 
+from bench.corpus import corpus_captions
 from trainer.annotator.annotator import Annotator, AnnotatorConfig, completion_request
 from trainer.annotator.client import LLMClient
 from trainer.annotator.prompts import PromptSpec, chat_format_for
 from trainer.annotator.sink import JsonlLabelSink
 from trainer.llm_server import start_embedded_server
 
-CORPUS = Path(__file__).resolve().parent.parent / "data" / "nethack_captions.tsv"
 
-
-def corpus_captions(n: int) -> list[str]:
-    with CORPUS.open(newline="") as f:
-        rows = list(csv.DictReader(f, delimiter="\t", quoting=csv.QUOTE_NONE))
-    captions = [r["caption"] for r in rows if r["caption"]]
+def first_captions(n: int) -> list[str]:
+    captions = corpus_captions(non_empty=True)
     if len(captions) < n:
         sys.exit(f"--captions: the corpus has only {len(captions)} non-empty captions")
     return captions[:n]
@@ -124,7 +120,7 @@ def main() -> None:
         url=url, model=model, mode=args.mode, max_tokens=args.max_tokens,
         concurrency=args.concurrency, batch_size=1,
     )  # fmt: skip
-    captions = corpus_captions(args.captions + 1)
+    captions = first_captions(args.captions + 1)
     try:
         # The first request pays for loading the shared prompt prefix into llama.cpp's cache.
         asyncio.run(load_test(cfg, captions[-1:], 1))

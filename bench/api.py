@@ -64,8 +64,8 @@ from backend.db.session import make_session_factory  # noqa: E402
 from backend.services.metrics import backfill_rollups  # noqa: E402
 from backend.services.tokens import create_token  # noqa: E402
 from backend.settings import Settings  # noqa: E402
+from bench.corpus import corpus_captions  # noqa: E402
 
-CORPUS = REPO / "data" / "nethack_captions.tsv"
 POSTGRES_URL = os.environ.get(
     "ONI_TEST_POSTGRES_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 )
@@ -78,8 +78,7 @@ BUDGETS = {"caption": 50.0, "curve": 200.0, "ingest": 10_000.0, "run_table": 50.
 
 
 def corpus() -> list[str]:
-    lines = CORPUS.read_text(encoding="utf-8").splitlines()[1:]
-    return [c for c in (line.split("\t", 1)[1] for line in lines) if c]
+    return corpus_captions(non_empty=True)
 
 
 # --- filling ---------------------------------------------------------------------------------

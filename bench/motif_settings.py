@@ -14,22 +14,19 @@ rounding the quantiles to two decimals (Motif's ``train_norm_quantiles.csv``) do
 
 import argparse
 import json
-from pathlib import Path
 
 import numpy as np
 import torch
 
+from bench.corpus import corpus_captions
 from trainer.labels import ScriptedLabelSource
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.motif import split_pairs, train_motif_model
 from trainer.rewards.reward_model import score_captions
 
-CAPTIONS_TSV = Path(__file__).resolve().parents[1] / "data" / "nethack_captions.tsv"
-
 
 def scripted_pairs(n: int, seed: int) -> list[tuple[str, str, int]]:
-    lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:]
-    captions = [line.split("\t", 1)[1] for line in lines]
+    captions = corpus_captions()
     rule = ScriptedLabelSource("pairs").label
     rng = np.random.default_rng(seed)
     pairs = []

@@ -19,23 +19,21 @@ run pays: ``ranking_reward``).
 import argparse
 import time
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 
+from bench.corpus import corpus_counts
 from trainer.labels import ScriptedLabelSource
 from trainer.rewards.char_cnn import encode_captions
 from trainer.rewards.ranking import RankingReward, RunningMeanStd, ranking_reward
 from trainer.rewards.reward_model import score_captions
 
-CAPTIONS_TSV = Path(__file__).resolve().parents[1] / "data" / "nethack_captions.tsv"
 LEARNER_BATCH = 256  # the small preset's
 
 
 def corpus() -> tuple[list[str], np.ndarray]:
-    lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:]
-    counts, captions = zip(*(line.split("\t", 1) for line in lines), strict=True)
-    return list(captions), np.array([int(c) for c in counts], dtype=np.int64)
+    counts = corpus_counts()
+    return list(counts), np.array(list(counts.values()), dtype=np.int64)
 
 
 def scripted_pairs(

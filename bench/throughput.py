@@ -35,11 +35,11 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bench.corpus import corpus_counts
 from trainer.labels import ScriptedLabelSource
 from trainer.methods import METHODS
 from trainer.rewards.thread_priority import PRIORITIES
 
-CAPTIONS_TSV = Path(__file__).resolve().parents[1] / "data" / "nethack_captions.tsv"
 RM_METHODS = ("classification", "ranking")
 
 
@@ -91,8 +91,7 @@ def fit_motif_model(path: Path) -> None:
     2,000 most frequent captions, drawn by their counts."""
     from trainer.rewards.motif import save_motif_model, train_motif_model
 
-    lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:2001]
-    counts = {caption: int(n) for n, caption in (line.split("\t", 1) for line in lines)}
+    counts = dict(list(corpus_counts().items())[:2000])
     source = ScriptedLabelSource("pairs", pairs_per_offer=1000)
     source.offer(counts)
     state, stats, metrics = train_motif_model(source.poll_pairs(), steps=20, batch_size=64)

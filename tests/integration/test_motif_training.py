@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.corpus import corpus_captions
 from tests.sink_records import pair_line
 
 ONI = [sys.executable, "-m", "backend.cli"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
-CAPTIONS_TSV = Path(__file__).resolve().parents[2] / "data" / "nethack_captions.tsv"
 
 
 def oni(*args: str, timeout: float) -> subprocess.CompletedProcess:
@@ -22,8 +22,7 @@ def oni(*args: str, timeout: float) -> subprocess.CompletedProcess:
 
 def write_sink(path: Path, n: int = 400) -> None:
     """An annotator sink whose preferences follow a fixed rule, plus a failure and a cut line."""
-    lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:200]
-    captions = [line.split("\t", 1)[1] for line in lines]
+    captions = corpus_captions()[:199]
     rng = np.random.default_rng(0)
     records = []
     for _ in range(n):

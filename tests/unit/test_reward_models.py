@@ -7,12 +7,12 @@ import os
 import re
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from bench.corpus import corpus_captions
 from trainer.rewards import reward_model
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.classification import ClassificationReward, classification_reward
@@ -24,8 +24,6 @@ from trainer.rewards.ranking import (
 )
 from trainer.rewards.retrieval import RetrievalReward
 from trainer.rewards.reward_model import ScoreCache, is_held_out, score_captions
-
-CAPTIONS_TSV = Path(__file__).resolve().parents[2] / "data" / "nethack_captions.tsv"
 
 
 def _wait_for(condition, timeout: float = 30.0) -> None:
@@ -275,8 +273,7 @@ def test_bradley_terry_recovers_a_hidden_order() -> None:
 
 
 def _tsv_captions() -> list[str]:
-    lines = CAPTIONS_TSV.read_text(encoding="latin-1").splitlines()[1:]
-    return [line.split("\t", 1)[1] for line in lines]
+    return corpus_captions()
 
 
 def test_classifier_generalises_to_unseen_captions_where_retrieval_cannot() -> None:
