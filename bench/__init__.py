@@ -1,1 +1,2 @@
-"""Benchmarks: each module a script (`python bench/<name>.py`) that prints a table; docs/benchmarks.md."""
+"""Benchmarks: each module a script (`python bench/<name>.py`) that prints a table; their
+numbers are in docs/benchmarks.md."""

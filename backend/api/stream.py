@@ -20,20 +20,19 @@ newest ``updated_at`` sent; a resumed list stream first sends every run changed 
 import asyncio
 import re
 from collections.abc import AsyncIterator, Callable
-from datetime import UTC, datetime
+from datetime import datetime
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Header
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from pydantic import BaseModel
-from sqlalchemy import func, select, true
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.api.deps import SessionFactoryDep, get_run_or_404
 from backend.api.errors import field_error
-from backend.db.models import FINAL_STATUSES, Event, Label, Metric, MetricRollup, Run
+from backend.db.models import FINAL_STATUSES, Run
 from backend.schemas.common import Id
-from backend.services import metrics as metrics_service
+from backend.services import live
 from backend.services.run_views import run_outs
 
 router = APIRouter(tags=["live"])
@@ -77,7 +76,7 @@ def _resume_since(last_event_id: LastEventId = None) -> datetime | None:
     if last_event_id is None:
         return None
     try:
-        return _utc(datetime.fromisoformat(last_event_id))
+        return live.utc(datetime.fromisoformat(last_event_id))
     except ValueError:
         raise field_error(422, "header", "last-event-id", "not an id this stream sent") from None
 
@@ -135,35 +134,9 @@ def _in_session(factory: sessionmaker[Session], updates: Callable[[Session], Any
 
 
 def _run_cursor(factory: sessionmaker[Session], run_id: Id) -> tuple[RunCursor, dict[str, int]]:
-    """Where a fresh stream starts, and how many points of each key are stored up to there.
-
-    The newest point and the counts come from one statement, so from one snapshot on either
-    database (each statement of a PostgreSQL read-committed transaction sees its own); the counts
-    are the rollups' (ingest writes them with the points), a few rows per key."""
-    top = metrics_service.LEVELS[-1]
-    newest = select(func.max(Metric.id).label("id")).where(Metric.run_id == run_id).subquery()
-    counts = (
-        select(MetricRollup.key, func.sum(MetricRollup.n).label("n"))
-        .where(MetricRollup.run_id == run_id, MetricRollup.level == top)
-        .group_by(MetricRollup.key)
-        .subquery()
-    )
     with factory() as session:
-        rows = session.execute(
-            select(newest.c.id, counts.c.key, counts.c.n).select_from(
-                newest.outerjoin(counts, true())
-            )
-        ).all()
-
-        def newest_of(column: Any, where: Any) -> int:
-            return session.scalar(select(func.max(column)).where(where)) or 0
-
-        cursor = RunCursor(
-            metric=rows[0].id or 0,
-            label=newest_of(Label.id, Label.run_id == run_id),
-            event=newest_of(Event.id, Event.run_id == run_id),
-        )
-    return cursor, {r.key: int(r.n) for r in rows if r.key is not None}
+        (metric, label, event), counts = live.stream_start(session, run_id)
+    return RunCursor(metric=metric, label=label, event=event), counts
 
 
 def _run_updates(
@@ -179,26 +152,10 @@ def _run_updates(
 
     # Read before the rows: rows written before a final status are then read in this poll.
     state = (run.status, run.env_steps, run.exit_code)
-    points = session.execute(
-        select(Metric.id, Metric.key, Metric.env_step, Metric.wall_time, Metric.value)
-        .where(Metric.run_id == run_id, Metric.id > cursor.metric)
-        .order_by(Metric.id)
-        .limit(MAX_POINTS_PER_MESSAGE)
-    ).all()
-    labels = session.execute(
-        select(Label.id, Label.caption_id, Label.value, Label.parse_status)
-        .where(Label.run_id == run_id, Label.id > cursor.label)
-        .order_by(Label.id)
-        .limit(MAX_POINTS_PER_MESSAGE)
-    ).all()
-    events = list(
-        session.scalars(
-            select(Event)
-            .where(Event.run_id == run_id, Event.id > cursor.event)
-            .order_by(Event.id)
-            .limit(MAX_POINTS_PER_MESSAGE)
-        )
+    rows = live.rows_after(
+        session, run_id, cursor.metric, cursor.label, cursor.event, MAX_POINTS_PER_MESSAGE
     )
+    points, labels, events = rows.points, rows.labels, rows.events
     if points:
         cursor.metric = points[-1].id
         send("metrics", [
@@ -228,36 +185,25 @@ def _run_updates(
     return messages, run.status in FINAL_STATUSES and not more, more
 
 
-def _utc(moment: datetime) -> datetime:
-    """Comparable across dialects: SQLite gives naive UTC datetimes, PostgreSQL aware ones."""
-    return moment.replace(tzinfo=UTC) if moment.tzinfo is None else moment.astimezone(UTC)
-
-
 def _baseline(factory: sessionmaker[Session], since: datetime | None) -> dict[int, tuple[Any, ...]]:
     """What the client has: every run as it is now ("now" is where a stream starts), less the
     runs changed at or after ``since`` when it resumes."""
     with factory() as session:
-        state = _run_list_state(session)
+        state = live.run_list_state(session)
     if since is None:
         return state
     return {run_id: row for run_id, row in state.items() if row[2] < since}
 
 
-def _run_list_state(session: Session) -> dict[int, tuple[Any, ...]]:
-    rows = session.execute(select(Run.id, Run.status, Run.env_steps, Run.updated_at)).all()
-    return {r.id: (r.status, r.env_steps, _utc(r.updated_at)) for r in rows}
-
-
 def _run_list_updates(
     session: Session, seen: dict[int, tuple[Any, ...]], newest: list[datetime | None]
 ) -> tuple[list[ServerSentEvent], bool, bool]:
-    state = _run_list_state(session)
+    state = live.run_list_state(session)
     changed = [run_id for run_id, row in state.items() if seen.get(run_id) != row]
     seen.update(state)
     if not changed:
         return [], False, False
     stamps = [state[run_id][2] for run_id in changed]
     newest[0] = max(stamps if newest[0] is None else [*stamps, newest[0]])
-    runs = list(session.scalars(select(Run).where(Run.id.in_(changed)).order_by(Run.id)))
-    data = [r.model_dump(mode="json") for r in run_outs(session, runs)]
+    data = [r.model_dump(mode="json") for r in run_outs(session, live.runs_by_id(session, changed))]
     return [ServerSentEvent(event="runs", data=data, id=newest[0].isoformat())], False, False

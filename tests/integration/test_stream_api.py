@@ -12,6 +12,7 @@ from sqlalchemy import func, select, update
 from backend.api import stream
 from backend.db.models import Event, Metric, Run
 from backend.db.session import make_session_factory
+from backend.services import live
 from tests.conftest import create_run_row
 from tests.integration.test_ingest_api import label, post
 
@@ -117,7 +118,7 @@ def test_run_list_stream_resumes_with_the_runs_changed_since(client: TestClient)
     b, _ = create_run_row(client, status="queued")
     factory = client.app.state.session_factory
     with factory() as session:
-        before = stream._utc(session.get(Run, a).updated_at)
+        before = live.utc(session.get(Run, a).updated_at)
     seen = stream._baseline(factory, None)
     newest: list[datetime | None] = [None]
     with factory() as session:
