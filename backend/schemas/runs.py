@@ -62,6 +62,11 @@ class RunCreate(InputModel):
         "tasks; 0 when reward_free).",
     )  # fmt: skip
     eta: float = Field(default=0.5, gt=0, lt=1)
+    label_subsample: float = Field(
+        default=1.0, gt=0, le=1,
+        description="Fraction of the LLM's labels kept (the paper's 0.1 / 0.01 ablation, §5): "
+        "which captions keep theirs depends on the caption and the seed.",
+    )  # fmt: skip
     threshold: bool = True
     nu_quantile: float = Field(default=0.5, gt=0, lt=1)
     label_source: Literal["llm", "scripted", "none"] = "llm"

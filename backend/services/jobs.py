@@ -86,6 +86,7 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         "--save-every-sec": c.get("save_every_sec"),  # absent from runs made before the field
         "--llm-url": llm_url,
         "--llm-max-tokens": c.get("llm_max_tokens"),
+        "--label-subsample": c.get("label_subsample"),  # absent from runs made before the field
         "--motif-model": c.get("motif_model"),
     }
     for flag, value in optional.items():

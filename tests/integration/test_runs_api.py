@@ -65,6 +65,7 @@ def test_bad_launches_name_the_field_and_write_nothing(client: TestClient) -> No
         "prompt_version_id": {**LAUNCH, "method": "ranking", "prompt_version_id": label_version},
         "goal": {**LAUNCH, "goal": "no-such-goal"},
         "ext_coeff": {**LAUNCH, "ext_coeff": -1},
+        "label_subsample": {**LAUNCH, "label_subsample": 0},
         "reward_free": {**LAUNCH, "task": "oracle", "reward_free": True},  # reward-free is Score
     }
     # Reward-free spelled both ways must agree: its extrinsic coefficient is 0.
@@ -89,6 +90,18 @@ def _trainer_cfg(client: TestClient, run_id: int) -> tuple[list[str], Any]:
 
 def _flag(command: list[str], flag: str) -> str:
     return command[command.index(flag) + 1]
+
+
+def test_launch_the_papers_label_subsampling(client: TestClient) -> None:
+    """The §5 ablation: the run keeps a tenth of its labels, as `oni train --label-subsample`."""
+    headers = _issue_token(client, "automation")
+    body = {**LAUNCH, "label_subsample": 0.1}
+    run = client.post("/api/runs", json=body, headers=headers).json()["runs"][0]
+    assert run["config"]["label_subsample"] == 0.1
+    command, cfg = _trainer_cfg(client, run["id"])
+    assert _flag(command, "--label-subsample") == "0.1" and cfg.oni_label_subsample == 0.1
+    plain = client.post("/api/runs", json=LAUNCH, headers=headers).json()["runs"][0]
+    assert _trainer_cfg(client, plain["id"])[1].oni_label_subsample == 1.0
 
 
 def test_launch_a_reward_free_run(client: TestClient) -> None:

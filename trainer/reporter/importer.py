@@ -38,6 +38,7 @@ FIELDS = {
     "llm_url": "oni_llm_url", "llm_model": "oni_llm_model", "llm_mode": "oni_llm_mode",
     "llm_max_tokens": "oni_llm_max_tokens", "max_episode_steps": "oni_max_episode_steps",
     "save_every_sec": "save_every_sec", "motif_model": "oni_motif_model",
+    "label_subsample": "oni_label_subsample",
 }  # fmt: skip
 
 

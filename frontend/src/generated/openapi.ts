@@ -1635,6 +1635,12 @@ export interface components {
              */
             label_source?: "llm" | "scripted" | "none";
             /**
+             * Label Subsample
+             * @description Fraction of the LLM's labels kept (the paper's 0.1 / 0.01 ablation, §5): which captions keep theirs depends on the caption and the seed.
+             * @default 1
+             */
+            label_subsample?: number;
+            /**
              * Llm Max Tokens
              * @description Generate mode: the longest answer asked for (default 4096, the trainer's).
              */

@@ -8,7 +8,7 @@ import { href, navigate, runHref } from "../components/route";
 import type { Defaults } from "../types";
 import { useApi } from "../useApi";
 import {
-  allowsRewardFree, defaultName, extCoeff, initialForm, paperBeta, promptKindFor, toRequest, updateForm, usesEta, usesNu,
+  allowsRewardFree, defaultName, extCoeff, initialForm, paperBeta, promptKindFor, toRequest, updateForm, usesEta, usesLabels, usesNu,
   type LaunchForm,
 } from "./launchForm";
 
@@ -211,6 +211,11 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
               {input("motifModel", "motif_model", { placeholder: "/data/motif/score.pt" })}
             </Field>
           )}
+          {usesLabels(form.method) && (
+            <Field id="labelSubsample" label="Labels kept (fraction)" error={errors.label_subsample} hint="default 1; the paper's ablation keeps 0.1 or 0.01 of the LLM's labels">
+              {input("labelSubsample", "label_subsample", { inputMode: "decimal", placeholder: "1" })}
+            </Field>
+          )}
           <Field id="sfFlags" label="Sample Factory flags" error={errors.sf_args} hint="any of its own, e.g. --with_wandb True --wandb_project oni --gamma 0.995">
             {input("sfFlags", "sf_args", { placeholder: "--with_wandb True" })}
           </Field>
@@ -233,5 +238,5 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
 // Body fields the form shows errors next to; others go to the banner.
 const FIELDS = new Set([
   "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
-  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "sf_args", "motif_model",
+  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "label_subsample", "sf_args", "motif_model",
 ]);

@@ -78,6 +78,14 @@ describe("toRequest", () => {
     expect(toRequest({ ...generate, llmMode: "score" }).body.llm_max_tokens).toBeUndefined(); // score asks one token
   });
 
+  it("sends the share of labels kept for the methods that learn from labels, and only those", () => {
+    const retrieval = { ...initialForm(defaults), method: "retrieval", labelSubsample: "0.1" };
+    expect(toRequest(retrieval).body.label_subsample).toBe(0.1);
+    expect(toRequest({ ...retrieval, labelSubsample: "" }).body.label_subsample).toBeUndefined();
+    expect(toRequest({ ...retrieval, method: "ranking" }).body.label_subsample).toBeUndefined();
+    expect(toRequest({ ...retrieval, labelSubsample: "a tenth" }).errors.label_subsample).toBeDefined();
+  });
+
   it("asks ranking's pairs in generate mode, and follows the server's mode until the user picks one", () => {
     const ranking = updateForm(defaults, initialForm(defaults), { method: "ranking" });
     expect(ranking.llmMode).toBe("generate");

@@ -26,6 +26,7 @@ export interface LaunchForm {
   /** False until the user picks a mode: until then it follows the server's (and the method's). */
   llmModeEdited: boolean;
   llmMaxTokens: string;
+  labelSubsample: string;
   sfFlags: string;
   motifModel: string;
   warmStart: boolean;
@@ -59,7 +60,7 @@ export function initialForm(defaults: Defaults): LaunchForm {
     rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
     nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
-    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", sfFlags: "", motifModel: "", warmStart: false,
+    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", labelSubsample: "", sfFlags: "", motifModel: "", warmStart: false,
   };
 }
 
@@ -90,6 +91,10 @@ export function usesEta(method: string): boolean {
 }
 export function usesNu(method: string): boolean {
   return method === "ranking";
+}
+/** The methods that learn from single-caption labels, which --label-subsample thins. */
+export function usesLabels(method: string): boolean {
+  return method === "retrieval" || method === "classification";
 }
 export function promptKindFor(method: string): "label" | "pair" {
   return method === "ranking" ? "pair" : "label";
@@ -161,6 +166,7 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
     if (maxTokens !== undefined && !errors.llm_max_tokens && !Number.isInteger(maxTokens)) errors.llm_max_tokens = "a whole number of tokens";
     body.llm_max_tokens = maxTokens;
   }
+  if (form.labelSubsample.trim() && usesLabels(form.method)) body.label_subsample = number(form.labelSubsample, "label_subsample", errors);
   if (form.method === "motif") {
     if (form.motifModel.trim()) body.motif_model = form.motifModel.trim();
     else errors.motif_model = "required: the reward model `oni motif train` wrote";
