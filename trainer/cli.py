@@ -8,7 +8,7 @@ from trainer.annotator.options import ANNOTATOR_OPTIONS, REPORTING_OPTIONS
 from trainer.methods import REWARD_OPTIONS, TASK_OPTIONS
 from trainer.options import DefaultsHelpFormatter, add_cli_options
 from trainer.policy.presets import PRESETS
-from trainer.traces.recorder import TRACE_OPTIONS
+from trainer.traces.options import TRACE_OPTIONS
 
 
 def _train(args: argparse.Namespace) -> int:

@@ -12,13 +12,13 @@ from trainer.annotator.options import (
     load_prompt_file,
     read_api_key,
 )
-from trainer.envs.tasks import TASKS
 from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, applied_beta
 from trainer.options import add_sf_options, sf_values
 from trainer.policy.presets import PRESETS, RNN_SIZES
 from trainer.reporter.client import read_token
 from trainer.sf_args import SfArgError, check_names, raise_instead_of_exit
-from trainer.traces.recorder import TRACE_OPTIONS
+from trainer.task_specs import TASKS
+from trainer.traces.options import TRACE_OPTIONS
 
 ENV_NAME = "oni_nethack"
 EXPERIMENT = "run"

@@ -7,13 +7,13 @@ from pathlib import Path
 from typing import Any
 
 from trainer.annotator.options import annotator_config, sink_path
-from trainer.envs.tasks import TASKS
 from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
 from trainer.options import Option
 from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
 from trainer.rewards.retrieval import RetrievalReward
 from trainer.rewards.thread_priority import PRIORITIES
+from trainer.task_specs import TASKS
 
 
 def _classification(cfg: Any) -> IntrinsicReward:

@@ -10,9 +10,9 @@ from backend.schemas.defaults import Defaults
 from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
 from backend.services.llm_check import default_mode, probe_own_server
 from backend.services.runs import llm_engine_of
-from trainer.envs.tasks import TASKS
 from trainer.methods import METHODS, paper_beta
 from trainer.policy.presets import PRESETS
+from trainer.task_specs import TASKS
 
 router = APIRouter(tags=["runs"])
 

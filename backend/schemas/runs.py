@@ -16,9 +16,9 @@ from pydantic import (
 )
 
 from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel, Schema
-from trainer.envs.tasks import TASKS
 from trainer.methods import METHODS, is_reward_free
 from trainer.policy.presets import PRESETS
+from trainer.task_specs import TASKS
 
 TaskName = Literal[tuple(sorted(TASKS))]  # type: ignore[valid-type]
 MethodName = Literal[tuple(sorted(METHODS))]  # type: ignore[valid-type]

@@ -6,7 +6,6 @@ from typing import Any
 
 from backend.services.errors import FieldError
 from backend.services.jobs import TRAINER_OUT
-from trainer.envs.actions import ACTION_NAMES
 from trainer.traces.store import (
     TRACES_DIR,
     check_id,
@@ -49,6 +48,10 @@ def episode_steps(run_dir: str | None, episode: str) -> dict[str, Any]:
         data["modified"] = (directory / f"{episode}.json").stat().st_mtime
     except FileNotFoundError as error:  # pruned by the trainer meanwhile
         raise FieldError("episode", f"episode {episode!r} was just pruned", 404) from error
+    from trainer.envs.actions import (
+        ACTION_NAMES,  # here: NLE loads when a trace is read, not at start
+    )
+
     data["actions"] = [None if a is None else ACTION_NAMES[a] for a in data["actions"]]
     return _summary(data)
 

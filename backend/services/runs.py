@@ -37,9 +37,9 @@ from backend.services.jobs import TRAINER_OUT
 from backend.services.llm_check import LLMServerState, check_serves, default_mode
 from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
-from trainer.envs.tasks import TASKS
 from trainer.methods import FEEDBACK, applied_beta
 from trainer.sf_args import SfArgError, argv_of, validate
+from trainer.task_specs import TASKS
 
 NEXT_STATUSES = {
     "queued": {"starting", "cancelled", "failed"},

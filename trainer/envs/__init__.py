@@ -16,14 +16,11 @@ from trainer.envs.macros import MacroWrapper, answer_prompt
 from trainer.envs.stats import STAT_FIELDS, EpisodeStats, EpisodeStatsWrapper, count_kills
 from trainer.envs.tasks import (
     ORACLE_GLYPH,
-    TASKS,
-    RewardKind,
     TaskRewardWrapper,
-    TaskSpec,
-    get_task,
     oracle_adjacent,
     staircase_success,
 )
+from trainer.task_specs import TASKS, RewardKind, TaskSpec, get_task
 
 __all__ = [
     "ACTION_NAMES",

@@ -8,7 +8,8 @@ from trainer.envs.base import KeyNLE
 from trainer.envs.captions import CaptionCountWrapper
 from trainer.envs.macros import MacroWrapper
 from trainer.envs.stats import EpisodeStatsWrapper
-from trainer.envs.tasks import TaskRewardWrapper, TaskSpec, get_task
+from trainer.envs.tasks import TaskRewardWrapper
+from trainer.task_specs import TaskSpec, get_task
 
 # NLE's default episode cap, which the paper's runs kept; counted in agent steps here.
 DEFAULT_MAX_EPISODE_STEPS = 5000

@@ -23,8 +23,6 @@ How this relates to nle 1.0.0's ``nle.env.tasks``:
 
 from __future__ import annotations
 
-import dataclasses
-import enum
 from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
@@ -32,44 +30,7 @@ import gymnasium as gym
 import numpy as np
 from nle import nethack
 
-
-class RewardKind(enum.StrEnum):
-    SCORE = "score"
-    STAIRCASE = "staircase"
-    ORACLE = "oracle"
-
-
-@dataclasses.dataclass(frozen=True)
-class TaskSpec:
-    name: str
-    reward_kind: RewardKind
-    # Multiplies the env reward in the learner's combiner (paper appendix: 0.1 / 10).
-    ext_coeff: float
-    # Dungeon depth K that ends a staircase task; None for the others.
-    target_depth: int | None = None
-    success_reward: float = 50.0
-    # Added when a step leaves the game clock unchanged (NLE NetHackScore's "constant" mode).
-    frozen_step_penalty: float = 0.0
-
-
-TASKS: dict[str, TaskSpec] = {
-    spec.name: spec
-    for spec in (
-        TaskSpec("score", RewardKind.SCORE, ext_coeff=0.1, frozen_step_penalty=-0.01),
-        TaskSpec("oracle", RewardKind.ORACLE, ext_coeff=10.0),
-        TaskSpec("staircase_lvl3", RewardKind.STAIRCASE, ext_coeff=10.0, target_depth=3),
-        TaskSpec("staircase_lvl4", RewardKind.STAIRCASE, ext_coeff=10.0, target_depth=4),
-    )
-}
-
-
-def get_task(name: str, ext_coeff: float | None = None) -> TaskSpec:
-    """The registered task ``name``, optionally with another extrinsic coefficient."""
-    try:
-        spec = TASKS[name]
-    except KeyError:
-        raise ValueError(f"unknown task {name!r}; known: {sorted(TASKS)}") from None
-    return spec if ext_coeff is None else dataclasses.replace(spec, ext_coeff=ext_coeff)
+from trainer.task_specs import RewardKind, TaskSpec
 
 
 def _find_oracle_glyph() -> int:

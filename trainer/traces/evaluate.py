@@ -19,9 +19,9 @@ import numpy as np
 
 from trainer.config import EXPERIMENT
 from trainer.envs.factory import make_env
-from trainer.envs.tasks import TASKS
 from trainer.rewards.composite import RewardConfig, composite_reward
 from trainer.sf_env import SampleFactoryNetHack
+from trainer.task_specs import TASKS
 from trainer.traces.recorder import EpisodeRecorder
 from trainer.traces.store import TRACES_DIR, append_rewards, trace_id
 

@@ -15,14 +15,8 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from trainer.options import Option
 from trainer.traces.store import EpisodeRecord, prune, trace_id, write_episode
 
-TRACE_OPTIONS = (
-    Option("trace_every", int, 1, "record one episode in N of each rollout worker's first env "
-           "(0: none)"),
-    Option("trace_keep", int, 4, "episode traces kept per rollout worker (the oldest go)"),
-)  # fmt: skip
 NO_TAG = np.full(3, -1.0, dtype=np.float32)
 
 
