@@ -35,6 +35,7 @@ run: install
 test: install system-deps
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports
 	cd frontend && npm run --silent lint && npm test
 	$(BIN)/python -m pytest
 
@@ -91,6 +92,7 @@ frontend/dist/index.html: frontend/node_modules/.package-lock.json $(FRONTEND_SR
 lint: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports
 	cd frontend && npm run --silent lint
 
 format: install

@@ -1,9 +1,9 @@
-"""Annotator sink lines (backend.schemas.annotations records, one JSON object a line) for the
+"""Annotator sink lines (oni_core.annotations records, one JSON object a line) for the
 tests that read a sink the way `oni motif train` does."""
 
 from datetime import UTC, datetime
 
-from backend.schemas.annotations import PairLabelRecord
+from oni_core.annotations import PairLabelRecord
 
 PROMPT_SHA256 = "ab" * 32
 # What every record of these sinks shares: one goal, prompt, model and mode.

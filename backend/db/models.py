@@ -22,6 +22,8 @@ from sqlalchemy import (
 from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
+from oni_core.templates import PROMPT_KINDS
+
 
 def utcnow() -> datetime:
     return datetime.now(UTC)
@@ -32,7 +34,6 @@ class Base(DeclarativeBase):
 
 
 # The kinds of prompt and which strict parser reads their answers.
-PROMPT_KINDS = {"label": "label_tag", "pair": "best_description"}
 # "run": the token a trainer gets for its own run; it may only ingest into (and read) that run.
 ROLES = ("admin", "automation", "run")
 RUN_STATUSES = ("queued", "starting", "running", "succeeded", "failed", "cancelled")

@@ -2,7 +2,9 @@
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
+
+from oni_core.schema import Schema
 
 PromptKind = Literal["label", "pair"]
 Role = Literal["admin", "automation"]  # roles a person can hand out; runs get their own
@@ -29,14 +31,6 @@ def nul_path(value: Any, path: str = "") -> str | None:
         if found is not None:
             return found
     return None
-
-
-class Schema(BaseModel):
-    """Every wire contract. In the OpenAPI schema a response's fields are all required (the backend
-    always sends them, defaults included) and a request's defaulted fields optional, which is what
-    the dashboard's generated types (frontend/src/generated/openapi.ts) then say."""
-
-    model_config = ConfigDict(json_schema_serialization_defaults_required=True)
 
 
 class InputModel(Schema):

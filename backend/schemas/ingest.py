@@ -10,8 +10,8 @@ from typing import Annotated, Any
 
 from pydantic import ConfigDict, Field
 
-from backend.schemas.annotations import CaptionText, LabelRecord, PairLabelRecord
 from backend.schemas.common import Schema
+from oni_core.annotations import CaptionText, LabelRecord, PairLabelRecord
 
 MAX_METRICS = 50_000
 MAX_LABELS = 10_000

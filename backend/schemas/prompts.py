@@ -5,8 +5,8 @@ from typing import Annotated, Literal
 
 from pydantic import ConfigDict, Field, StringConstraints, model_validator
 
-from backend.schemas.annotations import MAX_CAPTION_CHARS
 from backend.schemas.common import Id, InputModel, Name, PromptKind, Schema
+from oni_core.annotations import MAX_CAPTION_CHARS
 
 
 class GoalOut(Schema):

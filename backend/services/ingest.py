@@ -34,10 +34,10 @@ from backend.db.models import (
     Run,
     utcnow,
 )
-from backend.schemas.annotations import LabelRecord, PairLabelRecord
 from backend.schemas.ingest import IngestBatchIn, IngestResult, MetricPoint
 from backend.services.metrics import rollup_rows
 from backend.services.runs import RESUME_FLOOR, note_progress
+from oni_core.annotations import LabelRecord, PairLabelRecord
 
 # Bound parameters per IN (...) list: under SQLite's and psycopg's limits, whatever the batch.
 _CHUNK = 5_000

@@ -18,8 +18,8 @@ from backend.services.errors import FieldError
 from backend.services.ingest import caption_hash
 from backend.services.llm_check import probe
 from backend.services.prompts import production_version
-from backend.services.templates import validate_template
 from backend.settings import Settings, llm_key
+from oni_core.templates import validate_template
 from trainer.annotator.annotator import Annotator, AnnotatorConfig
 from trainer.annotator.client import LLMClient
 from trainer.annotator.prompts import PromptSpec

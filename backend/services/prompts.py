@@ -6,11 +6,11 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.db.models import PROMPT_KINDS, Goal, PromptPromotion, PromptVersion
-from backend.prompts import shipped
 from backend.schemas.prompt_diff import PromptDiff
 from backend.schemas.prompts import PromptVersionCreate, PromptVersionOut
 from backend.services.errors import FieldError
-from backend.services.templates import validate_template
+from oni_core.prompts import shipped
+from oni_core.templates import validate_template
 
 SEED_GOALS = ("default", "combat", "gold")
 SEED_AUTHOR = "seed"

@@ -9,7 +9,7 @@ from backend.db import migrate
 from backend.db.models import Goal, ImmutableRowError, PromptVersion
 from backend.db.session import make_engine, make_session_factory
 from backend.services.prompts import production_version
-from backend.services.templates import render
+from oni_core.templates import render
 from tests.conftest import _issue_token
 
 

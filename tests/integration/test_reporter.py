@@ -31,9 +31,9 @@ from backend.db.models import (
     Run,
 )
 from backend.db.session import make_session_factory
-from backend.schemas.annotations import LabelRecord
 from backend.services.tokens import create_token
 from backend.settings import Settings
+from oni_core.annotations import LabelRecord
 from tests.conftest import create_run_row
 from tests.doubles.misbehaving_llm_server import MisbehavingLLMServer
 from trainer.annotator.annotator import AnnotatorConfig

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import torch
 
-from backend.schemas.annotations import LabelRecord
+from oni_core.annotations import LabelRecord
 from tests.sink_records import PROMPT_SHA256, SINK_FIELDS, pair_line
 from trainer import motif_cli
 from trainer.rewards import motif

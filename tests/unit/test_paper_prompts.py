@@ -17,8 +17,8 @@ import string
 
 import pytest
 
-from backend.prompts import shipped
 from backend.settings import REPO_ROOT
+from oni_core.prompts import shipped
 from trainer.annotator.prompts import PromptSpec
 from trainer.rewards.ellm_bow import GOALS
 

@@ -1,6 +1,6 @@
 import pytest
 
-from backend.services.templates import TemplateError, render, validate_template
+from oni_core.templates import TemplateError, render, validate_template
 
 
 def test_label_template_needs_caption() -> None:

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from backend.schemas.annotations import LabelRecord, PairLabelRecord
+from oni_core.annotations import LabelRecord, PairLabelRecord
 from trainer.annotator.client import LLMClient, RequestRejected, ServerUnavailable
 from trainer.annotator.pairs import PairSampler, pair_key
 from trainer.annotator.parsing import (

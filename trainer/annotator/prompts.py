@@ -8,8 +8,8 @@
 import hashlib
 from dataclasses import dataclass
 
-from backend.prompts import shipped
-from backend.services.templates import render
+from oni_core.prompts import shipped
+from oni_core.templates import render
 
 Message = dict[str, str]
 

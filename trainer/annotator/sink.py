@@ -6,7 +6,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, Protocol
 
-from backend.schemas.annotations import LabelRecord, PairLabelRecord
+from oni_core.annotations import LabelRecord, PairLabelRecord
 
 Record = LabelRecord | PairLabelRecord
 

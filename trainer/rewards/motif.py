@@ -35,7 +35,7 @@ import torch
 import torch.nn.functional as F
 from pydantic import ValidationError
 
-from backend.schemas.annotations import PairLabelRecord
+from oni_core.annotations import PairLabelRecord
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.ranking import (
     PREFERENCE_TARGET,

@@ -10,7 +10,7 @@ describe("placeholders", () => {
   });
 });
 
-describe("checkTemplate (mirrors backend/services/templates.py validate_template)", () => {
+describe("checkTemplate (mirrors oni_core/templates.py validate_template)", () => {
   it("accepts a label template with {caption} and a pair template with both captions", () => {
     expect(checkTemplate('Rate {"{caption}"} please', "label")).toEqual({ found: ["caption"], error: null });
     expect(checkTemplate("{caption_2} vs {caption_1}", "pair").error).toBeNull();

@@ -1,4 +1,4 @@
-// Template placeholder validation, mirroring backend/services/templates.py so the editor says
+// Template placeholder validation, mirroring oni_core/templates.py so the editor says
 // what the backend would refuse before it is sent (the backend still decides on save).
 import type { PromptKind } from "../types";
 

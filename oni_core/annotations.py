@@ -5,7 +5,7 @@ from typing import Annotated, Literal
 
 from pydantic import ConfigDict, Field, StringConstraints
 
-from backend.schemas.common import Schema
+from oni_core.schema import Schema
 
 # Bounds of the SQL columns the records land in (a longer value would fail in the database).
 MAX_CAPTION_CHARS = 1024  # NetHack messages are 256 bytes; room for other environments

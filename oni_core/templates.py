@@ -6,7 +6,8 @@ inserted verbatim and never re-scanned, so a caption cannot inject a placeholder
 
 import re
 
-from backend.db.models import PROMPT_KINDS
+# The kinds of prompt and the parser each one's answers go through.
+PROMPT_KINDS = {"label": "label_tag", "pair": "best_description"}
 
 PLACEHOLDER = re.compile(r"\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
