@@ -14,10 +14,10 @@ import pytest
 
 from backend.db.models import Run
 from backend.settings import REPO_ROOT
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.dashboard_flow import require_browser, run_flow
-from tests.run_harness import sqlite_engine
+from tests.support.backend_process import BackendProcess
+from tests.support.dashboard_flow import require_browser, run_flow
+from tests.support.ports import free_port
+from tests.support.run_harness import sqlite_engine
 
 SCREENSHOTS = REPO_ROOT / "docs" / "screenshots"
 

@@ -11,9 +11,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.dashboard_flow import require_browser, run_flow
+from tests.support.backend_process import BackendProcess
+from tests.support.dashboard_flow import require_browser, run_flow
+from tests.support.ports import free_port
 
 ONI = [sys.executable, "-m", "backend.cli"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}

@@ -9,9 +9,9 @@ import httpx
 import pytest
 
 from backend.settings import REPO_ROOT
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.dashboard_flow import require_browser, run_flow
+from tests.support.backend_process import BackendProcess
+from tests.support.dashboard_flow import require_browser, run_flow
+from tests.support.ports import free_port
 
 
 @pytest.fixture(autouse=True)

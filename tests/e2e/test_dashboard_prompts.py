@@ -17,9 +17,9 @@ from backend.db.models import Caption, Goal, Label, PromptVersion
 from backend.db.session import make_session_factory
 from backend.services.ingest import caption_hash
 from backend.settings import REPO_ROOT
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.dashboard_flow import require_browser, run_flow
+from tests.support.backend_process import BackendProcess
+from tests.support.dashboard_flow import require_browser, run_flow
+from tests.support.ports import free_port
 from trainer.llm_server import ServerProcess
 
 FLOW_TIMEOUT_S = 240

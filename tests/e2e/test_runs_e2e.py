@@ -17,9 +17,9 @@ import httpx
 from sqlalchemy import func, select
 
 from backend.db.models import Event, Label
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.run_harness import (
+from tests.support.backend_process import BackendProcess
+from tests.support.ports import free_port
+from tests.support.run_harness import (
     RUN_TIMEOUT_S,
     expected_metric_counts,
     launch,

@@ -8,9 +8,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.dashboard_flow import run_flow
+from tests.support.backend_process import BackendProcess
+from tests.support.dashboard_flow import run_flow
+from tests.support.ports import free_port
 
 DEMO_START_TIMEOUT_S = 120
 

@@ -12,9 +12,10 @@ import httpx
 from sqlalchemy import select
 
 from backend.db.models import Event, Metric
-from tests.backend_process import BackendProcess
-from tests.conftest import LLM_READY_TIMEOUT_S, free_port
-from tests.run_harness import launch, records, run_dir, sqlite_engine, wait_for
+from tests.support.backend_process import BackendProcess
+from tests.support.llm import LLM_READY_TIMEOUT_S
+from tests.support.ports import free_port
+from tests.support.run_harness import launch, records, run_dir, sqlite_engine, wait_for
 from trainer.llm_server import ServerProcess, start_embedded_server
 
 OUTAGE_S = 60

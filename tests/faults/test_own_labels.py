@@ -5,8 +5,8 @@ import json
 
 from fastapi.testclient import TestClient
 
-from tests.conftest import _issue_token, create_run_row
 from tests.integration.test_ingest_api import label, post
+from tests.support.api import create_run_row, issue_token
 
 
 def test_own_labels_are_the_runs_ok_labels_only(client: TestClient) -> None:
@@ -29,5 +29,5 @@ def test_own_labels_are_the_runs_ok_labels_only(client: TestClient) -> None:
     own_b = client.get(f"/api/runs/{run_b}/labels/own", headers=headers_b).text.splitlines()
     assert [json.loads(line) for line in own_b] == [{"caption": "run b's", "value": 1.0}]
     assert client.get(f"/api/runs/{run_a}/labels/own", headers=headers_b).status_code == 403
-    admin = _issue_token(client, "admin")  # past the token check, an id out of range is a 422
+    admin = issue_token(client, "admin")  # past the token check, an id out of range is a 422
     assert client.get(f"/api/runs/{2**40}/labels/own", headers=admin).status_code == 422

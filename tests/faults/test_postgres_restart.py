@@ -22,9 +22,9 @@ from sqlalchemy.orm import Session
 
 from backend.db.models import Goal, Label, PromptVersion, Run
 from backend.services.tokens import create_token
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.run_harness import expected_metric_counts, stored_metric_counts
+from tests.support.backend_process import BackendProcess
+from tests.support.ports import free_port
+from tests.support.run_harness import expected_metric_counts, stored_metric_counts
 from trainer.reporter.client import BackendLink
 from trainer.reporter.reporter import Reporter
 

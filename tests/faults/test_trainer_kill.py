@@ -10,9 +10,9 @@ from pathlib import Path
 
 import httpx
 
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.run_harness import (
+from tests.support.backend_process import BackendProcess
+from tests.support.ports import free_port
+from tests.support.run_harness import (
     kill_group,
     launch,
     metric_max,

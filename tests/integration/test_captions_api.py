@@ -5,8 +5,8 @@ import base64
 import pytest
 from fastapi.testclient import TestClient
 
-from tests.conftest import _issue_token, create_run_row
 from tests.integration.caption_rows import add_captions, add_label, add_override, label_version
+from tests.support.api import create_run_row, issue_token
 
 
 def _items(client: TestClient, **params: object) -> list[dict]:
@@ -191,7 +191,7 @@ def test_override_is_shown_beside_the_llm_label_and_used_by_the_label_filter(
     add_label(client, caption_id, v1, 0.0)
     assert _texts(client, label="unhelpful") == ["You hear a door open."]
 
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     body = {"caption_id": caption_id, "prompt_version_id": v1, "value": 1.0, "note": "doors!"}
     assert client.post("/api/overrides", json=body, headers=admin).status_code == 201
 

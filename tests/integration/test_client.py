@@ -15,8 +15,8 @@ import pytest
 from sqlalchemy import create_engine, text
 
 from oni_client import ApiError, Client
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
+from tests.support.backend_process import BackendProcess
+from tests.support.ports import free_port
 
 API_DOC = Path(__file__).resolve().parents[2] / "docs" / "api.md"
 GOLD, WALL = "You find 5 gold pieces.", "It's a wall."

@@ -6,7 +6,7 @@ from fastapi.testclient import TestClient
 
 from backend.db.models import Run
 from backend.services.jobs import trainer_command
-from tests.conftest import _issue_token
+from tests.support.api import issue_token
 from trainer.llm_server import ServerProcess
 
 
@@ -36,7 +36,7 @@ def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(
     client: TestClient, llm_server: ServerProcess, tmp_path: Path
 ) -> None:
     d = client.get("/api/defaults").json()
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     motif_model = tmp_path / "motif.pt"  # what `oni motif train` writes; only its path is read
     motif_model.write_bytes(b"")
     for method in d["methods"]:
@@ -62,7 +62,7 @@ def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(
 
 
 def test_motif_is_launched_with_its_reward_model(client: TestClient, tmp_path: Path) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     body = {"task": "score", "method": "motif", "label_source": "none"}
     for fields, field in (({}, "motif_model"), ({"motif_model": str(tmp_path / "none.pt")},
                           "motif_model")):  # fmt: skip

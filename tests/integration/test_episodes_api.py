@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from fastapi.testclient import TestClient
 
-from tests.conftest import _issue_token, create_run_row
+from tests.support.api import create_run_row, issue_token
 from trainer.envs.factory import make_env
 from trainer.traces.recorder import EpisodeRecorder
 from trainer.traces.store import TRACES_DIR, append_tagged_rewards
@@ -33,7 +33,7 @@ def test_list_steps_and_frames_of_recorded_episodes(client: TestClient, tmp_path
     _record(traces, episodes=2)
     append_tagged_rewards(traces, np.array([[1, 2, 3]]), np.array([0.25]), np.array([0.5]))
     run_id, run_headers = create_run_row(client, run_dir=str(tmp_path))
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     base = f"/api/runs/{run_id}/episodes"
     assert client.get(base).status_code == 401
     assert client.get(base, headers=run_headers).status_code == 403
@@ -73,5 +73,5 @@ def test_list_steps_and_frames_of_recorded_episodes(client: TestClient, tmp_path
 
 def test_a_run_without_episodes_lists_none(client: TestClient, tmp_path: Path) -> None:
     run_id, _ = create_run_row(client, run_dir=str(tmp_path / "never-trained"))
-    listed = client.get(f"/api/runs/{run_id}/episodes", headers=_issue_token(client, "automation"))
+    listed = client.get(f"/api/runs/{run_id}/episodes", headers=issue_token(client, "automation"))
     assert listed.status_code == 200 and listed.json()["episodes"] == []

@@ -14,8 +14,8 @@ from sqlalchemy import insert
 from backend.db.models import Metric, Run, RunGroup
 from backend.db.session import make_session_factory
 from backend.services import exports
-from tests.conftest import create_run_row
 from tests.integration.test_ingest_api import add_override, label, pair, post, prompt_version
+from tests.support.api import create_run_row
 from trainer.envs.stats import STAT_FIELDS
 
 GOLD, WALL, DOOR = "You find 5 gold pieces.", "It's a wall.", "The door opens."

@@ -22,7 +22,7 @@ from backend.db.models import (
 )
 from backend.db.session import make_session_factory
 from backend.services.prompts import production_version
-from tests.conftest import _issue_token, create_run_row
+from tests.support.api import create_run_row, issue_token
 
 GOLD, WALL = "You find 5 gold pieces.", "It's a wall."
 TABLES = (Metric, Label, PairLabel, Caption, CaptionStat, Event, IngestBatch)
@@ -196,13 +196,13 @@ def test_tokens_are_scoped_to_their_run(client: TestClient) -> None:
     assert post(client, run_id, {}, "c:0-1", **body).status_code == 401
     bogus = {"Authorization": "Bearer oni_not-a-token"}
     assert post(client, run_id, bogus, "c:0-1", **body).status_code == 401
-    automation = _issue_token(client, "automation")
+    automation = issue_token(client, "automation")
     assert post(client, run_id, automation, "c:0-1", **body).status_code == 403
     for path in ("overrides", "warm-start"):
         assert client.get(f"/api/runs/{run_id}/{path}", headers=other_headers).status_code == 403
         assert client.get(f"/api/runs/{run_id}/{path}").status_code == 401
     assert counts(client)["ingest_batches"] == 0
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     assert post(client, run_id, admin, "c:0-1", **body).json()["applied"]
     assert post(client, 10_000, admin, "c:0-1", **body).status_code == 404
     assert post(client, other_id, other_headers, "c:0-1", **body).json()["applied"]

@@ -16,7 +16,10 @@ from backend.cli import build_parser
 from backend.db.models import Run
 from backend.services.jobs import LLM_KEY_FILE, prepare_job
 from backend.services.llm_check import probe
-from tests.conftest import LLM_READY_TIMEOUT_S, _issue_token, free_port, make_settings
+from tests.support.api import issue_token
+from tests.support.databases import make_settings
+from tests.support.llm import LLM_READY_TIMEOUT_S
+from tests.support.ports import free_port
 from trainer.annotator.options import annotator_config
 from trainer.config import build_cfg
 from trainer.llm_server import (
@@ -55,7 +58,7 @@ def test_checks_and_trials_send_the_key(
     )  # fmt: skip
     with TestClient(create_app(settings)) as client:
         assert client.get("/api/health").json()["llm"]["state"] == "ok"
-        admin = _issue_token(client, "admin")
+        admin = issue_token(client, "admin")
         trial = client.post(
             "/api/prompt-versions/try", headers=admin, timeout=150,
             json={"goal": "default", "template": "Rate: {caption}", "captions": ["You die..."],
@@ -74,7 +77,7 @@ def test_runs_on_the_backends_server_get_the_key_in_a_file_only(
         llm_api_key=KEY,
     )  # fmt: skip
     with TestClient(create_app(settings)) as client:
-        headers = _issue_token(client, "automation")
+        headers = issue_token(client, "automation")
         launch = {"task": "score", "method": "retrieval", "label_source": "llm", "steps": 2000}
         own = client.post("/api/runs", json=launch, headers=headers)
         assert own.status_code == 201, own.text  # the launch check sent the key
@@ -99,7 +102,7 @@ def test_runs_on_the_backends_server_get_the_key_in_a_file_only(
         assert not (other_job.run_dir / LLM_KEY_FILE).exists()
         assert "--llm-api-key-file" not in other_job.command
 
-        automation = _issue_token(client, "automation")
+        automation = issue_token(client, "automation")
         listed = client.get(f"/api/runs/{own_run.id}/files", headers=automation)
         assert LLM_KEY_FILE not in listed.text
         refused = client.get(f"/api/runs/{own_run.id}/files/{LLM_KEY_FILE}", headers=automation)

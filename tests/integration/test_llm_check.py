@@ -14,7 +14,9 @@ from sqlalchemy import func, select
 from backend.app import create_app
 from backend.db.models import Event, Run
 from backend.services.jobs import trainer_command
-from tests.conftest import _issue_token, free_port, make_settings
+from tests.support.api import issue_token
+from tests.support.databases import make_settings
+from tests.support.ports import free_port
 from trainer.llm_server import ServerProcess
 
 LAUNCH = {"task": "score", "method": "retrieval", "label_source": "llm"}
@@ -55,7 +57,7 @@ def test_a_launch_is_checked_against_the_real_server(
     llm_client: TestClient, llm_server: ServerProcess, silent_url: str
 ) -> None:
     client = llm_client
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     message = _refused(
         client.post("/api/runs", json={**LAUNCH, "llm_model": "gpt-5"}, headers=headers),
         "llm_model",
@@ -115,7 +117,7 @@ def test_health_reports_the_llm_server(
             assert health.status_code == 200
             assert health.json()["llm"]["state"] == state, health.json()
             # The backend's own server may still be loading its model: its runs wait for it.
-            headers = _issue_token(client, "automation")
+            headers = issue_token(client, "automation")
             launched = client.post("/api/runs", json=LAUNCH, headers=headers)
             assert launched.status_code == 201, launched.text
             with client.app.state.session_factory() as session:

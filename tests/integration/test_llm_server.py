@@ -8,7 +8,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.conftest import free_port
+from tests.support.ports import free_port
 from trainer.llm_server import EMBEDDED_MODEL_NAME, ServerProcess, wait_until_ready
 
 ONI = [sys.executable, "-m", "backend.cli"]

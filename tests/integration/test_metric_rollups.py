@@ -12,7 +12,7 @@ from backend.db import migrate
 from backend.db.models import Metric, MetricRollup
 from backend.db.session import make_engine, make_session_factory
 from backend.services.metrics import LEVELS, rollup_level, rollup_rows
-from tests.conftest import create_run_row
+from tests.support.api import create_run_row
 
 ROLLUP_COLUMNS = ("n", "step_min", "step_max", "step_sum", "value_min", "value_max",
                   "value_sum", "wall_min", "wall_sum")  # fmt: skip

@@ -10,7 +10,7 @@ from sqlalchemy import insert
 from backend.db.models import Metric, Run, RunGroup
 from backend.db.session import make_session_factory
 from backend.services.bands import t_critical
-from tests.conftest import create_run_row
+from tests.support.api import create_run_row
 
 
 def _insert(client: TestClient, run_id: int, key: str, steps, values, wall=None) -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.corpus import corpus_captions
-from tests.sink_records import pair_line
+from tests.support.sink_records import pair_line
 
 ONI = [sys.executable, "-m", "backend.cli"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}

@@ -6,8 +6,8 @@ from sqlalchemy import func, select
 
 from backend.db.models import Label, LabelOverride
 from backend.db.session import make_session_factory
-from tests.conftest import _issue_token
 from tests.integration.caption_rows import add_captions, add_label, label_version
+from tests.support.api import issue_token
 
 
 @pytest.fixture
@@ -28,7 +28,7 @@ def _count(client: TestClient, model: type) -> int:
 def test_writing_needs_an_admin_token(client: TestClient, caption_id: int) -> None:
     body = _body(client, caption_id)
     assert client.post("/api/overrides", json=body).status_code == 401
-    automation = _issue_token(client, "automation")
+    automation = issue_token(client, "automation")
     assert client.post("/api/overrides", json=body, headers=automation).status_code == 403
     assert _count(client, LabelOverride) == 0
 
@@ -38,7 +38,7 @@ def test_admin_creates_an_override_and_the_llm_label_is_untouched(
 ) -> None:
     version = label_version(client)
     add_label(client, caption_id, version, 0.0)
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     response = client.post("/api/overrides", json=_body(client, caption_id), headers=admin)
     assert response.status_code == 201, response.text
     created = response.json()
@@ -73,7 +73,7 @@ def test_admin_creates_an_override_and_the_llm_label_is_untouched(
 def test_bad_overrides_name_the_field_and_write_nothing(
     client: TestClient, caption_id: int, fields: dict, status: int, field: str
 ) -> None:
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     response = client.post(
         "/api/overrides", json=_body(client, caption_id, **fields), headers=admin
     )
@@ -84,7 +84,7 @@ def test_bad_overrides_name_the_field_and_write_nothing(
 
 
 def test_an_override_must_correct_a_label_prompt(client: TestClient, caption_id: int) -> None:
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     pair_version = label_version(client, kind="pair")
     body = _body(client, caption_id, prompt_version_id=pair_version)
     response = client.post("/api/overrides", json=body, headers=admin)

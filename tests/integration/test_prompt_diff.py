@@ -2,15 +2,15 @@
 
 from fastapi.testclient import TestClient
 
-from tests.conftest import _issue_token
 from tests.integration.caption_rows import add_captions, add_label, label_version
+from tests.support.api import issue_token
 
 
 def _edit(client: TestClient, parent_id: int, **fields: str) -> dict:
     response = client.post(
         "/api/prompt-versions",
         json={"parent_id": parent_id, **fields},
-        headers=_issue_token(client, "admin"),
+        headers=issue_token(client, "admin"),
     )
     assert response.status_code == 201, response.text
     return response.json()

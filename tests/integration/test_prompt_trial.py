@@ -13,8 +13,10 @@ from sqlalchemy import func, select
 from backend.app import create_app
 from backend.db.models import Label, PromptVersion
 from backend.db.session import make_session_factory
-from tests.conftest import _issue_token, free_port, make_settings
 from tests.integration.caption_rows import add_captions, add_label, label_version
+from tests.support.api import issue_token
+from tests.support.databases import make_settings
+from tests.support.ports import free_port
 from trainer.llm_server import ServerProcess
 
 DRAFT = (
@@ -48,7 +50,7 @@ def _try(client: TestClient, headers: dict[str, str], **body: object):
 
 
 def test_sampled_captions_are_the_most_seen_and_nothing_is_saved(llm_client: TestClient) -> None:
-    admin = _issue_token(llm_client, "admin")
+    admin = issue_token(llm_client, "admin")
     ids = add_captions(llm_client, {"It's a wall.": 3, "You kill the newt!": 50, "Hello.": 9})
     current = label_version(llm_client)
     model = llm_client.app.state.settings.llm_model
@@ -77,7 +79,7 @@ def test_sampled_captions_are_the_most_seen_and_nothing_is_saved(llm_client: Tes
 
 
 def test_given_captions_in_generate_mode_keep_their_text(llm_client: TestClient) -> None:
-    admin = _issue_token(llm_client, "admin")
+    admin = issue_token(llm_client, "admin")
     # Braces and markup in a caption are inserted verbatim and never rendered again.
     captions = ["You see here a {caption} scroll.", "<script>alert(1)</script>"]
     response = _try(llm_client, admin, captions=captions, max_tokens=48, system_prompt="Judge.")
@@ -96,7 +98,7 @@ def test_given_captions_in_generate_mode_keep_their_text(llm_client: TestClient)
 
 
 def test_the_deadline_answers_with_what_came_back(llm_client: TestClient) -> None:
-    admin = _issue_token(llm_client, "admin")
+    admin = issue_token(llm_client, "admin")
     # A few tokens only: the server finishes the abandoned request quickly for the next test.
     response = _try(
         llm_client, admin, captions=["You hear a door open."], timeout_s=0.01, max_tokens=4
@@ -119,7 +121,7 @@ def _error(response, status: int) -> str:
 
 
 def test_bad_drafts_are_refused_naming_the_field(client: TestClient) -> None:
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     assert _error(_try(client, admin, template="No placeholder here"), 422) == "template"
     assert _error(_try(client, admin, template="{caption} {caption_1}"), 422) == "template"
     assert _error(_try(client, admin, goal="nope"), 404) == "goal"
@@ -134,11 +136,11 @@ def test_bad_drafts_are_refused_naming_the_field(client: TestClient) -> None:
 
 def test_only_admins_may_try(client: TestClient) -> None:
     assert _try(client, {}).status_code == 401
-    assert _try(client, _issue_token(client, "automation")).status_code == 403
+    assert _try(client, issue_token(client, "automation")).status_code == 403
 
 
 def test_no_llm_configured_is_a_503_naming_llm_url(client: TestClient) -> None:
-    response = _try(client, _issue_token(client, "admin"), captions=["Hello."])
+    response = _try(client, issue_token(client, "admin"), captions=["Hello."])
     assert response.status_code == 503, response.text
     assert "llm_url" in response.json()["detail"]
 
@@ -152,7 +154,7 @@ def test_a_busy_llm_is_waited_for_not_called_down(sqlite_url: str, tmp_path: Pat
         url = f"http://127.0.0.1:{silent.getsockname()[1]}/v1"
         settings = make_settings(sqlite_url, tmp_path, llm_url=url, llm_probe_timeout_s=0.5)
         with TestClient(create_app(settings)) as client:
-            response = _try(client, _issue_token(client, "admin"), captions=["Hello."], timeout_s=2)
+            response = _try(client, issue_token(client, "admin"), captions=["Hello."], timeout_s=2)
     assert response.status_code == 200, response.text
     body = response.json()
     assert (body["server_busy"], body["timed_out"]) == (True, True)
@@ -162,7 +164,7 @@ def test_a_busy_llm_is_waited_for_not_called_down(sqlite_url: str, tmp_path: Pat
 def test_an_unreachable_llm_is_a_503_naming_it(sqlite_url: str, tmp_path: Path) -> None:
     url = f"http://127.0.0.1:{free_port()}/v1"
     with TestClient(create_app(make_settings(sqlite_url, tmp_path, llm_url=url))) as client:
-        admin = _issue_token(client, "admin")
+        admin = issue_token(client, "admin")
         # Sampling comes first: with no caption in SQL, the request itself is what is wrong.
         assert _error(_try(client, admin), 422) == "sample"
         response = _try(client, admin, captions=["Hello."])

@@ -10,7 +10,7 @@ from backend.db.models import Goal, ImmutableRowError, PromptVersion
 from backend.db.session import make_engine, make_session_factory
 from backend.services.prompts import production_version
 from oni_core.templates import render
-from tests.conftest import _issue_token
+from tests.support.api import issue_token
 
 
 def _versions(client: TestClient, **params: str) -> list[dict]:
@@ -48,7 +48,7 @@ def test_seeded_goals_and_paper_prompts(client: TestClient) -> None:
 
 def test_seeding_is_idempotent(sqlite_url: str, tmp_path) -> None:
     from backend.app import create_app
-    from tests.conftest import make_settings
+    from tests.support.databases import make_settings
 
     for _ in range(2):
         with TestClient(create_app(make_settings(sqlite_url, tmp_path))) as client:
@@ -167,7 +167,7 @@ def test_bad_version_requests_name_the_field(
 def test_a_saved_version_is_launched_only_once_promoted(client: TestClient) -> None:
     """Saving a draft changes no later launch; promoting it does, and promoting the old one
     again rolls back. Runs keep the version they pinned."""
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     (v1,) = _versions(client, goal="default", kind="label")
     assert v1["production"] is True  # the seeded version
     saved = client.post(
@@ -194,7 +194,7 @@ def test_a_saved_version_is_launched_only_once_promoted(client: TestClient) -> N
     assert launched_version() == v1["id"]
     # Another kind and goal are untouched; and promoting needs the admin role.
     assert all(v["production"] for v in _versions(client, goal="combat"))
-    automation = _issue_token(client, "automation")
+    automation = issue_token(client, "automation")
     refused = client.post(f"/api/prompt-versions/{v2['id']}/promote", headers=automation)
     assert refused.status_code == 403
     assert client.post("/api/prompt-versions/9999/promote", headers=admin).status_code == 404

@@ -34,8 +34,8 @@ from backend.db.session import make_session_factory
 from backend.services.tokens import create_token
 from backend.settings import Settings
 from oni_core.annotations import LabelRecord
-from tests.conftest import create_run_row
 from tests.doubles.misbehaving_llm_server import MisbehavingLLMServer
+from tests.support.api import create_run_row
 from trainer.annotator.annotator import AnnotatorConfig
 from trainer.annotator.process import AnnotatorLabelSource
 from trainer.annotator.prompts import PromptSpec

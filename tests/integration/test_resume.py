@@ -8,7 +8,7 @@ from sqlalchemy import insert
 
 from backend.db.models import Metric, Run
 from backend.db.session import make_session_factory
-from tests.conftest import create_run_row
+from tests.support.api import create_run_row
 
 
 def _automation(client: TestClient) -> dict[str, str]:

@@ -8,7 +8,7 @@ from fastapi.testclient import TestClient
 
 from backend.services.errors import FieldError
 from backend.services.run_files import run_file
-from tests.conftest import _issue_token, create_run_row
+from tests.support.api import create_run_row, issue_token
 
 CHECKPOINT = "train/run/checkpoint_p0/checkpoint_000000001_256.pth"
 
@@ -32,7 +32,7 @@ def _run_dir(tmp_path: Path) -> Path:
 def test_list_and_download_a_runs_files(client: TestClient, tmp_path: Path) -> None:
     run_dir = _run_dir(tmp_path)
     run_id, run_headers = create_run_row(client, run_dir=str(run_dir))
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     assert client.get(f"/api/runs/{run_id}/files").status_code == 401
     listed = client.get(f"/api/runs/{run_id}/files", headers=headers)
     assert listed.status_code == 200, listed.text
@@ -78,6 +78,6 @@ def test_list_and_download_a_runs_files(client: TestClient, tmp_path: Path) -> N
 
 def test_a_run_without_a_directory_lists_nothing(client: TestClient) -> None:
     run_id, _headers = create_run_row(client)
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     body = client.get(f"/api/runs/{run_id}/files", headers=headers).json()
     assert (body["files"], body["tensorboard"]) == ([], None)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from fastapi.testclient import TestClient
 
-from tests.conftest import _issue_token
+from tests.support.api import issue_token
 from trainer.annotator.prompts import PromptSpec
 
 RUN = {"task": "score", "method": "retrieval", "seeds": [1], "steps": 5000, "label_source": "llm"}
@@ -16,7 +16,7 @@ def _runs(client: TestClient, headers: dict[str, str]) -> int:
 
 
 def test_bad_imports_are_refused_at_their_field(client: TestClient, tmp_path: Path) -> None:
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     before = _runs(client, admin)
     for body, field in (
         ({"run": {**RUN, "task": "chess"}, "status": "succeeded"}, "task"),
@@ -29,14 +29,14 @@ def test_bad_imports_are_refused_at_their_field(client: TestClient, tmp_path: Pa
         response = client.post("/api/runs/import", json=body, headers=admin)
         assert response.status_code in (404, 422), (field, response.text)
         assert response.json()["detail"][0]["loc"][-1] == field, (field, response.text)
-    automation = _issue_token(client, "automation")
+    automation = issue_token(client, "automation")
     body = {"run": RUN, "status": "succeeded", "path": str(tmp_path)}
     assert client.post("/api/runs/import", json=body, headers=automation).status_code == 403
     assert _runs(client, admin) == before
 
 
 def test_records_only_import_with_a_new_prompt_text(client: TestClient) -> None:
-    admin = _issue_token(client, "automation")
+    admin = issue_token(client, "automation")
     shipped = PromptSpec.shipped("default", "label")
     edited = {"system_prompt": shipped.system_prompt, "template": shipped.template + "\nBe brief."}
     body = {"run": RUN, "status": "failed", "exit_code": 1, "prompt": edited}

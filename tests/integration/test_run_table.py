@@ -10,8 +10,8 @@ from sqlalchemy import event, func, select
 
 from backend.db.models import Caption, Event, Label, Metric, MetricRollup, Run, RunGroup
 from backend.db.session import make_session_factory
-from tests.conftest import _issue_token, create_run_row
 from tests.integration.test_ingest_api import label, pair, post, prompt_version
+from tests.support.api import create_run_row, issue_token
 
 LAUNCH = {"task": "score", "method": "retrieval", "label_source": "scripted", "steps": 2000}
 
@@ -34,7 +34,7 @@ def _launch(client: TestClient, headers: dict[str, str], **fields: Any) -> list[
 
 
 def test_tags_note_rename_and_archive(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     run = _launch(client, headers, name="first")[0]
     path = f"/api/runs/{run['id']}"
     body = {"name": "baseline", "tags": ["paper", "lr:1e-4", "paper"], "note": "β from §A"}
@@ -80,7 +80,7 @@ def test_tags_note_rename_and_archive(client: TestClient) -> None:
 
 
 def test_group_tags_note_pages_and_search(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     groups = []
     for i in range(5):
         runs = _launch(client, headers, name=f"sweep-{i}", seeds=[0, 1])
@@ -118,7 +118,7 @@ def test_group_tags_note_pages_and_search(client: TestClient) -> None:
 
 
 def test_search_by_field_tag_and_config(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     (plain,) = _launch(client, headers, name="plain_run")
     (ranked,) = _launch(client, headers, name="my ranked run", method="ranking", beta=0.5)
     (free,) = _launch(client, headers, name="free", reward_free=True, preset="cdgpt5")
@@ -322,8 +322,8 @@ def _counts(client: TestClient, run_id: int) -> dict[str, int]:
 
 @pytest.mark.parametrize("files", ["keep", "delete"])
 def test_delete_a_run(client: TestClient, files: str) -> None:
-    admin = _issue_token(client, "admin")
-    automation = _issue_token(client, "automation")
+    admin = issue_token(client, "admin")
+    automation = issue_token(client, "automation")
     runs = _launch(client, automation, seeds=[0, 1])
     run, sibling = runs
     with make_session_factory(client.app.state.engine)() as session:

@@ -8,7 +8,7 @@ from fastapi.testclient import TestClient
 from backend.cli import build_parser
 from backend.db.models import Run
 from backend.services.jobs import TRAINER, trainer_command
-from tests.conftest import _issue_token, create_run_row
+from tests.support.api import create_run_row, issue_token
 from trainer.config import build_cfg
 
 LAUNCH = {"task": "score", "method": "retrieval", "label_source": "scripted", "steps": 2000}
@@ -19,7 +19,7 @@ def _field(response_json: dict, field: str) -> bool:
 
 
 def test_launch_a_seed_group(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     response = client.post("/api/runs", json={**LAUNCH, "seeds": [1, 2, 3]}, headers=headers)
     assert response.status_code == 201, response.text
     body = response.json()
@@ -45,7 +45,7 @@ def test_launch_a_seed_group(client: TestClient) -> None:
 
 
 def test_ranking_pins_a_pair_prompt(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     body = {**LAUNCH, "method": "ranking", "goal": "gold"}
     run = client.post("/api/runs", json=body, headers=headers).json()["runs"][0]
     version = client.get(f"/api/prompt-versions/{run['prompt_version_id']}").json()
@@ -53,7 +53,7 @@ def test_ranking_pins_a_pair_prompt(client: TestClient) -> None:
 
 
 def test_bad_launches_name_the_field_and_write_nothing(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     label_version = client.get("/api/prompt-versions", params={"kind": "label"}).json()[0]["id"]
     cases = {
         "seeds": {**LAUNCH, "seeds": [1, 1]},
@@ -94,7 +94,7 @@ def _flag(command: list[str], flag: str) -> str:
 
 def test_launch_the_papers_label_subsampling(client: TestClient) -> None:
     """The §5 ablation: the run keeps a tenth of its labels, as `oni train --label-subsample`."""
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     body = {**LAUNCH, "label_subsample": 0.1}
     run = client.post("/api/runs", json=body, headers=headers).json()["runs"][0]
     assert run["config"]["label_subsample"] == 0.1
@@ -106,7 +106,7 @@ def test_launch_the_papers_label_subsampling(client: TestClient) -> None:
 
 def test_launch_a_reward_free_run(client: TestClient) -> None:
     """Reward-free is Score with extrinsic coefficient 0 and the sparse tasks' β (appendix A)."""
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     body = {**LAUNCH, "method": "classification", "reward_free": True, "seeds": [0, 1]}
     launched = client.post("/api/runs", json=body, headers=headers).json()
     run = launched["runs"][0]
@@ -148,7 +148,7 @@ def test_launch_and_cancel_need_the_right_token(client: TestClient) -> None:
 
 
 def test_cancel_a_queued_run(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     run = client.post("/api/runs", json=LAUNCH, headers=headers).json()["runs"][0]
     response = client.post(f"/api/runs/{run['id']}/cancel", headers=headers)
     assert response.status_code == 200 and response.json()["status"] == "cancelled"
@@ -179,7 +179,7 @@ def test_list_filters_and_log(client: TestClient, tmp_path: Path) -> None:
 
 
 def test_resume_a_failed_or_cancelled_run(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     run = client.post("/api/runs", json=LAUNCH, headers=headers).json()["runs"][0]
     assert client.post(f"/api/runs/{run['id']}/resume", headers=headers).status_code == 409
     client.post(f"/api/runs/{run['id']}/cancel", headers=headers)
@@ -192,7 +192,7 @@ def test_resume_a_failed_or_cancelled_run(client: TestClient) -> None:
 
 
 def test_sample_factory_flags_pass_through_a_launch(client: TestClient) -> None:
-    headers = _issue_token(client, "automation")
+    headers = issue_token(client, "automation")
     body = {**LAUNCH, "sf_args": {"gamma": 0.995, "with_wandb": True, "wandb_project": "oni"}}
     launched = client.post("/api/runs", json=body, headers=headers)
     assert launched.status_code == 201, launched.text

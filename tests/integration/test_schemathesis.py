@@ -23,7 +23,9 @@ from schemathesis.checks import not_a_server_error
 from schemathesis.python.asgi import shutdown_lifespans
 
 from backend.app import create_app
-from tests.conftest import _issue_token, create_run_row, free_port, make_settings
+from tests.support.api import create_run_row, issue_token
+from tests.support.databases import make_settings
+from tests.support.ports import free_port
 
 EXAMPLES = {GenerationMode.POSITIVE: 25, GenerationMode.NEGATIVE: 15}
 STREAMS = r"/stream"
@@ -50,7 +52,7 @@ def test_no_input_is_a_server_error(app: FastAPI) -> None:
     with TestClient(app) as seed:
         # Rows for the generated ids to find: a run and its token, the seeded goals and prompts.
         create_run_row(seed)
-        admin = _issue_token(seed, "admin")
+        admin = issue_token(seed, "admin")
     schema = schemathesis.openapi.from_asgi("/api/openapi.json", app).exclude(path_regex=STREAMS)
     failures: list[str] = []
     operations = [result.ok() for result in schema.get_all_operations()]
@@ -81,7 +83,7 @@ def test_ids_past_the_sql_range_and_nul_characters_are_422s(app: FastAPI) -> Non
     """The two server errors schemathesis found first: an id past the SQL INTEGER range reached
     the driver, and a NUL reached PostgreSQL, which cannot store one."""
     with TestClient(app) as client:
-        admin = _issue_token(client, "admin")
+        admin = issue_token(client, "admin")
         assert client.get(f"/api/runs/{2**63}").status_code == 422
         assert client.get("/api/prompt-versions", params={"goal": "a\x00"}).status_code == 422
         body = {"name": "a\x00", "role": "automation"}

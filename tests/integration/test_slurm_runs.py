@@ -10,8 +10,9 @@ from fastapi.testclient import TestClient
 
 from backend.app import create_app
 from backend.db.models import Run
-from tests.conftest import _issue_token, make_settings
-from tests.slurm_cluster import SlurmCluster
+from tests.support.api import issue_token
+from tests.support.databases import make_settings
+from tests.support.slurm_cluster import SlurmCluster
 
 pytestmark = pytest.mark.slurm
 TIMEOUT_S = 60
@@ -24,7 +25,7 @@ def test_launch_watch_cancel_on_slurm(
         sqlite_url, tmp_path, slurm_enabled=True, slurm_trainer_cpus=1, cancel_grace_s=2
     )
     with TestClient(create_app(settings)) as client:
-        headers = _issue_token(client, "automation")
+        headers = issue_token(client, "automation")
         body = {"scheduler": "slurm", "label_source": "scripted", "steps": 10_000_000}
         launched = client.post("/api/runs", json=body, headers=headers)
         assert launched.status_code == 201, launched.text

@@ -1,5 +1,5 @@
-"""The Slurm scheduler against a real cluster (tests/slurm_cluster.py): munged, slurmctld and
-two slurmd on this machine, real sbatch/squeue/scontrol/scancel, real processes."""
+"""The Slurm scheduler against a real cluster (tests/support/slurm_cluster.py): munged, slurmctld
+and two slurmd on this machine, real sbatch/squeue/scontrol/scancel, real processes."""
 
 import dataclasses
 import shlex
@@ -14,9 +14,8 @@ import pytest
 
 from backend.scheduler.base import JobSpec, JobState, LLMServerSpec, SchedulerError
 from backend.scheduler.slurm import SCRIPT_FILE, SlurmConfig, SlurmScheduler
-from tests.slurm_cluster import SlurmCluster, _free_port
-
-# The session fixture, here until tests/conftest.py imports it for every module.
+from tests.support.ports import free_port
+from tests.support.slurm_cluster import SlurmCluster
 
 pytestmark = pytest.mark.slurm
 
@@ -158,7 +157,7 @@ def test_heterogeneous_job_trainer_reaches_its_llm_component(
     run_dir.mkdir()
     nonce = uuid.uuid4().hex
     (run_dir / "v1").write_text(nonce)  # what the "LLM server" answers at /v1
-    port = _free_port()
+    port = free_port()
     server = LLMServerSpec(
         command=[sys.executable, "-m", "http.server", str(port), "--bind", "0.0.0.0"],
         port=port,

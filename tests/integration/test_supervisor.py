@@ -15,7 +15,7 @@ from backend.scheduler.base import JobSpec, JobState
 from backend.scheduler.local import LocalScheduler
 from backend.services.jobs import LOG_FILE
 from backend.services.supervisor import RunSupervisor
-from tests.conftest import create_run_row
+from tests.support.api import create_run_row
 
 TIMEOUT_S = 30
 

@@ -7,14 +7,14 @@ from pathlib import Path
 
 from fastapi.testclient import TestClient
 
-from tests.conftest import _issue_token, create_run_row
+from tests.support.api import create_run_row, issue_token
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_list_and_revoke_over_the_api(sqlite_client: TestClient) -> None:
     client = sqlite_client
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     made = client.post("/api/tokens", json={"name": "ci-bot", "role": "automation"}, headers=admin)
     bot_id, secret = made.json()["id"], made.json()["token"]
     bot = {"Authorization": f"Bearer {secret}"}

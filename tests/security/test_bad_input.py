@@ -9,8 +9,8 @@ from sqlalchemy import func, select
 from backend.db.models import Caption, PromptVersion, Run
 from backend.db.session import make_session_factory
 from backend.schemas.ingest import MAX_BODY_BYTES
-from tests.conftest import _issue_token, create_run_row
 from tests.integration.caption_rows import add_captions
+from tests.support.api import create_run_row, issue_token
 from trainer.annotator.prompts import PromptSpec
 
 TRICKS = "{caption.__class__} {0} {caption!r} {{caption}} %s %(caption)s ${caption}"
@@ -27,7 +27,7 @@ def _field(response) -> str:
 
 
 def test_format_string_tricks_are_refused_or_rendered_literally(client: TestClient) -> None:
-    admin = _issue_token(client, "admin")
+    admin = issue_token(client, "admin")
     parent = client.get("/api/prompt-versions", params={"goal": "default"}).json()[0]["id"]
     before = _count(client, PromptVersion)
     # Without a plain {caption}, none of the tricks counts as the placeholder: refused.
@@ -136,7 +136,7 @@ def test_an_oversized_ingest_body_is_a_413_before_it_is_read(client: TestClient)
 )  # fmt: skip
 def test_unknown_fields_are_refused(client: TestClient, path: str, role: str, body: dict) -> None:
     run_id, run_headers = create_run_row(client)
-    headers = run_headers if role == "run" else _issue_token(client, role)
+    headers = run_headers if role == "run" else issue_token(client, role)
     runs = _count(client, Run)
     response = client.post(path.replace("{run}", str(run_id)), json=body, headers=headers)
     assert _field(response) == "colour"

@@ -9,9 +9,9 @@ from sqlalchemy import create_engine, select
 from backend.db.models import Caption, Goal, Label, PromptVersion
 from backend.db.session import make_session_factory
 from backend.services.ingest import caption_hash
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.dashboard_flow import require_browser, run_flow
+from tests.support.backend_process import BackendProcess
+from tests.support.dashboard_flow import require_browser, run_flow
+from tests.support.ports import free_port
 
 FLOW_TIMEOUT_S = 120
 PAYLOAD = "<img src=x onerror=alert(1)><script>window.__pwned=1</script>"

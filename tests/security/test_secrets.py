@@ -7,9 +7,9 @@ from pathlib import Path
 
 import httpx
 
-from tests.backend_process import BackendProcess
-from tests.conftest import free_port
-from tests.run_harness import launch, run_dir, wait_for
+from tests.support.backend_process import BackendProcess
+from tests.support.ports import free_port
+from tests.support.run_harness import launch, run_dir, wait_for
 
 
 def test_no_secret_is_written_anywhere_but_the_token_file(tmp_path: Path) -> None:

@@ -9,7 +9,7 @@ from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
 
 from backend.api.deps import require_run_reporter
-from tests.conftest import _issue_token, create_run_row
+from tests.support.api import create_run_row, issue_token
 
 WRITE_METHODS = {"POST", "PUT", "PATCH", "DELETE"}
 
@@ -71,7 +71,7 @@ def test_every_write_needs_the_right_token(client: TestClient) -> None:
 
     own_run, own_token = create_run_row(client)
     other_run, other_token = create_run_row(client)
-    automation = _issue_token(client, "automation")
+    automation = issue_token(client, "automation")
     wrong = {"Authorization": "Bearer oni_" + "0" * 43}
     for method, path, role in writes:
         url = _url(path, own_run)

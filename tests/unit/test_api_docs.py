@@ -21,7 +21,8 @@ from backend.db.models import Run
 from backend.db.session import make_session_factory
 from backend.services.runs import transition
 from backend.services.tokens import create_token
-from tests.conftest import _issue_token, make_settings
+from tests.support.api import issue_token
+from tests.support.databases import make_settings
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "api.md"
 EXAMPLE_FIRST_LINE = "# oni_api.py"
@@ -86,7 +87,7 @@ def train_and_finish(client: TestClient, run_id: int, seed: int) -> None:
 def test_the_python_example_runs_against_the_api(app_client: TestClient) -> None:
     oni_api = load_example()
     admin = app_client
-    admin.headers.update(_issue_token(app_client, "admin"))  # as `oni token create --role admin`
+    admin.headers.update(issue_token(app_client, "admin"))  # as `oni token create --role admin`
     secret = oni_api.create_token(admin, "ci")
     # Not entered: the app is already started, and a second lifespan would start it again.
     api = TestClient(app_client.app, headers={"Authorization": f"Bearer {secret}"})

@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from oni_core.annotations import LabelRecord
-from tests.sink_records import PROMPT_SHA256, SINK_FIELDS, pair_line
+from tests.support.sink_records import PROMPT_SHA256, SINK_FIELDS, pair_line
 from trainer import motif_cli
 from trainer.rewards import motif
 from trainer.rewards.char_cnn import CharCNN, encode_captions

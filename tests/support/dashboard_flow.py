@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from backend.settings import REPO_ROOT
-from tests.backend_process import BackendProcess
+from tests.support.backend_process import BackendProcess
 
 FRONTEND = REPO_ROOT / "frontend"
 E2E = FRONTEND / "e2e"

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.support.ports import free_port
+
 NODES = ("node1", "node2")
 START_TIMEOUT_S = 60
 COMMAND_TIMEOUT_S = 20
@@ -48,12 +50,6 @@ class SlurmCluster:
         )  # fmt: skip
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _binaries() -> dict[str, str]:
     found = {name: shutil.which(name, path=SEARCH_PATH) for name in CLIENTS + DAEMONS}
     missing = sorted(name for name, path in found.items() if path is None)
@@ -68,14 +64,14 @@ def _binaries() -> dict[str, str]:
 def _slurm_conf(root: Path, cpus: int, memory_mb: int) -> str:
     host = socket.gethostname().split(".")[0]
     nodes = "\n".join(
-        f"NodeName={node} NodeHostname={host} NodeAddr=127.0.0.1 Port={_free_port()} "
+        f"NodeName={node} NodeHostname={host} NodeAddr=127.0.0.1 Port={free_port()} "
         f"CPUs={cpus} RealMemory={memory_mb} State=UNKNOWN"
         for node in NODES
     )
     return f"""\
 ClusterName=onitest
 SlurmctldHost={host}(127.0.0.1)
-SlurmctldPort={_free_port()}
+SlurmctldPort={free_port()}
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge

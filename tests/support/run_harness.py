@@ -15,7 +15,7 @@ import httpx
 from sqlalchemy import create_engine, func, select
 
 from backend.db.models import Label, Metric
-from tests.backend_process import BackendProcess
+from tests.support.backend_process import BackendProcess
 from trainer.reporter.reporter import metric_points
 
 RUN_TIMEOUT_S = 300
