@@ -5,8 +5,8 @@ import json
 
 from fastapi.testclient import TestClient
 
-from tests.integration.test_ingest_api import label, post
 from tests.support.api import create_run_row, issue_token
+from tests.support.ingest_records import label, post
 
 
 def test_own_labels_are_the_runs_ok_labels_only(client: TestClient) -> None:

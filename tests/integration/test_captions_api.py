@@ -5,8 +5,8 @@ import base64
 import pytest
 from fastapi.testclient import TestClient
 
-from tests.integration.caption_rows import add_captions, add_label, add_override, label_version
 from tests.support.api import create_run_row, issue_token
+from tests.support.caption_rows import add_captions, add_label, add_override, label_version
 
 
 def _items(client: TestClient, **params: object) -> list[dict]:

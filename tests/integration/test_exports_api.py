@@ -14,8 +14,9 @@ from sqlalchemy import insert
 from backend.db.models import Metric, Run, RunGroup
 from backend.db.session import make_session_factory
 from backend.services import exports
-from tests.integration.test_ingest_api import add_override, label, pair, post, prompt_version
 from tests.support.api import create_run_row
+from tests.support.caption_rows import label_version, override_caption
+from tests.support.ingest_records import label, pair, post
 from trainer.envs.stats import STAT_FIELDS
 
 GOLD, WALL, DOOR = "You find 5 gold pieces.", "It's a wall.", "The door opens."
@@ -142,16 +143,16 @@ def test_episode_keys_cover_the_trainers_episode_stats() -> None:
 
 
 def test_labels_with_raw_answers_and_the_override_in_force(client: TestClient) -> None:
-    default, gold = prompt_version(client, "default"), prompt_version(client, "gold")
+    default, gold = label_version(client, "default"), label_version(client, "gold")
     run_id, headers = create_run_row(client, prompt_version_id=default)
     other, other_headers = create_run_row(client, prompt_version_id=default)
     many = [f"caption {i:02d}" for i in range(12)]  # two chunks
     labels = [label(GOLD, 1.0), label(WALL, None), *(label(c, 0.0) for c in many)]
     assert post(client, run_id, headers, "l:0-1", labels=labels).status_code == 200
     assert post(client, other, other_headers, "l:0-1", labels=[label(DOOR, 1.0)]).status_code == 200
-    add_override(client, GOLD, default, 0.5)
-    add_override(client, GOLD, default, 0.0, note="not progress")  # the newest counts
-    add_override(client, WALL, gold, 1.0)  # another prompt version's: not this label's
+    override_caption(client, GOLD, default, 0.5)
+    override_caption(client, GOLD, default, 0.0, note="not progress")  # the newest counts
+    override_caption(client, WALL, gold, 1.0)  # another prompt version's: not this label's
 
     records = download(client, "/api/exports/labels", run=[run_id])
     assert sorted(r["caption"] for r in records) == sorted([GOLD, WALL, *many])
@@ -170,7 +171,7 @@ def test_labels_with_raw_answers_and_the_override_in_force(client: TestClient) -
 
 
 def test_pairs_and_captions_with_counts(client: TestClient) -> None:
-    pair_prompt = prompt_version(client, "default", "pair")
+    pair_prompt = label_version(client, "default", "pair")
     run_id, headers = create_run_row(client, method="ranking", prompt_version_id=pair_prompt)
     other, other_headers = create_run_row(client)
     many = {f"caption {i:02d}": i + 1 for i in range(10)}
@@ -193,13 +194,13 @@ def test_pairs_and_captions_with_counts(client: TestClient) -> None:
 
 
 def test_caption_search_export_is_every_page_of_the_browser(client: TestClient) -> None:
-    default = prompt_version(client, "default")
+    default = label_version(client, "default")
     run_id, headers = create_run_row(client, prompt_version_id=default)
     texts = [f"door {i:02d}" for i in range(15)] + [GOLD]
     labels = [label(t, float(i % 2)) for i, t in enumerate(texts)]
     counts = {t: i + 1 for i, t in enumerate(texts)} | {"door, never labelled": 100}
     post(client, run_id, headers, "l:0-1", labels=labels, caption_counts=counts)
-    add_override(client, "door 03", default, 0.0)
+    override_caption(client, "door 03", default, 0.0)
 
     filters = {"q": "door", "run_id": run_id, "sort": "seen"}
     pages, params = [], {**filters, "limit": 4}

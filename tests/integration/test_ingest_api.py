@@ -15,39 +15,17 @@ from backend.db.models import (
     Event,
     IngestBatch,
     Label,
-    LabelOverride,
     Metric,
     PairLabel,
     Run,
 )
 from backend.db.session import make_session_factory
-from backend.services.prompts import production_version
 from tests.support.api import create_run_row, issue_token
+from tests.support.caption_rows import label_version, override_caption
+from tests.support.ingest_records import label, pair, post
 
 GOLD, WALL = "You find 5 gold pieces.", "It's a wall."
 TABLES = (Metric, Label, PairLabel, Caption, CaptionStat, Event, IngestBatch)
-
-
-def label(caption: str, value: float | None = 1.0, **fields: Any) -> dict[str, Any]:
-    status = "ok" if value is not None else "parse_failure"
-    return {
-        "kind": "label", "caption": caption, "value": value, "goal": "default",
-        "prompt_sha256": "0" * 64, "model": "test-model", "mode": "generate", "status": status,
-        "raw": f"<label> {'FOO' if value else 'BAR'} </label>", "latency_s": 0.25,
-        "llm_calls": 1, "created_at": datetime.now(UTC).isoformat(), **fields,
-    }  # fmt: skip
-
-
-def pair(a: str, b: str, preference: int = 1, **fields: Any) -> dict[str, Any]:
-    record = label(a, **fields)
-    del record["caption"], record["value"]
-    return {**record, "kind": "pair", "caption_a": a, "caption_b": b, "preference": preference}
-
-
-def post(client: TestClient, run_id: int, headers: dict[str, str], batch_id: str, **body: Any):
-    return client.post(
-        f"/api/runs/{run_id}/ingest", json={"batch_id": batch_id, **body}, headers=headers
-    )
 
 
 def counts(client: TestClient) -> dict[str, int]:
@@ -60,11 +38,6 @@ def counts(client: TestClient) -> dict[str, int]:
 def rows(client: TestClient, query: Any) -> list[Any]:
     with make_session_factory(client.app.state.engine)() as session:
         return list(session.execute(query))
-
-
-def prompt_version(client: TestClient, goal: str, kind: str = "label") -> int:
-    with make_session_factory(client.app.state.engine)() as session:
-        return production_version(session, goal, kind).id
 
 
 def test_a_batch_posted_twice_lands_once_and_moves_the_run_to_running(client: TestClient) -> None:
@@ -99,7 +72,7 @@ def test_a_batch_posted_twice_lands_once_and_moves_the_run_to_running(client: Te
 def test_a_batch_with_one_bad_record_writes_nothing(client: TestClient) -> None:
     run_id, headers = create_run_row(client)
     before = counts(client)
-    other_version = prompt_version(client, "gold")
+    other_version = label_version(client, "gold")
     cases = [
         (label(WALL, 2.0), ["body", "labels", 1, "value"]),
         (label(WALL, 1.0, prompt_version_id=other_version),
@@ -125,7 +98,7 @@ def test_a_batch_with_one_bad_record_writes_nothing(client: TestClient) -> None:
     assert nan.status_code == 422 and nan.json()["detail"][0]["loc"][-1] == "value"
     # A pair prompt's run takes pair labels only.
     pair_run, pair_headers = create_run_row(
-        client, prompt_version_id=prompt_version(client, "default", "pair")
+        client, prompt_version_id=label_version(client, "default", "pair")
     )
     response = post(client, pair_run, pair_headers, "labels.jsonl:0-1", labels=[label(GOLD)])
     assert response.status_code == 422 and response.json()["detail"][0]["loc"][-1] == "kind"
@@ -208,23 +181,10 @@ def test_tokens_are_scoped_to_their_run(client: TestClient) -> None:
     assert post(client, other_id, other_headers, "c:0-1", **body).json()["applied"]
 
 
-def add_override(
-    client: TestClient, caption: str, version: int, value: float, **fields: Any
-) -> int:
-    with make_session_factory(client.app.state.engine)() as session:
-        caption_id = session.scalar(select(Caption.id).where(Caption.text == caption))
-        override = LabelOverride(
-            caption_id=caption_id, prompt_version_id=version, value=value, author="test", **fields
-        )
-        session.add(override)
-        session.commit()
-        return override.id
-
-
 def test_warm_start_streams_the_run_prompt_version_and_model_with_overrides(
     client: TestClient,
 ) -> None:
-    default, gold = prompt_version(client, "default"), prompt_version(client, "gold")
+    default, gold = label_version(client, "default"), label_version(client, "gold")
     earlier, earlier_headers = create_run_row(client, prompt_version_id=default)
     captions = [f"caption {i}" for i in range(2_500)]  # more than one fetch of the stream
     post(
@@ -234,9 +194,9 @@ def test_warm_start_streams_the_run_prompt_version_and_model_with_overrides(
     )  # fmt: skip
     gold_run, gold_headers = create_run_row(client, prompt_version_id=gold)
     post(client, gold_run, gold_headers, "l:0-1", labels=[label("gold prompt only", 1.0)])
-    add_override(client, GOLD, default, 0.5)
-    add_override(client, GOLD, default, 0.0)  # the newest wins
-    add_override(client, "caption 1", gold, 0.0)  # another prompt version's: ignored
+    override_caption(client, GOLD, default, 0.5)
+    override_caption(client, GOLD, default, 0.0)  # the newest wins
+    override_caption(client, "caption 1", gold, 0.0)  # another prompt version's: ignored
 
     run_id, headers = create_run_row(client, prompt_version_id=default, warm_start=True)
     response = client.get(f"/api/runs/{run_id}/warm-start", headers=headers)
@@ -250,14 +210,14 @@ def test_warm_start_streams_the_run_prompt_version_and_model_with_overrides(
 
 
 def test_overrides_after_cursor(client: TestClient) -> None:
-    default, gold = prompt_version(client, "default"), prompt_version(client, "gold")
+    default, gold = label_version(client, "default"), label_version(client, "gold")
     run_id, headers = create_run_row(client, prompt_version_id=default)
     post(client, run_id, headers, "c:0-1", caption_counts={GOLD: 1, WALL: 1})
     # Made before the run was created: a run without warm start does not see it.
-    add_override(client, WALL, default, 1.0, created_at=datetime.now(UTC) - timedelta(days=1))
-    first = add_override(client, GOLD, default, 1.0)
-    add_override(client, WALL, gold, 1.0)
-    second = add_override(client, WALL, default, 0.25)
+    override_caption(client, WALL, default, 1.0, created_at=datetime.now(UTC) - timedelta(days=1))
+    first = override_caption(client, GOLD, default, 1.0)
+    override_caption(client, WALL, gold, 1.0)
+    second = override_caption(client, WALL, default, 0.25)
 
     def get(after: int, **params: Any) -> list[dict[str, Any]]:
         response = client.get(
@@ -303,7 +263,7 @@ def test_label_and_pair_columns_are_stored_as_sent(client: TestClient) -> None:
         raw = rows(client, select(text("created_at")).select_from(Label).limit(1))
         assert raw[0][0] == "2026-12-01 10:08:00.123458"
     pair_run, pair_headers = create_run_row(
-        client, prompt_version_id=prompt_version(client, "default", "pair")
+        client, prompt_version_id=label_version(client, "default", "pair")
     )
     pairs = [pair("c0", "c1", 2, created_at=sent.isoformat()), pair("c2", "c3", 0)]
     assert post(client, pair_run, pair_headers, "p:0-2", pair_labels=pairs).json()["rows"] == 2

@@ -6,8 +6,8 @@ from sqlalchemy import func, select
 
 from backend.db.models import Label, LabelOverride
 from backend.db.session import make_session_factory
-from tests.integration.caption_rows import add_captions, add_label, label_version
 from tests.support.api import issue_token
+from tests.support.caption_rows import add_captions, add_label, label_version
 
 
 @pytest.fixture

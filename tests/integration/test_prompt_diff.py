@@ -2,8 +2,8 @@
 
 from fastapi.testclient import TestClient
 
-from tests.integration.caption_rows import add_captions, add_label, label_version
 from tests.support.api import issue_token
+from tests.support.caption_rows import add_captions, add_label, label_version
 
 
 def _edit(client: TestClient, parent_id: int, **fields: str) -> dict:

@@ -13,8 +13,8 @@ from sqlalchemy import func, select
 from backend.app import create_app
 from backend.db.models import Label, PromptVersion
 from backend.db.session import make_session_factory
-from tests.integration.caption_rows import add_captions, add_label, label_version
 from tests.support.api import issue_token
+from tests.support.caption_rows import add_captions, add_label, label_version
 from tests.support.databases import make_settings
 from tests.support.ports import free_port
 from trainer.llm_server import ServerProcess

@@ -10,8 +10,9 @@ from sqlalchemy import event, func, select
 
 from backend.db.models import Caption, Event, Label, Metric, MetricRollup, Run, RunGroup
 from backend.db.session import make_session_factory
-from tests.integration.test_ingest_api import label, pair, post, prompt_version
 from tests.support.api import create_run_row, issue_token
+from tests.support.caption_rows import label_version
+from tests.support.ingest_records import label, pair, post
 
 LAUNCH = {"task": "score", "method": "retrieval", "label_source": "scripted", "steps": 2000}
 
@@ -255,7 +256,7 @@ def test_labels_and_parse_failures_are_counted_apart(client: TestClient) -> None
     assert out["last_label_at"] is not None  # the run page's "no label for N minutes"
     ranked, headers = create_run_row(
         client, status="running", method="ranking",
-        prompt_version_id=prompt_version(client, "default", "pair"),
+        prompt_version_id=label_version(client, "default", "pair"),
     )  # fmt: skip
     failed = pair("A wall.", "Huh?", None, status="parse_failure")
     pairs = [pair("You find gold.", "A wall.", 1), failed]

@@ -13,8 +13,8 @@ from backend.api import stream
 from backend.db.models import Event, Metric, Run
 from backend.db.session import make_session_factory
 from backend.services import live
-from tests.integration.test_ingest_api import label, post
 from tests.support.api import create_run_row
+from tests.support.ingest_records import label, post
 
 
 @pytest.fixture(autouse=True)

@@ -9,8 +9,8 @@ from sqlalchemy import func, select
 from backend.db.models import Caption, PromptVersion, Run
 from backend.db.session import make_session_factory
 from backend.schemas.ingest import MAX_BODY_BYTES
-from tests.integration.caption_rows import add_captions
 from tests.support.api import create_run_row, issue_token
+from tests.support.caption_rows import add_captions
 from trainer.annotator.prompts import PromptSpec
 
 TRICKS = "{caption.__class__} {0} {caption!r} {{caption}} %s %(caption)s ${caption}"

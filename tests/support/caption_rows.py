@@ -1,8 +1,10 @@
 """Caption, label and override rows written straight into the test database (as ingest would)."""
 
 import hashlib
+from typing import Any
 
 from fastapi.testclient import TestClient
+from sqlalchemy import select
 
 from backend.db.models import Caption, Label, LabelOverride
 from backend.db.session import make_session_factory
@@ -63,3 +65,16 @@ def label_version(client: TestClient, goal: str = "default", kind: str = "label"
     """The newest seeded version of (goal, kind)."""
     with make_session_factory(client.app.state.engine)() as session:
         return production_version(session, goal, kind).id
+
+
+def override_caption(
+    client: TestClient, caption: str, version: int, value: float, **fields: Any
+) -> int:
+    with make_session_factory(client.app.state.engine)() as session:
+        caption_id = session.scalar(select(Caption.id).where(Caption.text == caption))
+        override = LabelOverride(
+            caption_id=caption_id, prompt_version_id=version, value=value, author="test", **fields
+        )
+        session.add(override)
+        session.commit()
+        return override.id
