@@ -62,6 +62,16 @@ def test_recorder_keeps_every_frame_of_its_episodes_and_prunes_to_its_bound(
     assert tags[1][0].tolist() == [5, 1, len(tags[0]) - 1]
     assert (tags[0][0] == NO_TAG).all()
 
+    # A resumed trainer numbers on after the traces it finds, never into an old one's rewards.
+    (tmp_path / "w005-000006.rewards.jsonl").write_text("")  # an episode cut by the stop
+    resumed = EpisodeRecorder(
+        make_env("score", seed=4, max_episode_steps=5), tmp_path, "w005", every=1, keep=5,
+        tag_worker=5,
+    )  # fmt: skip
+    assert _play(resumed, episodes=1)[0][1].tolist() == [5, 7, 1]
+    resumed.close()
+    assert (tmp_path / "w005-000007.json").exists()
+
 
 def test_learner_rewards_join_the_steps_their_tags_name(tmp_path: Path) -> None:
     env = EpisodeRecorder(

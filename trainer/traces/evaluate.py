@@ -42,7 +42,6 @@ def evaluate(args: argparse.Namespace) -> int:
                  or player.cfg.oni_max_episode_steps, **_ttyrec(directory, args.ttyrec)),
         directory, EVAL_PREFIX, every=1, keep=sys.maxsize, source="eval",
     )  # fmt: skip
-    env.episode = _last_episode(directory)
     try:
         for _ in range(args.episodes):
             meta = player.play(env, deterministic=args.deterministic)
@@ -62,11 +61,6 @@ def _ttyrec(directory: Path, on: bool) -> dict[str, Any]:
         return {}
     (directory / "ttyrec").mkdir(parents=True, exist_ok=True)
     return {"savedir": str(directory / "ttyrec"), "save_ttyrec_every": 1}
-
-
-def _last_episode(directory: Path) -> int:
-    numbers = [int(p.stem.rsplit("-", 1)[1]) for p in directory.glob(f"{EVAL_PREFIX}-*.json")]
-    return max(numbers, default=0)
 
 
 def _check(args: argparse.Namespace) -> str | None:

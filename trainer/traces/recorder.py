@@ -15,7 +15,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from trainer.traces.store import EpisodeRecord, prune, trace_id, write_episode
+from trainer.traces.store import EpisodeRecord, last_episode, prune, trace_id, write_episode
 
 NO_TAG = np.full(3, -1.0, dtype=np.float32)
 
@@ -42,7 +42,7 @@ class EpisodeRecorder(gym.Wrapper):
         self.keep = keep
         self.source = source
         self.tag_worker = tag_worker
-        self.episode = 0
+        self.episode = last_episode(directory, prefix) if directory.is_dir() else 0
         self.record: EpisodeRecord | None = None
         self._last_tag = NO_TAG
 

@@ -132,6 +132,16 @@ def append_tagged_rewards(
     return int(traced.sum())
 
 
+def last_episode(directory: Path, prefix: str) -> int:
+    """The highest episode number any file of ``prefix`` has (0 for none): a resumed trainer,
+    or another `oni eval`, numbers on from there instead of appending to an old trace's rewards."""
+    numbers = [
+        int(match[1]) for p in directory.glob(f"{prefix}-*")
+        if (match := re.match(rf"{re.escape(prefix)}-(\d+)\.", p.name))
+    ]  # fmt: skip
+    return max(numbers, default=0)
+
+
 def prune(directory: Path, prefix: str, keep: int) -> None:
     """Delete all but the newest ``keep`` complete traces whose id starts with ``prefix``."""
     ids = sorted(p.name[: -len(".json")] for p in directory.glob(f"{prefix}-*.json"))
