@@ -38,6 +38,7 @@ def test_import_a_standalone_run_and_watch_its_training_and_eval_episodes(tmp_pa
     _oni(
         "train", "--out", str(out), "--steps", "1000", "--preset", "small", "--workers", "1",
         "--method", "retrieval", "--label-source", "scripted", "--save-every-sec", "5", *SHORT,
+        "--trace-every", "1",
         timeout=300,
     )  # fmt: skip
     evaluated = _oni("eval", "--run", str(out), "--episodes", "1", *SHORT, timeout=120)
