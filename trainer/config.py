@@ -12,7 +12,7 @@ from trainer.annotator.options import (
     load_prompt_file,
     read_api_key,
 )
-from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, applied_beta
+from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, applied_beta, prompt_kind
 from trainer.options import add_sf_options, sf_values
 from trainer.policy.presets import PRESETS, RNN_SIZES
 from trainer.reporter.client import read_token
@@ -159,7 +159,7 @@ def check_args(args: argparse.Namespace) -> str | None:
             prompt = load_prompt_file(args.prompt_file)
         except ValueError as error:
             return f"--prompt-file: {error}"
-        wanted = {"labels": "label", "pairs": "pair"}.get(FEEDBACK[args.method] or "")
+        wanted = prompt_kind(args.method) if FEEDBACK[args.method] else None
         if wanted is not None and prompt.kind != wanted:
             return (
                 f"--prompt-file: --method {args.method} needs a {wanted} prompt, not {prompt.kind}"

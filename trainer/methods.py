@@ -82,6 +82,12 @@ PAPER_BETA = {
 }
 
 
+def prompt_kind(method: str) -> str:
+    """The prompt version a method's runs pin: ranking (and Motif, whose pairs were labelled
+    before RL) learn from preferences between two captions, the rest from one."""
+    return "pair" if method in ("ranking", "motif") else "label"
+
+
 def is_reward_free(task: str, ext_coeff: float | None) -> bool:
     """The paper's reward-free agent: the Score task with extrinsic coefficient 0."""
     return task == "score" and ext_coeff == 0

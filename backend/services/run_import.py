@@ -2,7 +2,6 @@
 its files copied into the backend's runs directory, its prompt text matched to a prompt version
 (or added as one), and a run token with which `oni import` ships its records through ingest."""
 
-import hashlib
 import shutil
 from pathlib import Path
 
@@ -16,16 +15,13 @@ from backend.services.errors import FieldError
 from backend.services.jobs import TRAINER_OUT
 from backend.services.prompts import create_version, production_version
 from backend.services.run_files import HIDDEN
-from backend.services.runs import add_event, prompt_kind_for
+from backend.services.runs import add_event
 from backend.services.tokens import create_token
 from backend.settings import Settings
+from oni_core.prompts import prompt_sha256
+from trainer.methods import prompt_kind
 
 CONFIG_FILE = "run/config.json"  # Sample Factory's, under the trainer's --out
-
-
-def _sha(system_prompt: str, template: str) -> str:
-    # As the annotator names its prompt (trainer.annotator.prompts.PromptSpec.sha256).
-    return hashlib.sha256(f"{system_prompt}\0{template}".encode()).hexdigest()
 
 
 def _source(path: str | None) -> Path | None:
@@ -43,12 +39,12 @@ def _prompt_version(
     """The version with the run's prompt text, or a new one; (None, False) without a text."""
     if prompt is None:
         return None, False
-    wanted = _sha(prompt.system_prompt, prompt.template)
+    wanted = prompt_sha256(prompt.system_prompt, prompt.template)
     versions = session.scalars(
         select(PromptVersion).join(Goal).where(Goal.name == goal, PromptVersion.kind == kind)
     ).all()
     for version in versions:
-        if _sha(version.system_prompt, version.template) == wanted:
+        if prompt_sha256(version.system_prompt, version.template) == wanted:
             return version, False
     parent = production_version(session, goal, kind) if versions else None
     spec = PromptVersionCreate(
@@ -71,7 +67,7 @@ def import_run(session: Session, spec: RunImport, settings: Settings) -> tuple[R
     if len(spec.run.seeds) != 1:
         raise FieldError("run.seeds", "an imported run has one seed")
     source = _source(spec.path)
-    kind = prompt_kind_for(spec.run.method)
+    kind = prompt_kind(spec.run.method)
     version, created = _prompt_version(session, spec.run.goal, kind, spec.prompt)
     name = spec.run.name or f"{spec.run.task}-{spec.run.method}"
     config = spec.run.model_dump(mode="json", exclude={"seeds", "name"})

@@ -37,7 +37,7 @@ from backend.services.jobs import TRAINER_OUT
 from backend.services.llm_check import LLMServerState, check_serves, default_mode
 from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
-from trainer.methods import FEEDBACK, applied_beta
+from trainer.methods import FEEDBACK, applied_beta, prompt_kind
 from trainer.sf_args import SfArgError, argv_of, validate
 from trainer.task_specs import TASKS
 
@@ -107,11 +107,6 @@ def note_progress(session: Session, run: Run, points: Sequence[MetricPoint]) -> 
 
 class RunRequestError(FieldError):
     """A request the schemas accept but the database, the settings or the lifecycle refuse."""
-
-
-def prompt_kind_for(method: str) -> str:
-    # Ranking (and Motif) learn from preferences between two captions; the rest from one.
-    return "pair" if method in ("ranking", "motif") else "label"
 
 
 def create_runs(
@@ -216,7 +211,7 @@ def check_llm_for_launch(spec: RunCreate, settings: Settings) -> LLMServerState 
 
 
 def _prompt_version(session: Session, spec: RunCreate) -> PromptVersion:
-    kind = prompt_kind_for(spec.method)
+    kind = prompt_kind(spec.method)
     if spec.prompt_version_id is not None:
         version = session.get(PromptVersion, spec.prompt_version_id)
         if version is None:

@@ -5,10 +5,9 @@
 ``score`` mode end the prompt inside the assistant's turn, right after ``<label>``.
 """
 
-import hashlib
 from dataclasses import dataclass
 
-from oni_core.prompts import shipped
+from oni_core.prompts import prompt_sha256, shipped
 from oni_core.templates import render
 
 Message = dict[str, str]
@@ -35,7 +34,7 @@ class PromptSpec:
     @property
     def sha256(self) -> str:
         """Identifies the exact text, so records of different prompt texts never mix."""
-        return hashlib.sha256(f"{self.system_prompt}\0{self.template}".encode()).hexdigest()
+        return prompt_sha256(self.system_prompt, self.template)
 
     def messages(self, **values: str) -> list[Message]:
         return [

@@ -23,7 +23,7 @@ import httpx
 
 from trainer.annotator.options import load_prompt_file
 from trainer.annotator.prompts import PromptSpec
-from trainer.methods import FEEDBACK
+from trainer.methods import prompt_kind
 from trainer.reporter.client import BackendLink, read_token
 from trainer.reporter.reporter import Reporter
 from trainer.reporter.spool import read_lines
@@ -84,13 +84,10 @@ def prompt_text(out: Path, run: dict[str, Any], cfg_prompt_file: str) -> dict[st
     sha = _labels_sha(out)
     if sha is None:
         return None
-    feedback = FEEDBACK.get(run["method"])
     if cfg_prompt_file:
         spec = load_prompt_file(Path(cfg_prompt_file))
     else:
-        spec = PromptSpec.shipped(
-            run.get("goal", "default"), "pair" if feedback == "pairs" else "label"
-        )
+        spec = PromptSpec.shipped(run.get("goal", "default"), prompt_kind(run["method"]))
     if spec.sha256 != sha:
         where = cfg_prompt_file or f"the shipped {spec.kind} prompt of goal {spec.goal!r}"
         raise NotImportable(
