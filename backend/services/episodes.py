@@ -17,8 +17,8 @@ from trainer.traces.store import (
 MAX_FRAMES = 200  # per request: ~1.2 MB of JSON
 
 
-def _directory(run_dir: str | None) -> Path:
-    return Path(run_dir or "/nonexistent") / TRAINER_OUT / TRACES_DIR
+def _directory(run_dir: str | None) -> Path | None:
+    return None if run_dir is None else Path(run_dir) / TRAINER_OUT / TRACES_DIR
 
 
 def _summary(meta: dict[str, Any]) -> dict[str, Any]:
@@ -27,7 +27,8 @@ def _summary(meta: dict[str, Any]) -> dict[str, Any]:
 
 
 def episodes(run_dir: str | None) -> list[dict[str, Any]]:
-    return [_summary(m) for m in list_episodes(_directory(run_dir))]
+    directory = _directory(run_dir)
+    return [] if directory is None else [_summary(m) for m in list_episodes(directory)]
 
 
 def _checked(run_dir: str | None, episode: str) -> Path:
@@ -36,7 +37,7 @@ def _checked(run_dir: str | None, episode: str) -> Path:
         check_id(episode)
     except ValueError as error:
         raise FieldError("episode", str(error), 422) from error
-    if not (directory / f"{episode}.json").is_file():
+    if directory is None or not (directory / f"{episode}.json").is_file():
         raise FieldError("episode", f"the run has no recorded episode {episode!r}", 404)
     return directory
 
@@ -45,7 +46,6 @@ def episode_steps(run_dir: str | None, episode: str) -> dict[str, Any]:
     directory = _checked(run_dir, episode)
     try:
         data = read_episode(directory, episode)
-        data["modified"] = (directory / f"{episode}.json").stat().st_mtime
     except FileNotFoundError as error:  # pruned by the trainer meanwhile
         raise FieldError("episode", f"episode {episode!r} was just pruned", 404) from error
     from trainer.envs.actions import (

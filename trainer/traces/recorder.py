@@ -42,7 +42,7 @@ class EpisodeRecorder(gym.Wrapper):
         self.keep = keep
         self.source = source
         self.tag_worker = tag_worker
-        self.episode = last_episode(directory, prefix) if directory.is_dir() else 0
+        self.episode = last_episode(directory, prefix)
         self.record: EpisodeRecord | None = None
         self._last_tag = NO_TAG
 

@@ -62,7 +62,6 @@ class EpisodeRecord:
     death_cause: str | None = None  # NetHack's own words: "killed by a jackal"
     stats: dict[str, float] | None = None
     nethack_seeds: tuple[int, int] | None = None
-    extra: dict[str, Any] | None = None
 
 
 def write_episode(directory: Path, record: EpisodeRecord) -> None:
@@ -92,7 +91,6 @@ def write_episode(directory: Path, record: EpisodeRecord) -> None:
         "stats": record.stats or {},
         "nethack_seeds": list(record.nethack_seeds) if record.nethack_seeds else None,
         "captions": record.captions,
-        **(record.extra or {}),
     }
     tmp = directory / f".{record.id}.json.tmp"
     tmp.write_text(json.dumps(meta))
@@ -150,16 +148,22 @@ def prune(directory: Path, prefix: str, keep: int) -> None:
             (directory / f"{old}{suffix}").unlink(missing_ok=True)
 
 
+def _meta(path: Path) -> dict[str, Any]:
+    """A trace's .json with ``modified``, when it was written; OSError once pruned."""
+    meta = json.loads(path.read_text())
+    meta["modified"] = path.stat().st_mtime
+    return meta
+
+
 def list_episodes(directory: Path) -> list[dict[str, Any]]:
     """The complete traces' summaries (everything but per-frame captions), newest first."""
     out = []
-    for path in directory.glob("*.json") if directory.is_dir() else ():
+    for path in directory.glob("*.json"):
         try:
-            meta = json.loads(path.read_text())
+            meta = _meta(path)
         except (OSError, ValueError):
             continue  # pruned between glob and read
         meta.pop("captions", None)
-        meta["modified"] = path.stat().st_mtime if path.exists() else 0.0
         out.append(meta)
     return sorted(out, key=lambda m: m["modified"], reverse=True)
 
@@ -184,10 +188,10 @@ def _rewards(directory: Path, trace: str, steps: int) -> tuple[Rewards, Rewards]
 
 
 def read_episode(directory: Path, trace: str) -> dict[str, Any]:
-    """A trace's per-step data (no frames): captions, actions, r_env, N(c), r_int, total.
-    Index 0 is the reset frame, which no step produced (its step fields are None)."""
+    """A trace's per-step data (no frames): captions, actions, r_env, N(c), r_int, total, and
+    ``modified``. Index 0 is the reset frame, which no step produced (its step fields are None)."""
     check_id(trace)
-    meta = json.loads((directory / f"{trace}.json").read_text())
+    meta = _meta(directory / f"{trace}.json")
     with np.load(directory / f"{trace}.npz") as arrays:
         actions = arrays["actions"].tolist()
         r_env = arrays["r_env"].tolist()
