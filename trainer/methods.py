@@ -33,6 +33,7 @@ def _ranking(cfg: Any) -> IntrinsicReward:
 
     return RankingReward(
         nu_quantile=cfg.oni_nu_quantile,
+        norm_window=cfg.oni_ranking_norm_window,
         continuous_after=cfg.oni_continuous_after,
         cpu_share=cfg.oni_rm_cpu_share,
         priority=cfg.oni_rm_priority,
@@ -144,6 +145,8 @@ REWARD_OPTIONS = (
     Option("nu_quantile", float, 0.5, "ranking: reward z above this standard-normal quantile "
            "(0.5: nu = 0); motif: above this quantile of z over the model's unique training "
            "captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)"),
+    Option("ranking_norm_window", float, 0.0, "ranking: normalise r(c) by the mean and std of "
+           "about the last this many caption occurrences (0: of all the experience, the paper's)"),
     Option("motif_model", Path, None, "motif: the reward model written by `oni motif train` "
            "(required for --method motif)", metavar="MODEL.pt"),
     Option("continuous_after", int, 25_000, "labels after which the reward model trains "

@@ -2,6 +2,7 @@
 Bradley-Terry fitting, generalisation to unseen captions, the 25k rule, the feedback thread's
 scheduling, the lock-free weight swap and checkpoint round trips."""
 
+import copy
 import math
 import os
 import re
@@ -65,6 +66,38 @@ def test_char_cnn_shapes_follow_the_pooling_arithmetic() -> None:
         1,
     ]
     assert model(x).shape == (4,)
+
+
+@pytest.mark.parametrize(
+    "captions",
+    [
+        ["", ""],
+        ["a", ""],
+        ["You kill the newt!", "", "5 gold pieces."],
+        ["x" * 26, "y" * 27, "z" * 28],  # around the last layer's stride in bytes (27)
+        ["w" * 135, "v" * 239, "u" * 240],  # the last output's receptive field ends at 239
+        ["Hello Agent, welcome to NetHack!  You are a neutral male gnomish Wizard.", "x" * 300],
+    ],
+)
+def test_char_cnn_runs_only_over_caption_bytes_and_equals_the_full_width_stack(
+    captions: list[str],
+) -> None:
+    """CharCNN.features skips the windows that hold only padding; scores and gradients must be
+    those of the plain stack over all 256 bytes, whatever the captions' lengths."""
+    torch.manual_seed(3)
+    model = CharCNN()
+    torch.nn.init.normal_(model.embedding.weight[1:])  # keep the padding row at its zeros
+    x = encode_captions(captions)
+
+    def full_width(m: CharCNN) -> torch.Tensor:
+        return m.head(m.full_width_features(x)).squeeze(1)
+
+    reference = copy.deepcopy(model)
+    torch.testing.assert_close(model(x), full_width(reference), rtol=1e-5, atol=1e-6)
+    model(x).sum().backward()
+    full_width(reference).sum().backward()
+    for (name, p), q in zip(model.named_parameters(), reference.parameters(), strict=True):
+        torch.testing.assert_close(p.grad, q.grad, rtol=1e-4, atol=1e-6, msg=name)
 
 
 # -- reward equations on hand values --------------------------------------------------------------
@@ -134,6 +167,25 @@ def test_running_statistics_weigh_each_caption_by_its_occurrences() -> None:
     assert method.running.count == 44
     assert method.running.mean == pytest.approx(np.repeat(r, counts).mean())
     method.close()
+
+
+def test_running_statistics_over_a_window_follow_a_drifting_score() -> None:
+    """--ranking-norm-window: Bradley-Terry fits only score differences, so the scores of a
+    learning model drift as a whole; statistics over all the experience lag the drift, a window
+    follows it (and weighs what it keeps as the window allows)."""
+    everything, windowed = RunningMeanStd(), RunningMeanStd()
+    for level in np.linspace(0.0, -1.0, 100):  # every caption's score falls by 1 over the run
+        batch = level + np.array([-0.1, 0.0, 0.1])
+        everything.update(batch, np.array([10, 10, 10]))
+        windowed.update(batch, np.array([10, 10, 10]), window=300)
+    assert windowed.count == 300 and everything.count == 3000
+    assert everything.mean == pytest.approx(-0.5, abs=1e-9)  # halfway back
+    assert -1.0 < windowed.mean < -0.9  # within the last tenth of the drift
+    assert windowed.std < everything.std
+
+    fresh = RunningMeanStd()
+    fresh.update(np.array([1.0, 3.0]), window=1)  # a first batch bigger than the window
+    assert (fresh.count, fresh.mean, fresh.std) == (2, 2.0, pytest.approx(1.0))
 
 
 def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:

@@ -64,7 +64,47 @@ class CharCNN(nn.Module):
         )
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
-        """(N, 256) bytes -> (N, 64, 6) conv features."""
+        """(N, 256) bytes -> (N, 64, 6) conv features, computed over the captions' bytes only.
+
+        Padding embeds to one vector, so wherever a layer's window holds only padding its output
+        is a per-map constant (the "tail"); most of a caption's 256 bytes are padding (NetHack's
+        messages are ~30-80 bytes), and convolving them was half of all multiply-adds. Each layer
+        runs on the positions that see a caption byte (the "live" prefix) with the tail's value
+        appended where a window needs it; the result equals the full-width stack's. The tail
+        rides along as one extra all-padding row, whose every position holds it.
+
+        One caption goes through the full-width stack instead: PyTorch convolves a batch of one
+        with its own kernels and larger ones with oneDNN, which costs more on tiny inputs (one
+        caption: 0.70 ms full width, 1.38 ms trimmed as two rows; from ~5 captions on trimming
+        wins, bench/char_cnn.py)."""
+        if len(x) == 1:
+            return self.full_width_features(x)
+        nonzero = (x != 0).any(0).nonzero()
+        live = int(nonzero[-1]) + 1 if len(nonzero) else 1  # at least one position to run on
+        rows = torch.cat([x[:, :live], x.new_zeros((1, live))])
+        h = self.embedding(rows.long()).transpose(1, 2)
+        width = x.shape[1]  # the full-width stack's length at this layer's input
+        for layer in self.conv:
+            if isinstance(layer, nn.Conv1d):  # an output sees k positions: k - 1 tail ones
+                k = layer.kernel_size[0]
+                needed, out_width = h.shape[2] + k - 1, width - k + 1
+            elif isinstance(layer, nn.MaxPool1d):  # kernel = stride (_conv): fill the last
+                k = int(layer.kernel_size)  # window that holds a live position
+                out_width = width // k
+                needed = min(-(-h.shape[2] // k), out_width) * k
+            else:
+                h = layer(h)
+                continue
+            needed = min(needed, width)
+            tail = h[-1:, :, :1].expand(len(h), -1, max(needed - h.shape[2], 0))
+            h = layer(torch.cat([h, tail], 2)[:, :, :needed])
+            width = out_width
+        h, tail = h[:-1], h[-1:, :, :1]
+        return torch.cat([h, tail.expand(len(h), -1, width - h.shape[2])], 2)
+
+    def full_width_features(self, x: torch.Tensor) -> torch.Tensor:
+        """The plain stack over all 256 bytes: what features() must equal (its test compares
+        the two, bench/char_cnn.py times them)."""
         return self.conv(self.embedding(x.long()).transpose(1, 2))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -49,12 +49,20 @@ class RunningMeanStd:
     mean: float = 0.0
     m2: float = 0.0
 
-    def update(self, values: np.ndarray, weights: np.ndarray | None = None) -> None:
-        """Take in ``values``, each counted ``weights`` times (default once)."""
+    def update(
+        self, values: np.ndarray, weights: np.ndarray | None = None, window: float = 0.0
+    ) -> None:
+        """Take in ``values``, each counted ``weights`` times (default once). ``window`` > 0: the
+        statistics forget, so that they describe about the last ``window`` values (what came
+        before keeps its mean and variance but is weighed as ``window - n`` values, at least 0)."""
         w = np.ones_like(values, dtype=np.float64) if weights is None else weights.astype(float)
         n = float(w.sum())
         if n == 0:
             return
+        if window > 0 and self.count > 0 and self.count + n > window:
+            kept = max(window - n, 0.0)
+            self.m2 *= kept / self.count
+            self.count = kept
         batch_mean = float((w * values).sum() / n)
         total = self.count + n
         delta = batch_mean - self.mean
@@ -130,10 +138,14 @@ class RankingReward(OnlineRewardModel):
     # the chance a model must beat, and would hold a verdict back that 8 of 8 right deserves.
     chance = 0.5
 
-    def __init__(self, nu_quantile: float = 0.5, lr: float = 1e-5, **kwargs: Any) -> None:
-        """kwargs go to OnlineRewardModel; its continuous_after counts pairs here."""
+    def __init__(
+        self, nu_quantile: float = 0.5, lr: float = 1e-5, norm_window: float = 0.0, **kwargs: Any
+    ) -> None:
+        """norm_window: RunningMeanStd.update's window, in caption occurrences (0: all of the
+        experience). kwargs go to OnlineRewardModel; its continuous_after counts pairs here."""
         super().__init__(lr=lr, **kwargs)
         self.nu = NormalDist().inv_cdf(nu_quantile)
+        self.norm_window = norm_window
         self.running = RunningMeanStd()
         self._rows: dict[str, int] = {}  # caption -> row of _x; insertion order is row order
         self._x = GrowingTensor((MESSAGE_BYTES,), torch.uint8)
@@ -207,7 +219,7 @@ class RankingReward(OnlineRewardModel):
 
     def _reward(self, scores: torch.Tensor, occurrences: np.ndarray | None) -> np.ndarray:
         values = scores.double().numpy()
-        self.running.update(values, occurrences)
+        self.running.update(values, occurrences, self.norm_window)
         if not self._metrics.get("oni_rm_learned"):
             return np.zeros(len(values), dtype=np.float32)
         return ranking_reward(values, self.running, self.nu)
