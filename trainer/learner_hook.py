@@ -50,6 +50,7 @@ class OniLearner(Learner):
         # first, and the stop message would never leave.
         multiprocessing.util.Finalize(self, self._close_oni, exitpriority=100)
         self.oni_stats: dict[str, float] = {}
+        self.cadence = RewardModelCadence()
         # The base init loads the checkpoint, which calls _load_state: the method must exist first.
         return super().init()
 
@@ -112,9 +113,15 @@ class OniLearner(Learner):
 
     def train(self, batch: TensorDict) -> dict | None:
         stats = super().train(batch)
+        self.cadence.appo_updates += 1
         if stats is not None and TRAIN_STATS in stats:
+            method_stats = self.method.stats()
             stats[TRAIN_STATS].update(self.oni_stats)
-            stats[TRAIN_STATS].update(self.method.stats())
+            stats[TRAIN_STATS].update(method_stats)
+            if "oni_rm_updates" in method_stats:
+                per_update = self.cadence.report(method_stats["oni_rm_updates"])
+                if per_update is not None:
+                    stats[TRAIN_STATS]["oni_rm_steps_per_update"] = per_update
         return stats
 
     def _record_summaries(self, train_loop_vars: Any) -> Any:
@@ -143,6 +150,24 @@ class OniLearner(Learner):
         super()._load_state(checkpoint_dict, load_progress)
         if CHECKPOINT_KEY in checkpoint_dict:
             self.method.load_state_dict(checkpoint_dict[CHECKPOINT_KEY])
+
+
+class RewardModelCadence:
+    """Reward-model gradient steps per APPO update between two train reports: the paper's
+    continuous phase takes one step per update (``oni_rm_steps_per_update``)."""
+
+    def __init__(self) -> None:
+        self.appo_updates = 0
+        self._rm_steps: float | None = None  # at the last report; None until the first
+
+    def report(self, rm_steps: float) -> float | None:
+        """The ratio since the last report (None at the first: a resumed run's model arrives
+        with all its past steps), and start counting anew."""
+        ratio = None
+        if self._rm_steps is not None and self.appo_updates:
+            ratio = (rm_steps - self._rm_steps) / self.appo_updates
+        self._rm_steps, self.appo_updates = rm_steps, 0
+        return ratio
 
 
 class CaptionCounts:

@@ -16,6 +16,14 @@ from trainer.rewards.thread_priority import PRIORITIES
 from trainer.task_specs import TASKS
 
 
+def reward_model_device(cfg: Any) -> Any:
+    """The policy's device, as Sample Factory resolves ``--device`` for its learner: a reward
+    model trains and scores beside the policy (on the GPU under ``--device gpu``)."""
+    from sample_factory.algo.utils.shared_buffers import policy_device
+
+    return policy_device(cfg, 0)
+
+
 def _classification(cfg: Any) -> IntrinsicReward:
     from trainer.rewards.classification import ClassificationReward
 
@@ -25,6 +33,7 @@ def _classification(cfg: Any) -> IntrinsicReward:
         continuous_after=cfg.oni_continuous_after,
         cpu_share=cfg.oni_rm_cpu_share,
         priority=cfg.oni_rm_priority,
+        device=reward_model_device(cfg),
     )
 
 
@@ -37,6 +46,7 @@ def _ranking(cfg: Any) -> IntrinsicReward:
         continuous_after=cfg.oni_continuous_after,
         cpu_share=cfg.oni_rm_cpu_share,
         priority=cfg.oni_rm_priority,
+        device=reward_model_device(cfg),
     )
 
 

@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 import torch
 
-from trainer.learner_hook import CaptionCounts, LabelSubsampler, OniLearner, TracedRewards
+from trainer.learner_hook import (
+    CaptionCounts,
+    LabelSubsampler,
+    OniLearner,
+    RewardModelCadence,
+    TracedRewards,
+)
 from trainer.rewards.composite import RewardConfig
 from trainer.rewards.retrieval import RetrievalReward
 
@@ -81,3 +87,14 @@ def test_label_subsampling_depends_on_the_seed_and_keeps_the_rate() -> None:
     assert len(first) == pytest.approx(500, rel=0.15) and len(other) == pytest.approx(500, rel=0.15)
     assert len(first.keys() & other.keys()) < 0.2 * len(first)  # about 10% of 10% in common
     assert LabelSubsampler(1.0, seed=3).keep(labels) == labels
+
+
+def test_reward_model_cadence_is_steps_per_appo_update_between_reports() -> None:
+    cadence = RewardModelCadence()
+    cadence.appo_updates = 3
+    assert cadence.report(500.0) is None  # a resumed model's 500 past steps are not this run's
+    cadence.appo_updates = 4
+    assert cadence.report(506.0) == 1.5
+    assert cadence.report(506.0) is None  # no APPO update since the last report
+    cadence.appo_updates = 2
+    assert cadence.report(506.0) == 0.0

@@ -90,3 +90,28 @@ def test_help_shows_each_default(capsys: pytest.CaptureFixture[str]) -> None:
     assert "--eta ETA classification threshold (default: 0.5)" in text
     assert "($ONI_LLM_URL when set)" in text
     assert "(default: None)" not in text and "(default: False)" not in text
+
+
+@pytest.mark.parametrize("method", ["classification", "ranking"])
+def test_reward_models_train_and_score_on_the_policy_device(
+    tmp_path: Path, method: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One setting, --device, places the policy (Sample Factory's policy_device) and the reward
+    model. No GPU here: the resolution is made to answer the meta device, which no default
+    would give, and the model's weights must be there."""
+    import torch
+    from sample_factory.algo.utils import shared_buffers
+
+    from trainer.methods import make_method
+
+    asked = []
+
+    def policy_device(cfg, policy_id):  # type: ignore[no-untyped-def]
+        asked.append((cfg.device, policy_id))
+        return torch.device("meta")
+
+    monkeypatch.setattr(shared_buffers, "policy_device", policy_device)
+    reward = make_method(_cfg(tmp_path, "--method", method, "--device", "gpu"))
+    assert asked == [("gpu", 0)]
+    assert {p.device.type for p in reward.train_model.parameters()} == {"meta"}
+    reward.close()

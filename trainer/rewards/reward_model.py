@@ -64,10 +64,16 @@ def is_held_out(*captions: str) -> bool:
     return zlib.crc32("\n".join(sorted(captions)).encode()) % HELD_OUT_EVERY == 0
 
 
+def model_device(model: torch.nn.Module) -> torch.device:
+    return next(model.parameters()).device
+
+
 def score_captions(model: CharCNN, x: torch.Tensor) -> torch.Tensor:
-    """(N,) scores f(c) of (N, 256) encoded captions, without autograd, in bounded chunks."""
+    """(N,) scores f(c) of (N, 256) encoded captions, on the CPU, computed on the model's device
+    without autograd, in bounded chunks."""
+    device = model_device(model)
     with torch.inference_mode():
-        return torch.cat([model(chunk) for chunk in x.split(INFERENCE_CHUNK)])
+        return torch.cat([model(chunk.to(device)).cpu() for chunk in x.split(INFERENCE_CHUNK)])
 
 
 class ScoreCache:
@@ -223,10 +229,13 @@ class OnlineRewardModel(LabelTable):
         cpu_share: float = 1.0,
         priority: str = "paper",
         background: bool = True,
+        device: str | torch.device = "cpu",
     ) -> None:
         """cpu_share: the feedback thread rests (1/cpu_share - 1) times as long as each session
         took. priority: its scheduling class (lower_this_threads_priority). background=False: no
-        feedback thread, the caller runs update() (tests, offline training)."""
+        feedback thread, the caller runs update() (tests, offline training). device: where the
+        model trains and scores (the policy's, trainer.methods); examples stay on the CPU and a
+        batch is copied over per step."""
         super().__init__()
         if not 0 < cpu_share <= 1:
             raise ValueError(f"cpu_share must be in (0, 1], not {cpu_share}")
@@ -240,7 +249,7 @@ class OnlineRewardModel(LabelTable):
         self.val_size = val_size
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
-            self.train_model = CharCNN()
+            self.train_model = CharCNN().to(device)
         self.optimizer = torch.optim.Adam(self.train_model.parameters(), lr=lr)
         self.inference_model: CharCNN | None = None
         self.updates = 0
@@ -350,7 +359,7 @@ class OnlineRewardModel(LabelTable):
             if batch is None:
                 break
             with self._model_lock:
-                *inputs, targets = batch
+                *inputs, targets = self._to_model(batch)
                 loss = F.binary_cross_entropy_with_logits(
                     self._logits(self.train_model, tuple(inputs)), targets
                 )
@@ -393,11 +402,17 @@ class OnlineRewardModel(LabelTable):
         with self._data_lock:
             batch = self._sample(held_out=True, n=self.val_size)
         if batch is not None:
-            *inputs, targets = batch
+            *inputs, targets = self._to_model(batch)
             with torch.inference_mode():
-                logits = self._logits(self.train_model, tuple(inputs))
-            metrics.update(validation_metrics(logits, targets, self.decision_prob, self.chance))
+                logits = self._logits(self.train_model, tuple(inputs)).cpu()
+            metrics.update(
+                validation_metrics(logits, targets.cpu(), self.decision_prob, self.chance)
+            )
         self._metrics = metrics  # one assignment: stats() never sees a half-written dict
+
+    def _to_model(self, batch: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+        device = model_device(self.train_model)
+        return tuple(t.to(device, non_blocking=True) for t in batch)
 
     def _draw(self, size: int, n: int, replace: bool = True) -> torch.Tensor:
         """min(n, size) row indices drawn uniformly, with replacement for training batches,

@@ -96,6 +96,7 @@ class Player:
         register_components()
         self.cfg = AttrDict(json.loads((run_dir / EXPERIMENT / "config.json").read_text()))
         self.cfg.train_dir = str(run_dir)  # where the run is now, if it was moved
+        self.cfg.device = "cpu"  # evaluation plays on the CPU, its reward model with it
         self.checkpoint = checkpoint or _checkpoints(run_dir)[-1]
         state = torch.load(self.checkpoint, map_location="cpu", weights_only=False)
         spaces = SampleFactoryNetHack(make_env(self.cfg.oni_task))
