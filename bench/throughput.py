@@ -14,7 +14,9 @@ is 1; pairs prefer the matching caption), so new labels arrive with every batch:
 model's busiest case. "rm steps / 1k" (reward-model gradient steps per 1,000 env steps) shows
 what the reward model got in return; a ratio near 1 from a starved reward model would mean
 nothing. "reward ms" is the learner's time in the intrinsic reward per batch (the budget: at
-most 2% of the learner's time). With the intrinsic reward in use (``--beta 0.5``) each row's
+most 2% of the learner's time); "rm steps / update" the same per APPO update (the paper's
+continuous phase takes one). With the intrinsic reward in use (``--beta 0.5``, or ``--beta
+paper``: each method's β of the paper for the task, as a run without --beta gets) each row's
 agent learns from another reward and plays differently, which moves FPS too (episode lengths, hence
 NLE resets); ``--beta 0`` removes that difference.
 
@@ -56,15 +58,18 @@ class Config:
 class Result:
     fps: list[float] = field(default_factory=list)
     rm_steps_per_1k: list[float] = field(default_factory=list)
+    rm_steps_per_update: list[float] = field(default_factory=list)
     reward_ms: list[float] = field(default_factory=list)
 
 
-def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, float, float]:
-    """(steady-state env steps/s, reward-model steps per 1k env steps, reward ms per batch)."""
+def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, ...]:
+    """(steady-state env steps/s, reward-model steps per 1k env steps and per APPO update, reward
+    ms per batch)."""
+    beta = [] if args.beta == "paper" else ["--beta", args.beta]
     cmd = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out),
         "--steps", str(args.steps), "--preset", cfg.preset, "--method", cfg.method,
-        "--workers", str(args.workers), "--beta", str(args.beta), "--label-source", "scripted",
+        "--workers", str(args.workers), *beta, "--label-source", "scripted",
         "--rm-cpu-share", str(args.rm_cpu_share), "--rm-priority", cfg.priority,
         "--device", args.device, "--save-every-sec", "3600", *cfg.extra,
     ]  # fmt: skip
@@ -82,8 +87,9 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, floa
     first, last = steady[0], steady[-1]
     fps = (last["env_step"] - first["env_step"]) / (last["wall_time"] - first["wall_time"])
     rm_steps = last.get("oni_rm_updates", 0.0) / last["env_step"] * 1000
+    per_update = statistics.mean(r.get("oni_rm_steps_per_update", 0.0) for r in steady)
     reward_ms = statistics.mean(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000
-    return fps, rm_steps, reward_ms
+    return fps, rm_steps, per_update, reward_ms
 
 
 def fit_motif_model(path: Path) -> None:
@@ -132,7 +138,9 @@ def main() -> None:
     parser.add_argument("--continuous-after", type=int, help="the trainer's, for the 25k rule")
     # 0: every method computes its reward but the agent learns from the game's alone, so every
     # row's agent plays alike and only the methods' machinery differs.
-    parser.add_argument("--beta", type=float, default=0.5)
+    parser.add_argument(
+        "--beta", default="0.5", type=_beta, help="a number, or paper: each method's own"
+    )
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--compare-traces", action="store_true")
     parser.add_argument("--timeout", type=float, default=1800)
@@ -152,17 +160,19 @@ def main() -> None:
             numbered = list(enumerate(rows))
             for i, cfg in numbered[shift:] + numbered[:shift]:
                 print(f"[{repeat + 1}/{args.repeats}] {cfg} ...", file=sys.stderr, flush=True)
-                fps, rm_steps, reward_ms = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
+                fps, rm_steps, per_update, reward_ms = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
                 result = results.setdefault(cfg, Result())
                 result.fps.append(fps)
                 result.rm_steps_per_1k.append(rm_steps)
+                result.rm_steps_per_update.append(per_update)
                 result.reward_ms.append(reward_ms)
                 print(f"    {fps:,.0f} steps/s", file=sys.stderr, flush=True)
 
     base = statistics.median(results[rows[0]].fps)
-    print(f"\n{args.repeats} run(s) each, medians; {args.steps:,} steps, {args.workers} workers")
+    print(f"\n{cpu_model()}, {os.cpu_count()} cores; beta {args.beta}")
+    print(f"{args.repeats} run(s) each, medians; {args.steps:,} steps, {args.workers} workers")
     columns = ["preset", "method", "rm priority", "env steps/s", f"ratio to {_name(rows[0])}",
-               "rm steps / 1k"]  # fmt: skip
+               "rm steps / 1k", "rm steps / update"]  # fmt: skip
     print(f"\n| {' | '.join(columns)} | reward ms |\n|{'---|' * (len(columns) + 1)}")
     for cfg in rows:
         result = results[cfg]
@@ -171,8 +181,25 @@ def main() -> None:
         print(
             f"| {cfg.preset} | {_name(cfg)} | {priority} | {fps:,.0f} | {fps / base:.2f} "
             f"| {statistics.median(result.rm_steps_per_1k):.2f} "
+            f"| {statistics.median(result.rm_steps_per_update):.2f} "
             f"| {statistics.median(result.reward_ms):.1f} |"
         )
+    print("\nSingle runs (env steps/s, in repeat order):")
+    for cfg in rows:
+        print(f"- {_name(cfg)}: {' / '.join(f'{fps:,.0f}' for fps in results[cfg].fps)}")
+
+
+def _beta(value: str) -> str:
+    if value != "paper":
+        float(value)  # argparse turns the ValueError into "invalid _beta value"
+    return value
+
+
+def cpu_model() -> str:
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown CPU"
 
 
 if __name__ == "__main__":
