@@ -36,6 +36,7 @@ test: install system-deps
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 	cd frontend && npm run --silent lint && npm test
 	$(BIN)/python -m pytest
 
@@ -93,6 +94,7 @@ lint: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 	cd frontend && npm run --silent lint
 
 format: install

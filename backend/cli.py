@@ -12,7 +12,7 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypedDict
 
 from backend.logs import log_config
 from backend.settings import Settings, get_settings
@@ -21,6 +21,12 @@ if TYPE_CHECKING:
     from sqlalchemy.orm import Session
 
     from trainer.llm_server import ServerProcess
+
+
+class _ServeOptions(TypedDict):
+    host: str
+    port: int
+    log_config: dict[str, Any]
 
 
 def _serve(args: argparse.Namespace) -> int:
@@ -48,7 +54,7 @@ def _serve(args: argparse.Namespace) -> int:
     print(f"ONI Lab dashboard: http://{host}:{port}/", flush=True)
     logs = log_config(settings.log_level, settings.log_format)
     logging.config.dictConfig(logs)  # ONI's loggers from here on; uvicorn applies it again
-    serve = {"host": host, "port": port, "log_config": logs}
+    serve: _ServeOptions = {"host": host, "port": port, "log_config": logs}
     if llm is None:
         uvicorn.run(create_app(settings), **serve)
         return 0

@@ -12,6 +12,7 @@ MAX_CAPTION_CHARS = 1024  # NetHack messages are 256 bytes; room for other envir
 MAX_RAW_CHARS = 200_000  # a generate-mode answer and its follow-up, at max_tokens 4096 each
 MAX_MODEL_CHARS = 256  # labels.model
 CaptionText = Annotated[str, StringConstraints(max_length=MAX_CAPTION_CHARS)]
+Preference = Literal[0, 1, 2]  # 0 tie, 1 caption_a, 2 caption_b
 
 
 class AnnotationRecord(Schema):
@@ -48,4 +49,4 @@ class PairLabelRecord(AnnotationRecord):
     kind: Literal["pair"] = "pair"
     caption_a: CaptionText
     caption_b: CaptionText
-    preference: Literal[0, 1, 2] | None = None  # 0 tie, 1 caption_a, 2 caption_b
+    preference: Preference | None = None

@@ -4,7 +4,7 @@ with the paper's per-method defaults (§4, appendix A)."""
 import dataclasses
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from trainer.annotator.options import annotator_config, sink_path
 from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
@@ -93,7 +93,7 @@ PAPER_BETA = {
 }
 
 
-def prompt_kind(method: str) -> str:
+def prompt_kind(method: str) -> Literal["label", "pair"]:
     """The prompt version a method's runs pin: ranking (and Motif, whose pairs were labelled
     before RL) learn from preferences between two captions, the rest from one."""
     return "pair" if method in ("ranking", "motif") else "label"
@@ -124,7 +124,7 @@ def _llm_source(cfg: Any, feedback: Feedback) -> LabelSource:
     # Imported here: the annotator process machinery is only needed by runs that use it.
     from trainer.annotator.process import AnnotatorLabelSource
 
-    annotate = "pairs" if feedback == "pairs" else "labels"
+    annotate: Literal["labels", "pairs"] = "pairs" if feedback == "pairs" else "labels"
     config = dataclasses.replace(annotator_config(cfg), annotate=annotate)
     return AnnotatorLabelSource(config, sink_path(cfg))
 

@@ -6,7 +6,7 @@ of their own."""
 
 import argparse
 import re
-from typing import Any
+from typing import Any, NoReturn
 
 # Set by build_cfg from ONI's options: overriding them would move or break the run.
 FIXED = frozenset({
@@ -47,10 +47,11 @@ def check_names(argv: list[str]) -> None:
 def raise_instead_of_exit(parser: argparse.ArgumentParser) -> None:
     """Make ``parser`` (Sample Factory's) raise SfArgError where argparse would print and exit."""
 
-    def error(message: str) -> None:
+    def error(message: str) -> NoReturn:
         flag = re.search(r"--?([A-Za-z][A-Za-z0-9_]*)", message)
         raise SfArgError(flag[1] if flag else "", f"Sample Factory: {message}")
 
+    # Sample Factory builds the parser, so it is patched, not subclassed.
     parser.error = error  # type: ignore[method-assign]
 
 

@@ -7,7 +7,7 @@ and traced steps get their rewards written (trainer/traces/). The policy reads n
 """
 
 from pathlib import Path
-from typing import Any
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -23,6 +23,7 @@ POLICY_KEYS = ("tty_chars", "tty_colors", "tty_cursor", "blstats", "message")
 class SampleFactoryNetHack(gym.Wrapper):
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
+        assert isinstance(env.observation_space, gym.spaces.Dict)  # make_env's: NLE's Dict
         spaces = {key: env.observation_space[key] for key in POLICY_KEYS}
         spaces["caption_count"] = gym.spaces.Box(0, np.inf, (1,), np.float32)
         spaces["trace_tag"] = gym.spaces.Box(-1, np.inf, (3,), np.float32)
@@ -38,7 +39,7 @@ class SampleFactoryNetHack(gym.Wrapper):
         obs, info = self.env.reset(**kwargs)
         return self._obs(obs, info), info
 
-    def step(self, action: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+    def step(self, action: int) -> tuple[dict[str, Any], SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         if "episode_stats" in info:
             # Sample Factory forwards this dict to the runner's episodic statistics.

@@ -4,7 +4,7 @@ from typing import Literal
 
 from fastapi import HTTPException
 
-Where = Literal["body", "query", "path"]
+Where = Literal["body", "query", "path", "header"]
 
 
 def field_error(status_code: int, where: Where, field: str, message: str) -> HTTPException:

@@ -204,6 +204,7 @@ def _run_list_updates(
     if not changed:
         return [], False, False
     stamps = [state[run_id][2] for run_id in changed]
-    newest[0] = max(stamps if newest[0] is None else [*stamps, newest[0]])
+    latest = max(stamps if newest[0] is None else [*stamps, newest[0]])
+    newest[0] = latest
     data = [r.model_dump(mode="json") for r in run_outs(session, live.runs_by_id(session, changed))]
-    return [ServerSentEvent(event="runs", data=data, id=newest[0].isoformat())], False, False
+    return [ServerSentEvent(event="runs", data=data, id=latest.isoformat())], False, False

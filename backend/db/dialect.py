@@ -8,6 +8,7 @@ from sqlalchemy import (
     ColumnElement,
     Integer,
     Select,
+    SQLColumnExpression,
     any_,
     column,
     literal,
@@ -53,7 +54,7 @@ def contains_pattern(term: str) -> str:
     return f"%{escaped}%"
 
 
-def contains(dialect: str, value: ColumnElement[str], term: str) -> ColumnElement[bool]:
+def contains(dialect: str, value: SQLColumnExpression[str], term: str) -> ColumnElement[bool]:
     """The exact search: ILIKE on PostgreSQL; LIKE on SQLite, which folds ASCII case as the
     ``lower() LIKE lower()`` that SQLAlchemy's ilike writes there does, at half the cost."""
     pattern = contains_pattern(term)
@@ -67,7 +68,7 @@ def fts_phrase(term: str) -> str:
     return '"' + term.replace('"', '""') + '"'
 
 
-def text_index_matches(dialect: str, term: str, limit: int) -> Select[tuple[int]]:
+def text_index_matches(dialect: str, term: str, limit: int) -> Select[int]:
     """Up to ``limit`` ids of captions that may contain ``term``, from the text index (SQLite:
     FTS5, PostgreSQL: the pg_trgm GIN index of 0003): a superset of the exact matches (FTS5
     folds non-ASCII case too), never missing one."""
@@ -80,7 +81,9 @@ def text_index_matches(dialect: str, term: str, limit: int) -> Select[tuple[int]
     return matches.limit(limit)
 
 
-def id_in(dialect: str, ids_of: ColumnElement[int], ids: Sequence[int]) -> ColumnElement[bool]:
+def id_in(
+    dialect: str, ids_of: SQLColumnExpression[int], ids: Sequence[int]
+) -> ColumnElement[bool]:
     """``ids_of IN ids`` for up to thousands of ids. PostgreSQL: one array parameter (= ANY),
     since a parameter per id cost more to plan (18 ms for 4,400) than the lookups did."""
     if dialect == "postgresql":

@@ -4,7 +4,7 @@ import base64
 import binascii
 import json
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     ConfigDict,
@@ -20,9 +20,14 @@ from trainer.methods import METHODS, is_reward_free
 from trainer.policy.presets import PRESETS
 from trainer.task_specs import TASKS
 
-TaskName = Literal[tuple(sorted(TASKS))]  # type: ignore[valid-type]
-MethodName = Literal[tuple(sorted(METHODS))]  # type: ignore[valid-type]
-PresetName = Literal[tuple(sorted(PRESETS))]  # type: ignore[valid-type]
+if TYPE_CHECKING:  # a Literal built at run time is no type to mypy: there, plain strings
+    TaskName = str
+    MethodName = str
+    PresetName = str
+else:
+    TaskName = Literal[tuple(sorted(TASKS))]
+    MethodName = Literal[tuple(sorted(METHODS))]
+    PresetName = Literal[tuple(sorted(PRESETS))]
 LLMMode = Literal["generate", "score"]  # the annotator's two ways to ask (docs/annotator.md)
 RunStatus = Literal["queued", "starting", "running", "succeeded", "failed", "cancelled"]
 SchedulerName = Literal["local", "slurm"]
@@ -148,12 +153,15 @@ MAX_CURSOR_CHARS = 1024
 # The runs table's sort keys and the type of their values (a cursor carries one). The float
 # sorts put a run without the value last in descending order (first in ascending), except
 # "eta", read soonest first: a run without one (not running, no FPS yet) comes last ascending.
-RUN_SORTS: dict[str, type] = {
+RUN_SORTS: dict[str, type[int | float | str]] = {
     "created": int, "name": str, "status": str, "task": str, "method": str, "env_steps": int,
     "progress": float, "reward_last": float, "reward_best": float, "success_last": float,
     "fps": float, "eta": float,
 }  # fmt: skip
-RunSort = Literal[tuple(RUN_SORTS)]  # type: ignore[valid-type]
+if TYPE_CHECKING:  # as TaskName
+    RunSort = str
+else:
+    RunSort = Literal[tuple(RUN_SORTS)]
 
 
 def encode_cursor(sort: str, order: str, key: int | float | str, run_id: int) -> str:
@@ -168,7 +176,9 @@ def decode_cursor(cursor: str, sort: str, order: str) -> tuple[int | float | str
         decoded = json.loads(base64.urlsafe_b64decode(cursor.encode("ascii")))
     except (UnicodeEncodeError, binascii.Error, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ValueError("not a cursor returned by this endpoint") from err
-    allowed = (int, float) if RUN_SORTS[sort] is float else RUN_SORTS[sort]
+    allowed: type[int | float | str] | tuple[type[int | float], ...] = (
+        (int, float) if RUN_SORTS[sort] is float else RUN_SORTS[sort]
+    )
     if (
         not isinstance(decoded, list)
         or len(decoded) != 4

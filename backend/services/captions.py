@@ -21,7 +21,18 @@ differently is in ``backend.db.dialect``.
 from collections.abc import Sequence
 from typing import Any
 
-from sqlalchemy import ColumnElement, Select, and_, case, exists, func, or_, select, tuple_
+from sqlalchemy import (
+    ColumnElement,
+    Select,
+    SQLColumnExpression,
+    and_,
+    case,
+    exists,
+    func,
+    or_,
+    select,
+    tuple_,
+)
 from sqlalchemy.orm import Session, aliased
 
 from backend.db import dialect
@@ -55,7 +66,7 @@ CANDIDATE_CAP = 5000
 MIN_INDEXED_CHARS = 3
 
 
-def label_class(value: ColumnElement[float | None]) -> ColumnElement[int]:
+def label_class(value: SQLColumnExpression[float | None]) -> ColumnElement[int]:
     """-1 no label (a parse failure), 1 helpful, 0 not: the classes a label flips between."""
     return case((value.is_(None), -1), (value >= HELPFUL, 1), else_=0)
 
@@ -142,7 +153,7 @@ def changed_labels(
 
 
 def _search_page(
-    session: Session, stmt: Select[tuple[Caption]], page: Page, q: str
+    session: Session, stmt: Select[Caption], page: Page, q: str
 ) -> tuple[Sequence[Caption], str | None]:
     name = dialect.name(session)
     stmt = stmt.where(dialect.contains(name, Caption.text, q))
@@ -166,7 +177,9 @@ def _near(session: Session, name: str, page: Page, q: str) -> bool:
     found = session.scalar(
         select(func.count()).where(dialect.contains(name, window.c.text, q)).select_from(window)
     )
-    return bool(found) and found * WALK_REACH > page.limit
+    if not found:
+        return False
+    return found * WALK_REACH > page.limit
 
 
 def _label_scope(prompt_version_id: int | None, model: str | None) -> list[ColumnElement[bool]]:
@@ -179,7 +192,7 @@ def _label_scope(prompt_version_id: int | None, model: str | None) -> list[Colum
     return scope
 
 
-def same_model(column: ColumnElement[str], model: str) -> ColumnElement[bool]:
+def same_model(column: SQLColumnExpression[str], model: str) -> ColumnElement[bool]:
     """The model filter ignores case: a user types smollm2-135m-instruct for SmolLM2-135M-Instruct
     (a label filter probes a caption's few label rows, so lower() costs no index)."""
     return func.lower(column) == model.lower()
@@ -230,7 +243,7 @@ def _label_filter(
 
 def _order_and_after(
     page: Page,
-) -> tuple[tuple[ColumnElement[Any], ColumnElement[Any]], list[ColumnElement[bool]]]:
+) -> tuple[tuple[SQLColumnExpression[Any], SQLColumnExpression[Any]], list[ColumnElement[bool]]]:
     """The sort order of ``page`` and the condition for rows after its cursor."""
     sort: CaptionSort = page.sort
     key = Caption.seen if sort == "seen" else Caption.text
@@ -243,7 +256,7 @@ def _order_and_after(
 
 
 def _page(
-    session: Session, stmt: Select[tuple[Caption]], page: Page
+    session: Session, stmt: Select[Caption], page: Page
 ) -> tuple[Sequence[Caption], str | None]:
     """Keyset pagination on (sort key, id): each page starts where the index scan left off."""
     order, after = _order_and_after(page)

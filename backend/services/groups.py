@@ -41,6 +41,7 @@ def groups_out(session: Session, groups: list[RunGroup]) -> list[RunGroupOut]:
     run_ids: dict[int, list[int]] = {g: [] for g in ids}
     statuses: dict[int, Counter[str]] = {g: Counter() for g in ids}
     for group_id, run_id, status in rows:
+        assert group_id is not None  # selected by group_id IN ids
         run_ids[group_id].append(run_id)
         statuses[group_id][status] += 1
     return [

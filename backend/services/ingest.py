@@ -34,6 +34,7 @@ from backend.db.models import (
     Run,
     utcnow,
 )
+from backend.db.session import rowcount
 from backend.schemas.ingest import IngestBatchIn, IngestResult, MetricPoint
 from backend.services.metrics import rollup_rows
 from backend.services.runs import RESUME_FLOOR, note_progress
@@ -83,7 +84,7 @@ def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
         .values(run_id=run.id, batch_id=batch.batch_id, rows=rows, created_at=utcnow())
         .on_conflict_do_nothing(index_elements=["run_id", "batch_id"])
     )
-    if claimed.rowcount == 0:  # a concurrent request with the same batch id got there first
+    if rowcount(claimed) == 0:  # a concurrent request with the same batch id got there first
         return IngestResult(batch_id=batch.batch_id, applied=False, rows=rows)
 
     texts = {r.caption for r in labels} | set(batch.caption_counts)
@@ -196,7 +197,7 @@ def _executemany(session: Session, table: Table, statement: Any, columns: Column
     dialect = session.get_bind().dialect
     compiled = statement.compile(dialect=dialect, column_keys=list(columns))
     count = len(next(iter(columns.values())))
-    arrays = []
+    arrays: list[Iterable[Any]] = []
     for name in compiled.positiontup:
         if name in columns:
             process = table.c[name].type.dialect_impl(dialect).bind_processor(dialect)

@@ -17,8 +17,8 @@ from backend.services import metrics as metrics_service
 class RunRows:
     """A run's rows past a stream's position, oldest first, at most ``limit`` of each kind."""
 
-    points: list[Row[Any]]
-    labels: list[Row[Any]]
+    points: list[Row[int, str, int, float, float]]  # id, key, env_step, wall_time, value
+    labels: list[Row[int, int, float | None, str]]  # id, caption_id, value, parse_status
     events: list[Event]
 
 

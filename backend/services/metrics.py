@@ -28,7 +28,18 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from sqlalchemy import BigInteger, Connection, Float, Row, Select, cast, func, select, text
+from sqlalchemy import (
+    BigInteger,
+    ColumnElement,
+    Connection,
+    Float,
+    Row,
+    Select,
+    cast,
+    func,
+    select,
+    text,
+)
 from sqlalchemy.orm import Session
 
 from backend.db.models import Metric, MetricRollup, Run, RunGroup
@@ -116,7 +127,7 @@ def downsample(
     # A bigint: PostgreSQL's SUM of a bigint is a numeric (a Decimal per bucket in Python).
     summed = cast(func.sum(rows.c.n), BigInteger)
     count = cast(summed, Float)
-    aggregates = [
+    aggregates: list[ColumnElement[Any]] = [
         summed,
         func.sum(rows.c.step_sum) / count,
         func.sum(rows.c.value_sum) / count,
@@ -245,7 +256,9 @@ def _rows(session: Session, query: Select[Any]) -> Sequence[Row[Any]]:
     return session.connection().execute(query).all()
 
 
-def _series(key: str, stored: int, buckets: list[Any], width: int, with_wall_time: bool) -> Series:
+def _series(
+    key: str, stored: int, buckets: Sequence[Row[Any]], width: int, with_wall_time: bool
+) -> Series:
     """A Series from bucket rows (count, mean step, mean, min, max[, mean wall, first wall])."""
     columns_out = list(zip(*buckets, strict=True)) if buckets else [()] * width
     wall = _floats(columns_out[5]) if with_wall_time else None
@@ -427,9 +440,9 @@ def resolve(
         return selections
     pooled = {run.id: run for s in selections for run in s.runs}
     split: dict[str, list[RunInfo]] = {}
-    for run in sorted(pooled.values(), key=lambda r: (r.seed, r.id)):
-        label = " · ".join(f"{field}={_text(run.config.get(field))}" for field in by)
-        split.setdefault(label, []).append(run)
+    for info in sorted(pooled.values(), key=lambda r: (r.seed, r.id)):
+        label = " · ".join(f"{field}={_text(info.config.get(field))}" for field in by)
+        split.setdefault(label, []).append(info)
     return [Selection(label, runs) for label, runs in sorted(split.items())]
 
 
@@ -445,12 +458,15 @@ def differing_fields(runs: list[RunInfo]) -> list[str]:
 
 
 def _curve(series: Series, axis: Axis, smooth: float) -> tuple[np.ndarray, np.ndarray]:
-    if axis == "relative_time":
-        x = series.wall_time - series.first_wall_time
-    elif axis == "wall_time":
-        x = series.wall_time
-    else:
+    if axis == "env_step":
         x = series.env_step.astype(np.float64)
+    else:
+        # compare() reads the series with their wall times for either time axis.
+        assert series.wall_time is not None
+        x = series.wall_time
+        # A series without a point has no first wall time, and no x to shift.
+        if axis == "relative_time" and series.first_wall_time is not None:
+            x = x - series.first_wall_time
     # Buckets of equal mean wall time would make the curve a vertical jump; keep x increasing.
     order = np.argsort(x, kind="stable")
     return x[order], ema(series.value[order], smooth)

@@ -8,6 +8,8 @@ and successive drafts are compared on the same captions.
 
 import asyncio
 import time
+from collections.abc import Sequence
+from typing import TypedDict
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -19,6 +21,7 @@ from backend.services.ingest import caption_hash
 from backend.services.llm_check import probe
 from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
+from oni_core.annotations import Preference
 from oni_core.templates import validate_template
 from trainer.annotator.annotator import Annotator, AnnotatorConfig
 from trainer.annotator.client import LLMClient
@@ -41,7 +44,7 @@ class _TrialSink:
         self.records: dict[str, Record] = {}
         self.done = asyncio.Event()
 
-    def write(self, records: list[Record]) -> None:
+    def write(self, records: Sequence[Record]) -> None:
         for record in records:
             if record.kind == "label":
                 self.records[record.caption] = record
@@ -52,7 +55,7 @@ class _TrialSink:
     def previous_labels(self, prompt_sha256: str, model: str) -> dict[str, float | None]:
         return {}
 
-    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], int]:
+    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], Preference]:
         return {}
 
 
@@ -160,11 +163,16 @@ def _known_captions(
     return {by_hash[digest]: (seen, label) for digest, seen, label in rows}
 
 
+class _CurrentLabel(TypedDict):
+    current_label: float | None
+    current_parse_status: str | None
+
+
 def _result(
     caption: str, record: Record | None, known: tuple[int, Label | None] | None
 ) -> PromptTrialResult:
     seen, label = known if known is not None else (None, None)
-    current = {
+    current: _CurrentLabel = {
         "current_label": label.value if label is not None else None,
         "current_parse_status": label.parse_status if label is not None else None,
     }

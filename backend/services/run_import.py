@@ -9,6 +9,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.db.models import Goal, PromptVersion, Run, RunGroup, utcnow
+from backend.schemas.common import PromptKind
 from backend.schemas.imports import PromptText, RunImport
 from backend.schemas.prompts import PromptVersionCreate
 from backend.services.errors import FieldError
@@ -34,7 +35,7 @@ def _source(path: str | None) -> Path | None:
 
 
 def _prompt_version(
-    session: Session, goal: str, kind: str, prompt: PromptText | None
+    session: Session, goal: str, kind: PromptKind, prompt: PromptText | None
 ) -> tuple[PromptVersion | None, bool]:
     """The version with the run's prompt text, or a new one; (None, False) without a text."""
     if prompt is None:

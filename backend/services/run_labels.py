@@ -29,4 +29,6 @@ def own_labels(session: Session, run: Run) -> Iterator[tuple[str, float]]:
         .order_by(Label.id)
         .execution_options(yield_per=FETCH_ROWS)
     )
-    yield from session.execute(query)
+    for text, value in session.execute(query):
+        assert value is not None  # the query leaves NULL values out
+        yield text, value

@@ -27,7 +27,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.orm import Session, defer, lazyload
-from sqlalchemy.sql.elements import ColumnElement
+from sqlalchemy.sql.elements import ColumnElement, SQLColumnExpression
 
 from backend.db.models import Run, RunGroup
 from backend.schemas.common import SQL_INT_MAX
@@ -209,7 +209,7 @@ def search_condition(dialect: str, q: str) -> ColumnElement[bool]:
     return and_(true(), *conditions)
 
 
-def sort_key(dialect: str, sort: str) -> ColumnElement[Any]:
+def sort_key(dialect: str, sort: str) -> SQLColumnExpression[Any]:
     sql = _JsonSql(dialect)
     if sort in ("reward_last", "reward_best", "success_last"):
         metric, field = sort.rsplit("_", 1)
@@ -233,7 +233,7 @@ def list_runs(session: Session, query: RunListQuery) -> tuple[list[Run], str | N
     dialect = session.get_bind().dialect.name
     # The page shows neither the Slurm script nor the pinned prompt version (a joined load by
     # default): leaving them out is a fifth of the page's ORM work.
-    stmt: Select[tuple[Run]] = select(Run).options(defer(Run.script), lazyload(Run.prompt_version))
+    stmt: Select[Run] = select(Run).options(defer(Run.script), lazyload(Run.prompt_version))
     if query.q:
         stmt = stmt.where(search_condition(dialect, query.q))
     if query.status:

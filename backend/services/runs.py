@@ -7,7 +7,7 @@ and writes an event in the same transaction.
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 from urllib.parse import urlsplit
 
 from sqlalchemy import delete, func, select, update
@@ -29,6 +29,7 @@ from backend.db.models import (
     Token,
     utcnow,
 )
+from backend.db.session import rowcount
 from backend.scheduler.base import Scheduler, SchedulerError
 from backend.schemas.ingest import MetricPoint
 from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
@@ -352,14 +353,14 @@ def delete_run(session: Session, run: Run, settings: Settings, delete_files: boo
             delete(model).where(model.run_id == run.id),
             execution_options={"synchronize_session": False},
         )
-        rows[name] = result.rowcount
+        rows[name] = rowcount(result)
     kept = 0
-    for model in (Label, PairLabel):
+    for label_model in (Label, PairLabel):
         result = session.execute(
-            update(model).where(model.run_id == run.id).values(run_id=None),
+            update(label_model).where(label_model.run_id == run.id).values(run_id=None),
             execution_options={"synchronize_session": False},
         )
-        kept += result.rowcount
+        kept += rowcount(result)
     group_id = run.group_id
     session.delete(run)
     session.flush()
@@ -372,6 +373,7 @@ def delete_run(session: Session, run: Run, settings: Settings, delete_files: boo
     rows["runs"] = 1
     rows["run_groups"] = int(group_deleted)
     run_dir = Path(run.run_dir).resolve() if run.run_dir else None
+    files: Literal["deleted", "kept", "none"]
     if run_dir is None or not run_dir.is_dir():
         files = "none"
     elif delete_files and run_dir.is_relative_to(settings.runs_dir.resolve()):
@@ -405,7 +407,7 @@ def queue_demo_run(session: Session, settings: Settings) -> RunGroup | None:
     """The first start of `oni serve` shows a live run instead of an empty dashboard."""
     if session.scalar(select(Run.id).limit(1)) is not None:
         return None
-    label_source = "llm" if settings.llm_url else "scripted"
+    label_source: Literal["llm", "scripted"] = "llm" if settings.llm_url else "scripted"
     spec = RunCreate(name="demo", steps=DEMO_STEPS, label_source=label_source)
     group = create_runs(session, spec, settings)
     session.commit()

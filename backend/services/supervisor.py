@@ -16,6 +16,7 @@ from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.db.models import Run
+from backend.db.session import rowcount
 from backend.scheduler.base import JobState, Scheduler, SchedulerError
 from backend.services.jobs import LOG_FILE, prepare_job
 from backend.services.run_log import failure_reason
@@ -126,9 +127,13 @@ class RunSupervisor:
             self._start(session, run)
 
     def _start(self, session: Session, run: Run) -> None:
-        claimed = session.execute(
-            update(Run).where(Run.id == run.id, Run.status == "queued").values(status="starting")
-        ).rowcount
+        claimed = rowcount(
+            session.execute(
+                update(Run)
+                .where(Run.id == run.id, Run.status == "queued")
+                .values(status="starting")
+            )
+        )
         if claimed != 1:
             session.rollback()
             return
@@ -146,10 +151,12 @@ class RunSupervisor:
             session.commit()
             return
         # A cancel request may have landed while the job was being submitted.
-        saved = session.execute(
-            update(Run).where(Run.id == run.id, Run.status == "starting")
-            .values(scheduler_id=scheduler_id)
-        ).rowcount  # fmt: skip
+        saved = rowcount(
+            session.execute(
+                update(Run).where(Run.id == run.id, Run.status == "starting")
+                .values(scheduler_id=scheduler_id)
+            )
+        )  # fmt: skip
         session.refresh(run)
         add_event(session, run, "submitted", f"{run.scheduler} job {scheduler_id}")
         if not saved:

@@ -15,12 +15,12 @@ import asyncio
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-from oni_core.annotations import LabelRecord, PairLabelRecord
+from oni_core.annotations import LabelRecord, PairLabelRecord, Preference
 from trainer.annotator.client import LLMClient, RequestRejected, ServerUnavailable
 from trainer.annotator.pairs import PairSampler, pair_key
 from trainer.annotator.parsing import (
@@ -96,7 +96,7 @@ class _Answer:
 class Annotator:
     config: AnnotatorConfig
     sink: LabelSink
-    publish: Callable[[list[Record]], None]  # the records that carry a label
+    publish: Callable[[Sequence[Record]], None]  # the records that carry a label
     client: LLMClient | None = None
     stats: AnnotatorStats = field(default_factory=AnnotatorStats)
 
@@ -121,6 +121,12 @@ class Annotator:
         self.connected = False
         self._work = asyncio.Event()
         self._stopping = asyncio.Event()
+
+    @property
+    def llm(self) -> LLMClient:
+        """``client``, never None once ``__post_init__`` has made one for the config's server."""
+        assert self.client is not None
+        return self.client
 
     # --- called by the owner (learner side) -------------------------------------------------
 
@@ -186,10 +192,10 @@ class Annotator:
             **{f"queue_{k}": v for k, v in asdict(self.queue.stats).items()},
             "queue_size": len(self.queue),
             "in_flight": len(self.queue.in_flight),
-            "server_requests": self.client.stats.requests,
-            "server_failed_attempts": self.client.stats.failed_attempts,
-            "breaker_open": float(self.client.breaker.state != "closed"),
-            "breaker_times_opened": self.client.breaker.times_opened,
+            "server_requests": self.llm.stats.requests,
+            "server_failed_attempts": self.llm.stats.failed_attempts,
+            "breaker_open": float(self.llm.breaker.state != "closed"),
+            "breaker_times_opened": self.llm.breaker.times_opened,
         }
 
     async def run(self) -> None:
@@ -201,7 +207,7 @@ class Annotator:
         for task in dispatchers:
             task.cancel()
         await asyncio.gather(*dispatchers, return_exceptions=True)
-        await self.client.aclose()
+        await self.llm.aclose()
 
     # --- the loop ---------------------------------------------------------------------------
 
@@ -209,13 +215,13 @@ class Annotator:
         waiting_said = False
         while not self._stopping.is_set():
             try:
-                models = await self.client.models()
+                models = await self.llm.models()
                 break
             except ServerUnavailable as error:
                 if not waiting_said:
                     say(f"waiting for the LLM server at {self.config.url} ({error})")
                     waiting_said = True
-                await self._pause(max(self.client.breaker.wait_s(), 1.0))
+                await self._pause(max(self.llm.breaker.wait_s(), 1.0))
         else:
             return
         served = [m.get("id") for m in models]
@@ -233,7 +239,7 @@ class Annotator:
     async def _dispatch_loop(self) -> None:
         step = self._pair_step if self.config.annotate == "pairs" else self._label_step
         while not self._stopping.is_set():
-            wait = self.client.breaker.wait_s()
+            wait = self.llm.breaker.wait_s()
             if wait > 0:
                 await self._pause(wait)
                 continue
@@ -356,12 +362,12 @@ class Annotator:
                 ]
         return records
 
-    def _stored_pair(self, a: str, b: str, preference: int | None) -> PairLabelRecord:
+    def _stored_pair(self, a: str, b: str, preference: Preference | None) -> PairLabelRecord:
         """A record of an answer that cost no LLM call (a free tie, or an answer given before)."""
         return self._pair_record(a, b, preference, raw="", latency_s=0, llm_calls=0)
 
     def _pair_record(
-        self, a: str, b: str, preference: int | None, **answer: Any
+        self, a: str, b: str, preference: Preference | None, **answer: Any
     ) -> PairLabelRecord:
         status = "ok" if preference is not None else "parse_failure"
         return PairLabelRecord(
@@ -377,10 +383,10 @@ class Annotator:
     async def _ask(self, conversations: list[list[Message]]) -> list[str]:
         params = generate_params(self.config)
         if self.config.endpoint == "chat":
-            replies = [self.client.chat(c, **params) for c in conversations]
+            replies = [self.llm.chat(c, **params) for c in conversations]
             return list(await asyncio.gather(*replies))
         prompts = [self.format.prompt(c) for c in conversations]
-        return [choice["text"] for choice in await self.client.complete(prompts, **params)]
+        return [choice["text"] for choice in await self.llm.complete(prompts, **params)]
 
     async def _ask_parsed(
         self, conversations: list[list[Message]], parse: Callable[[str], Any], follow_up: str
@@ -420,7 +426,7 @@ class Annotator:
     async def _score(self, batch: list[str]) -> list[LabelRecord]:
         prompts, params = completion_request(self.config, self.prompt, self.format, batch)
         start = time.monotonic()
-        choices = await self.client.complete(prompts, **params)
+        choices = await self.llm.complete(prompts, **params)
         latency = time.monotonic() - start
         records = []
         for caption, choice in zip(batch, choices, strict=True):
@@ -463,7 +469,7 @@ class Annotator:
             **self._common(status, failure),
         )
 
-    def _emit(self, records: list[Record]) -> None:
+    def _emit(self, records: Sequence[Record]) -> None:
         # The sink first: a label the learner has used is always on record.
         self.sink.write(records)
         for record in records:

@@ -16,9 +16,11 @@ nothing, and the sampler would fill the training list as fast as the CPU draws.
 
 import random
 
+from oni_core.annotations import Preference
+
 Key = tuple[str, str]
 # Preference codes (trainer.labels.Pair): 0 tie, 1 the first caption, 2 the second.
-SWAPPED = {0: 0, 1: 2, 2: 1}
+SWAPPED: dict[Preference, Preference] = {0: 0, 1: 2, 2: 1}
 
 
 def pair_key(a: str, b: str) -> Key:
@@ -44,7 +46,8 @@ class PairSampler:
         self.seen = 0
         self.credit = 0
         self.rng = random.Random(seed)
-        self.answers: dict[Key, int] = {}  # preference oriented as pair_key orders the captions
+        # Each preference oriented as pair_key orders the captions.
+        self.answers: dict[Key, Preference] = {}
 
     def add(self, counts: dict[str, int]) -> None:
         for caption, count in counts.items():
@@ -68,11 +71,11 @@ class PairSampler:
         choice = self.rng.choice
         return [(choice(self.occurrences), choice(self.occurrences)) for _ in range(drawn)]
 
-    def remember(self, a: str, b: str, preference: int) -> None:
+    def remember(self, a: str, b: str, preference: Preference) -> None:
         key = pair_key(a, b)
         self.answers[key] = preference if key == (a, b) else SWAPPED[preference]
 
-    def known(self, a: str, b: str) -> int | None:
+    def known(self, a: str, b: str) -> Preference | None:
         """The stored preference for (a, b) in this order, or None if never answered."""
         key = pair_key(a, b)
         stored = self.answers.get(key)

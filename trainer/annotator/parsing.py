@@ -9,6 +9,8 @@ is ``None``, which the annotator records as a parse failure and never as a label
 import math
 import re
 
+from oni_core.annotations import Preference
+
 LABEL_VALUES = {"FOO": 1.0, "BAR": 0.0}
 
 # "<label> FOO </label>", "<label>[BAR]</label>"; "[FOO/BAR]" names two choices and never matches.
@@ -17,8 +19,10 @@ _LABEL_TAG = re.compile(r"<label>\s*\[?\s*(FOO|BAR)\s*\]?\s*</label>", re.IGNORE
 _BEST = re.compile(r"best[_ ]description\W{0,4}\s*(1|2|none)\b", re.IGNORECASE)
 
 # Preference codes, as stored in pair_labels.preference.
-TIE, FIRST, SECOND = 0, 1, 2
-_PREFERENCES = {"1": FIRST, "2": SECOND, "none": TIE}
+TIE: Preference = 0
+FIRST: Preference = 1
+SECOND: Preference = 2
+_PREFERENCES: dict[str, Preference] = {"1": FIRST, "2": SECOND, "none": TIE}
 
 LABEL_FOLLOW_UP = (
     "So, which label is it? Please respond by saying <label> FOO </label> or <label> BAR </label>."
@@ -37,7 +41,7 @@ def parse_label(text: str) -> float | None:
     return LABEL_VALUES[found.pop()]
 
 
-def parse_preference(text: str) -> int | None:
+def parse_preference(text: str) -> Preference | None:
     """FIRST, SECOND or TIE; None when no declaration is found or declarations disagree."""
     found = {_PREFERENCES[m.lower()] for m in _BEST.findall(text)}
     if len(found) != 1:

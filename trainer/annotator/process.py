@@ -14,9 +14,11 @@ import contextlib
 import multiprocessing as mp
 import os
 import queue
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from oni_core.annotations import LabelRecord, PairLabelRecord
 from trainer.annotator.annotator import Annotator, AnnotatorConfig, say
 from trainer.annotator.sink import JsonlLabelSink, Record
 from trainer.reporter.client import BackendClient, BackendLink
@@ -100,7 +102,7 @@ async def _serve(
     # earlier runs are the point); if that attempt fails, the follower retries in the background.
     warm = (
         asyncio.create_task(follower.warm_start())
-        if follower and config.backend.warm_start
+        if follower and follower.link.warm_start
         else None
     )
     following: asyncio.Task | None = None
@@ -191,7 +193,7 @@ class BreakerEvents:
         self.open = False
 
     def check(self) -> None:
-        breaker = self.annotator.client.breaker
+        breaker = self.annotator.llm.breaker
         now_open = breaker.state != "closed"
         if now_open == self.open:
             return
@@ -221,8 +223,10 @@ def _drain(inbox: Any, annotator: Annotator) -> bool:
         annotator.offer(payload)
 
 
-def _message(records: list[Record]) -> tuple[str, Any]:
-    # One annotator labels either single captions or pairs, never both (AnnotatorConfig.annotate).
+def _message(records: Sequence[Record]) -> tuple[str, Any]:
+    # One annotator labels either single captions or pairs, never both (AnnotatorConfig.annotate):
+    # the isinstance filters drop nothing.
     if records[0].kind == "pair":
-        return "pairs", [(r.caption_a, r.caption_b, r.preference) for r in records]
-    return "labels", {r.caption: r.value for r in records}
+        pairs = [r for r in records if isinstance(r, PairLabelRecord)]
+        return "pairs", [(r.caption_a, r.caption_b, r.preference) for r in pairs]
+    return "labels", {r.caption: r.value for r in records if isinstance(r, LabelRecord)}

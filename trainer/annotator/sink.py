@@ -2,23 +2,23 @@
 directory; the file is also how a resumed run gets back the labels of its earlier sessions."""
 
 import json
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
-from oni_core.annotations import LabelRecord, PairLabelRecord
+from oni_core.annotations import LabelRecord, PairLabelRecord, Preference
 
 Record = LabelRecord | PairLabelRecord
 
 
 class LabelSink(Protocol):
-    def write(self, records: list[Record]) -> None: ...
+    def write(self, records: Sequence[Record]) -> None: ...
 
     def previous_labels(self, prompt_sha256: str, model: str) -> dict[str, float | None]:
         """caption -> value (None for a parse failure) answered earlier with this prompt+model."""
         ...
 
-    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], int]:
+    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], Preference]:
         """(caption_a, caption_b) -> preference, for the pairs answered earlier (parsed only)."""
         ...
 
@@ -28,7 +28,7 @@ class JsonlLabelSink:
         self.path = path
         self.path.parent.mkdir(parents=True, exist_ok=True)
 
-    def write(self, records: list[Record]) -> None:
+    def write(self, records: Sequence[Record]) -> None:
         if not records:
             return
         lines = "".join(record.model_dump_json() + "\n" for record in records)
@@ -44,7 +44,7 @@ class JsonlLabelSink:
             if record["status"] != "rejected"
         }
 
-    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], int]:
+    def previous_pairs(self, prompt_sha256: str, model: str) -> dict[tuple[str, str], Preference]:
         return {
             (record["caption_a"], record["caption_b"]): record["preference"]
             for record in self._records("pair", prompt_sha256, model)

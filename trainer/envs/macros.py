@@ -103,6 +103,7 @@ class MacroWrapper(gym.Wrapper):
             raise TypeError("MacroWrapper drives raw keys and needs a KeyNLE underneath")
         super().__init__(env)
         self.action_space = gym.spaces.Discrete(len(EXTENDED_ACTIONS))
+        assert isinstance(env.observation_space, gym.spaces.Dict)  # KeyNLE's: NLE's Dict space
         self.observation_space = gym.spaces.Dict(
             {key: env.observation_space[key] for key in POLICY_KEYS}
         )
@@ -143,7 +144,7 @@ class MacroWrapper(gym.Wrapper):
         self._truncated = False
         self._keys = 0
         self._death_reason: str | None = None
-        self._menu_keys: list[int] = []
+        self._menu_keys = []
         self._in_menu = False
 
     def _press(self, key: int) -> None:

@@ -238,7 +238,9 @@ class Reporter(threading.Thread):
         self._deadline = time.monotonic() + timeout_s
         self._stopping.set()
         # The HTTP timeout bounds a request already in flight when the deadline passes.
-        self.join(timeout_s + self.client.http.timeout.read + 1)
+        read_s = self.client.http.timeout.read
+        assert read_s is not None  # BackendClient sets every timeout
+        self.join(timeout_s + read_s + 1)
         self.client.close()
         return self.acknowledged
 

@@ -88,8 +88,9 @@ class CharCNN(nn.Module):
             if isinstance(layer, nn.Conv1d):  # an output sees k positions: k - 1 tail ones
                 k = layer.kernel_size[0]
                 needed, out_width = h.shape[2] + k - 1, width - k + 1
-            elif isinstance(layer, nn.MaxPool1d):  # kernel = stride (_conv): fill the last
-                k = int(layer.kernel_size)  # window that holds a live position
+            elif isinstance(layer, nn.MaxPool1d):  # kernel = stride, one int (_conv)
+                assert isinstance(layer.kernel_size, int)
+                k = layer.kernel_size  # fill the last window that holds a live position
                 out_width = width // k
                 needed = min(-(-h.shape[2] // k), out_width) * k
             else:

@@ -99,8 +99,16 @@ def load_pair_records(paths: Iterable[Path]) -> list[PairLabelRecord]:
 
 
 def pairs_of(records: list[PairLabelRecord]) -> list[Pair]:
-    """(caption_a, caption_b, preference 0 tie / 1 a / 2 b) of each record."""
-    return [(r.caption_a, r.caption_b, r.preference) for r in records]
+    """(caption_a, caption_b, preference 0 tie / 1 a / 2 b) of each record (load_pair_records':
+    each has a preference)."""
+    pairs: list[Pair] = []
+    for r in records:
+        if r.preference is None:
+            raise ValueError(
+                f"a pair record without a preference: {r.caption_a!r}, {r.caption_b!r}"
+            )
+        pairs.append((r.caption_a, r.caption_b, r.preference))
+    return pairs
 
 
 def load_pairs(paths: Iterable[Path]) -> list[Pair]:

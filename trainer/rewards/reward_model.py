@@ -212,6 +212,7 @@ class GrowingTensor:
 class OnlineRewardModel(LabelTable):
     """Subclasses store their examples and define ``_sample``, ``_logits``, ``_reward``."""
 
+    name: str  # each subclass's (IntrinsicReward.name)
     # validation_metrics' accuracy threshold on sigmoid(s), and the accuracy the verdict must beat
     # (None: the majority's share of each validation sample).
     decision_prob = 0.5
