@@ -16,7 +16,12 @@ each run's env steps, pooled over seeds, the mean and a 95% t interval of the re
 scout, episode length), and the difference to `none` with its 95% Welch interval. A second table
 gives the same behaviours per 1,000 env steps: an agent that lives longer kills more per episode
 without killing more often, and reward-free agents' episode lengths differ by tenfold between
-seeds. A third shows what each reward model had learned by the end (``oni_rm_*``: updates,
+seeds. A third treats each seed as one observation (its tail's mean per episode and rate per
+1,000 steps), with 95% t intervals over seeds and Welch intervals against `none`'s seeds: a
+reward-free baseline drifts to a different behaviour in every seed (tail kills per episode
+0.04-1.13 over five `none` seeds, docs/benchmarks.md), so pooling episodes of one or two seeds
+understates the uncertainty that matters, and a method teaches only where this table says so.
+A fourth shows what each reward model had learned by the end (``oni_rm_*``: updates,
 held-out accuracy, balanced accuracy, recall, whether it beats chance) and the intrinsic reward
 it paid.
 
@@ -193,6 +198,7 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
             cells += [f"{rate(eps, k):.2f}", f"{d:+.2f} ± {h:.2f}"]
         steps = int(sum(e["episode_length"] for e in eps))
         print(f"| {method} | {steps:,} | {' | '.join(cells)} |")
+    seed_table(args)
     print("\nat the end of each run (seeds separated by /)")
     head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
             " | r_int mean | labels | steps/s | wall |")  # fmt: skip
@@ -208,6 +214,40 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
         walls = [wall.get(f"{method}-s{s}") for s in args.seeds]
         cols.append("/".join(_fmt(w / 60 if w else None, 0) + "m" for w in walls))
         print(f"| {method} | {' | '.join(cols)} |")
+
+
+def seed_means(args: argparse.Namespace, method: str) -> dict[str, list[float]]:
+    """Per seed that has tail episodes: its mean per episode and rate per 1k steps of each
+    rewarded behaviour (keys ``kills``, ``kills / 1k``, ...)."""
+    means: dict[str, list[float]] = {}
+    for seed in args.seeds:
+        eps = tail_episodes(args.out / f"{method}-s{seed}", args.steps, args.tail)
+        if not eps:
+            continue
+        for k in BEHAVIOURS:
+            means.setdefault(k, []).append(statistics.fmean(e[k] for e in eps))
+            means.setdefault(f"{k} / 1k", []).append(rate(eps, k))
+    return means
+
+
+def seed_table(args: argparse.Namespace) -> None:
+    keys = [key for k in BEHAVIOURS for key in (k, f"{k} / 1k")]
+    print("\nacross seeds (each seed's tail is one observation): mean ± 95% t interval over "
+          "seeds; Δ: difference to none ± 95% Welch interval over seeds")  # fmt: skip
+    head = "| method | seeds | " + " | ".join(f"{k} | Δ {k}" for k in keys) + " | teaches |"
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    baseline = seed_means(args, "none")
+    for method in args.methods:
+        means = seed_means(args, method)
+        cells, teaches = [], []
+        for k in keys:
+            m, h = mean_ci(means.get(k, []))
+            d, dh = welch_diff(means.get(k, []), baseline.get(k, []))
+            cells += [f"{m:.2f} ± {h:.2f}", f"{d:+.2f} ± {dh:.2f}"]
+            teaches.append(d - dh > 0)
+        verdict = "—" if method == "none" else ("yes" if any(teaches) else "no")
+        print(f"| {method} | {len(means.get('kills', []))} | {' | '.join(cells)} | {verdict} |")
 
 
 def _config(out: Path) -> dict:

@@ -11,7 +11,7 @@ The 25k rule (paper §3.1): while the dataset holds fewer than ``continuous_afte
 feedback thread runs a session of ``updates_per_arrival`` gradient steps each time new examples
 arrive (arrivals during a session are coalesced into the next one); from then on it runs sessions
 back to back. The paper moves the continuous phase to the learner's training thread; here the
-reward model lives on the CPU, where one step of batch 256 takes 180-360 ms, and the learner
+reward model lives on the CPU, where one step of batch 256 takes 80-140 ms, and the learner
 thread would wait for it after every APPO update (docs/benchmarks.md measures both). By default
 (``priority`` "paper", thread_priority.py) the sessions after label arrivals run at normal
 priority, as the paper's run in the learner process, and the continuous phase at nice 19: it
