@@ -75,8 +75,8 @@ class CharCNN(nn.Module):
 
         One caption goes through the full-width stack instead: PyTorch convolves a batch of one
         with its own kernels and larger ones with oneDNN, which costs more on tiny inputs (one
-        caption: 0.70 ms full width, 1.38 ms trimmed as two rows; from ~5 captions on trimming
-        wins, bench/char_cnn.py)."""
+        caption, timed beside a learning run: 0.70 ms full width, 1.38 ms trimmed as two rows;
+        from ~5 captions on trimming wins, bench/char_cnn.py)."""
         if len(x) == 1:
             return self.full_width_features(x)
         nonzero = (x != 0).any(0).nonzero()
