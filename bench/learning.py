@@ -96,9 +96,10 @@ def train(run: Run, out: Path, args: argparse.Namespace) -> float:
 
 
 def tail_episodes(out: Path, steps: int, tail: float) -> list[dict]:
-    last = max((r["env_step"] for r in records(out)), default=steps)
+    run = records(out)
+    last = max((r["env_step"] for r in run), default=steps)
     start = (1 - tail) * max(last, steps)
-    return [r for r in records(out) if r["kind"] == "episode" and r["env_step"] >= start]
+    return [r for r in run if r["kind"] == "episode" and r["env_step"] >= start]
 
 
 def last_train(out: Path) -> dict:
@@ -156,14 +157,16 @@ def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
 
 
 def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
-    episodes = {
+    # method -> each seed's tail episodes (a seed that has none is left out)
+    tails = {
         m: [
-            e
+            eps
             for s in args.seeds
-            for e in tail_episodes(args.out / f"{m}-s{s}", args.steps, args.tail)
-        ]  # fmt: skip
+            if (eps := tail_episodes(args.out / f"{m}-s{s}", args.steps, args.tail))
+        ]
         for m in args.methods
     }
+    episodes = {m: [e for eps in seeds for e in eps] for m, seeds in tails.items()}
     keys = (*BEHAVIOURS, *PROGRESS)
     print(f"\nlast {args.tail:.0%} of each run's env steps; mean ± 95% t interval over episodes of"
           f" seeds {args.seeds}; Δ: difference to none ± 95% Welch interval")  # fmt: skip
@@ -198,7 +201,7 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
             cells += [f"{rate(eps, k):.2f}", f"{d:+.2f} ± {h:.2f}"]
         steps = int(sum(e["episode_length"] for e in eps))
         print(f"| {method} | {steps:,} | {' | '.join(cells)} |")
-    seed_table(args)
+    seed_table(args.methods, tails)
     print("\nat the end of each run (seeds separated by /)")
     head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
             " | r_int mean | labels | steps/s | wall |")  # fmt: skip
@@ -216,30 +219,27 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
         print(f"| {method} | {' | '.join(cols)} |")
 
 
-def seed_means(args: argparse.Namespace, method: str) -> dict[str, list[float]]:
-    """Per seed that has tail episodes: its mean per episode and rate per 1k steps of each
-    rewarded behaviour (keys ``kills``, ``kills / 1k``, ...)."""
+def seed_means(seeds: list[list[dict]]) -> dict[str, list[float]]:
+    """Per seed's tail episodes: their mean per episode and rate per 1k steps of each rewarded
+    behaviour (keys ``kills``, ``kills / 1k``, ...)."""
     means: dict[str, list[float]] = {}
-    for seed in args.seeds:
-        eps = tail_episodes(args.out / f"{method}-s{seed}", args.steps, args.tail)
-        if not eps:
-            continue
+    for eps in seeds:
         for k in BEHAVIOURS:
             means.setdefault(k, []).append(statistics.fmean(e[k] for e in eps))
             means.setdefault(f"{k} / 1k", []).append(rate(eps, k))
     return means
 
 
-def seed_table(args: argparse.Namespace) -> None:
+def seed_table(methods: list[str], tails: dict[str, list[list[dict]]]) -> None:
     keys = [key for k in BEHAVIOURS for key in (k, f"{k} / 1k")]
     print("\nacross seeds (each seed's tail is one observation): mean ± 95% t interval over "
           "seeds; Δ: difference to none ± 95% Welch interval over seeds")  # fmt: skip
     head = "| method | seeds | " + " | ".join(f"{k} | Δ {k}" for k in keys) + " | teaches |"
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
-    baseline = seed_means(args, "none")
-    for method in args.methods:
-        means = seed_means(args, method)
+    baseline = seed_means(tails.get("none", []))
+    for method in methods:
+        means = seed_means(tails[method])
         cells, teaches = [], []
         for k in keys:
             m, h = mean_ci(means.get(k, []))

@@ -62,7 +62,7 @@ class Result:
     reward_ms: list[float] = field(default_factory=list)
 
 
-def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, ...]:
+def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, float, float, float]:
     """(steady-state env steps/s, reward-model steps per 1k env steps and per APPO update, reward
     ms per batch)."""
     beta = [] if args.beta == "paper" else ["--beta", args.beta]

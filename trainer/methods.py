@@ -4,7 +4,7 @@ with the paper's per-method defaults (§4, appendix A)."""
 import dataclasses
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from trainer.annotator.options import annotator_config, sink_path
 from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
@@ -15,8 +15,11 @@ from trainer.rewards.retrieval import RetrievalReward
 from trainer.rewards.thread_priority import PRIORITIES
 from trainer.task_specs import TASKS
 
+if TYPE_CHECKING:
+    import torch
 
-def reward_model_device(cfg: Any) -> Any:
+
+def reward_model_device(cfg: Any) -> "torch.device":
     """The policy's device, as Sample Factory resolves ``--device`` for its learner: a reward
     model trains and scores beside the policy (on the GPU under ``--device gpu``)."""
     from sample_factory.algo.utils.shared_buffers import policy_device
