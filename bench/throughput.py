@@ -15,7 +15,11 @@ model's busiest case. "rm steps / 1k" (reward-model gradient steps per 1,000 env
 what the reward model got in return; a ratio near 1 from a starved reward model would mean
 nothing. "reward ms" is the learner's time in the intrinsic reward per batch (the budget: at
 most 2% of the learner's time); "rm steps / update" the same per APPO update (the paper's
-continuous phase takes one). With the intrinsic reward in use (``--beta 0.5``, or ``--beta
+continuous phase takes one); "floor steps / 1k" the part of them the floor thread took at normal
+priority because the feedback thread's cycles did not deliver them (trainer/rewards/pace.py).
+``--busy N`` keeps N more processes spinning at normal priority through every run, a machine
+kept fully busy, where spare cycles are none and the floor is all the reward model gets. With
+the intrinsic reward in use (``--beta 0.5``, or ``--beta
 paper``: each method's β of the paper for the task, as a run without --beta gets) each row's
 agent learns from another reward and plays differently, which moves FPS too (episode lengths, hence
 NLE resets); ``--beta 0`` removes that difference.
@@ -28,12 +32,14 @@ keeps at least 0.98 of off's env steps/s); the other rows record traces as a run
 """
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,34 +55,43 @@ RM_METHODS = ("classification", "ranking")
 class Config:
     preset: str
     method: str
-    priority: str = "paper"
+    priority: str = "idle"
     extra: tuple[str, ...] = ()
     note: str = ""  # shown beside the method
 
 
+@dataclass(frozen=True)
+class Measured:
+    fps: float  # steady-state env steps/s
+    rm_steps_per_1k: float
+    rm_steps_per_update: float
+    floor_steps_per_1k: float
+    reward_ms: float  # per learner batch
+
+
 @dataclass
 class Result:
-    fps: list[float] = field(default_factory=list)
-    rm_steps_per_1k: list[float] = field(default_factory=list)
-    rm_steps_per_update: list[float] = field(default_factory=list)
-    reward_ms: list[float] = field(default_factory=list)
+    runs: list[Measured] = field(default_factory=list)
+
+    def median(self, name: str) -> float:
+        return statistics.median(getattr(run, name) for run in self.runs)
 
 
-def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, float, float, float]:
-    """(steady-state env steps/s, reward-model steps per 1k env steps and per APPO update, reward
-    ms per batch)."""
+def train(out: Path, cfg: Config, args: argparse.Namespace) -> Measured:
     beta = [] if args.beta == "paper" else ["--beta", args.beta]
+    floor = [] if args.rm_floor is None else ["--rm-floor", str(args.rm_floor)]
     cmd = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out),
         "--steps", str(args.steps), "--preset", cfg.preset, "--method", cfg.method,
         "--workers", str(args.workers), *beta, "--label-source", "scripted",
-        "--rm-cpu-share", str(args.rm_cpu_share), "--rm-priority", cfg.priority,
+        "--rm-cpu-share", str(args.rm_cpu_share), "--rm-priority", cfg.priority, *floor,
         "--device", args.device, "--save-every-sec", "3600", *cfg.extra,
     ]  # fmt: skip
     if args.continuous_after is not None:
         cmd += ["--continuous-after", str(args.continuous_after)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    done = subprocess.run(cmd, env=env, timeout=args.timeout, capture_output=True, text=True)
+    with spinning(args.busy):
+        done = subprocess.run(cmd, env=env, timeout=args.timeout, capture_output=True, text=True)
     if done.returncode != 0:
         sys.exit(f"{cfg} failed ({done.returncode}):\n{done.stderr[-3000:]}")
     records = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
@@ -85,11 +100,25 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> tuple[float, floa
     if len(steady) < 2:
         sys.exit(f"{cfg}: fewer than two train records after the warm-up; raise --steps")
     first, last = steady[0], steady[-1]
-    fps = (last["env_step"] - first["env_step"]) / (last["wall_time"] - first["wall_time"])
-    rm_steps = last.get("oni_rm_updates", 0.0) / last["env_step"] * 1000
-    per_update = statistics.mean(r.get("oni_rm_steps_per_update", 0.0) for r in steady)
-    reward_ms = statistics.mean(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000
-    return fps, rm_steps, per_update, reward_ms
+    return Measured(
+        fps=(last["env_step"] - first["env_step"]) / (last["wall_time"] - first["wall_time"]),
+        rm_steps_per_1k=last.get("oni_rm_updates", 0.0) / last["env_step"] * 1000,
+        rm_steps_per_update=statistics.mean(r.get("oni_rm_steps_per_update", 0.0) for r in steady),
+        floor_steps_per_1k=last.get("oni_rm_floor_updates", 0.0) / last["env_step"] * 1000,
+        reward_ms=statistics.mean(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000,
+    )
+
+
+@contextlib.contextmanager
+def spinning(n: int) -> Iterator[None]:
+    """n processes that keep a core each busy at normal priority, killed on the way out."""
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+    try:
+        yield
+    finally:
+        for spinner in spinners:
+            spinner.kill()
+            spinner.wait()
 
 
 def fit_motif_model(path: Path) -> None:
@@ -133,8 +162,10 @@ def main() -> None:
     parser.add_argument("--preset", default="small")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
-    parser.add_argument("--rm-priorities", nargs="+", default=["paper"], choices=PRIORITIES)
+    parser.add_argument("--rm-priorities", nargs="+", default=["idle"], choices=PRIORITIES)
     parser.add_argument("--rm-cpu-share", type=float, default=1.0)
+    parser.add_argument("--rm-floor", type=float, help="the trainer's (default: its own)")
+    parser.add_argument("--busy", type=int, default=0, help="spinning processes beside each run")
     parser.add_argument("--continuous-after", type=int, help="the trainer's, for the 25k rule")
     # 0: every method computes its reward but the agent learns from the game's alone, so every
     # row's agent plays alike and only the methods' machinery differs.
@@ -160,33 +191,30 @@ def main() -> None:
             numbered = list(enumerate(rows))
             for i, cfg in numbered[shift:] + numbered[:shift]:
                 print(f"[{repeat + 1}/{args.repeats}] {cfg} ...", file=sys.stderr, flush=True)
-                fps, rm_steps, per_update, reward_ms = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
-                result = results.setdefault(cfg, Result())
-                result.fps.append(fps)
-                result.rm_steps_per_1k.append(rm_steps)
-                result.rm_steps_per_update.append(per_update)
-                result.reward_ms.append(reward_ms)
-                print(f"    {fps:,.0f} steps/s", file=sys.stderr, flush=True)
+                measured = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
+                results.setdefault(cfg, Result()).runs.append(measured)
+                print(f"    {measured.fps:,.0f} steps/s", file=sys.stderr, flush=True)
 
-    base = statistics.median(results[rows[0]].fps)
-    print(f"\n{cpu_model()}, {os.cpu_count()} cores; beta {args.beta}")
+    base = results[rows[0]].median("fps")
+    print(f"\n{cpu_model()}, {os.cpu_count()} cores; beta {args.beta}; {args.busy} spinning")
     print(f"{args.repeats} run(s) each, medians; {args.steps:,} steps, {args.workers} workers")
     columns = ["preset", "method", "rm priority", "env steps/s", f"ratio to {_name(rows[0])}",
-               "rm steps / 1k", "rm steps / update"]  # fmt: skip
+               "rm steps / 1k", "rm steps / update", "floor steps / 1k"]  # fmt: skip
     print(f"\n| {' | '.join(columns)} | reward ms |\n|{'---|' * (len(columns) + 1)}")
     for cfg in rows:
         result = results[cfg]
-        fps = statistics.median(result.fps)
+        fps = result.median("fps")
         priority = cfg.priority if cfg.method in RM_METHODS else ""
         print(
             f"| {cfg.preset} | {_name(cfg)} | {priority} | {fps:,.0f} | {fps / base:.2f} "
-            f"| {statistics.median(result.rm_steps_per_1k):.2f} "
-            f"| {statistics.median(result.rm_steps_per_update):.2f} "
-            f"| {statistics.median(result.reward_ms):.1f} |"
+            f"| {result.median('rm_steps_per_1k'):.2f} "
+            f"| {result.median('rm_steps_per_update'):.2f} "
+            f"| {result.median('floor_steps_per_1k'):.2f} "
+            f"| {result.median('reward_ms'):.1f} |"
         )
     print("\nSingle runs (env steps/s, in repeat order):")
     for cfg in rows:
-        print(f"- {_name(cfg)}: {' / '.join(f'{fps:,.0f}' for fps in results[cfg].fps)}")
+        print(f"- {_name(cfg)}: {' / '.join(f'{run.fps:,.0f}' for run in results[cfg].runs)}")
 
 
 def _beta(value: str) -> str:

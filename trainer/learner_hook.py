@@ -114,6 +114,7 @@ class OniLearner(Learner):
     def train(self, batch: TensorDict) -> dict | None:
         stats = super().train(batch)
         self.cadence.appo_updates += 1
+        self.method.appo_update()
         if stats is not None and TRAIN_STATS in stats:
             method_stats = self.method.stats()
             stats[TRAIN_STATS].update(self.oni_stats)

@@ -36,6 +36,7 @@ def _classification(cfg: Any) -> IntrinsicReward:
         continuous_after=cfg.oni_continuous_after,
         cpu_share=cfg.oni_rm_cpu_share,
         priority=cfg.oni_rm_priority,
+        floor=cfg.oni_rm_floor,
         device=reward_model_device(cfg),
     )
 
@@ -49,6 +50,7 @@ def _ranking(cfg: Any) -> IntrinsicReward:
         continuous_after=cfg.oni_continuous_after,
         cpu_share=cfg.oni_rm_cpu_share,
         priority=cfg.oni_rm_priority,
+        floor=cfg.oni_rm_floor,
         device=reward_model_device(cfg),
     )
 
@@ -166,9 +168,11 @@ REWARD_OPTIONS = (
            "continuously rather than on arrivals (paper §3.1)"),
     Option("rm_cpu_share", float, 1.0, "most of one core the reward-model feedback thread may "
            "use (1: no rest between its sessions)"),
-    Option("rm_priority", str, "paper", "scheduling of the reward-model feedback thread: paper "
-           "(normal until the 25k switch, then nice 19), low (nice 19), idle (only spare cycles), "
-           "normal", PRIORITIES),
+    Option("rm_priority", str, "idle", "scheduling of the reward-model feedback thread, which "
+           "runs the paper's schedule: idle (only spare cycles), low (nice 19), normal, paper "
+           "(normal until the 25k switch, then nice 19)", PRIORITIES),
+    Option("rm_floor", float, 0.5, "fewest reward-model steps per APPO update, taken at normal "
+           "priority when the feedback thread's cycles do not deliver them (0: no floor)"),
     Option("label_subsample", float, 1.0, "fraction of LLM labels kept (the paper's 0.1 / 0.01 "
            "ablation)"),
 )  # fmt: skip

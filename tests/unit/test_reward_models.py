@@ -17,6 +17,7 @@ from bench.corpus import corpus_captions
 from trainer.rewards import reward_model
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.classification import ClassificationReward, classification_reward
+from trainer.rewards.pace import Pace
 from trainer.rewards.ranking import (
     RankingReward,
     RunningMeanStd,
@@ -391,29 +392,98 @@ def test_a_later_label_replaces_the_earlier_one() -> None:
     assert targets.tolist() == [0.0]
 
 
-def test_feedback_thread_trains_on_arrival_then_continuously() -> None:
-    method = ClassificationReward(continuous_after=20, updates_per_arrival=3)
+def _labels(prefix: str, label: float, n: int = 10) -> dict[str, float]:
+    return {f"{prefix} {i}.": label for i in range(n)}
+
+
+def test_feedback_thread_trains_on_arrival_then_once_per_appo_update() -> None:
+    # Normal priority: the spare thread's schedule is under test, not the machine's idle cycles.
+    method = ClassificationReward(
+        continuous_after=20, updates_per_arrival=3, priority="normal", floor=0.0
+    )
     try:
-        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
+        method.add_labels(_labels("You kill the newt", 1.0))
         _wait_for(lambda: method.inference_model is not None)  # published after the 3 steps
-        time.sleep(0.3)  # below continuous_after: no arrival, no training
+        method.appo_update()  # below continuous_after the APPO clock buys nothing
+        time.sleep(0.3)
         assert method.updates == 3
-        method.add_labels({f"It's a wall {i}.": 0.0 for i in range(10)})  # 20 labels now
-        # One arrival, then sessions of 3 steps back to back without any further label.
-        _wait_for(lambda: method.updates >= 12)
+        method.add_labels(_labels("It's a wall", 0.0))  # 20 labels: the continuous phase
+        time.sleep(0.3)
+        assert method.updates == 3  # an arrival no longer starts a session
+        for expected in range(4, 9):
+            method.appo_update()
+            _wait_for(lambda: method.updates >= expected)  # noqa: B023 (waited for at once)
+        time.sleep(0.3)
+        assert method.updates == 8  # the paper's one step per APPO update, no more
     finally:
         method.close()
-    assert method._thread is None
+    assert method._thread is None and method._floor_thread is None
     assert method.wants_annotation("new caption") and not method.wants_annotation("It's a wall 3.")
 
 
-def test_a_resumed_run_past_continuous_after_trains_without_new_labels() -> None:
+def test_the_floor_thread_takes_the_steps_the_feedback_thread_does_not() -> None:
+    # The feedback thread rests ~1000x its first session: from then on only the floor trains.
+    method = ClassificationReward(
+        continuous_after=10**6, updates_per_arrival=1, priority="normal", cpu_share=0.001
+    )
+    floor_chunk = method.pace.floor_chunk
+    try:
+        method.add_labels(_labels("You kill the newt", 1.0))
+        _wait_for(lambda: method.inference_model is not None)
+        for _ in range(80):
+            method.appo_update()
+        owed = int(method.pace.floor * 80)  # 0.5 step per APPO update: 40
+        _wait_for(lambda: method.stats()["oni_rm_floor_updates"] >= owed - floor_chunk + 1)
+        assert method.stats()["oni_rm_floor_updates"] == method.updates - 1
+        # The floor thread was started by the learner's thread and keeps its normal priority.
+        assert os.getpriority(os.PRIO_PROCESS, method._floor_thread.native_id) == 0
+        time.sleep(0.3)
+        assert method.updates <= 1 + owed  # the floor takes what is owed, not more
+    finally:
+        method.close()
+    with pytest.raises(ValueError, match="floor"):
+        ClassificationReward(floor=-1.0)
+
+
+def test_pace_ceiling_is_the_papers_schedule_and_the_floor_a_minimum() -> None:
+    pace = Pace(per_arrival=32, floor=0.5, floor_chunk=8)
+    assert pace.spare_steps(0, continuous=False) == 0  # nothing arrived
+    pace.arrival()
+    pace.arrival()  # merged into the same session
+    assert pace.spare_steps(0, continuous=False) == 32
+    assert pace.spare_steps(32, continuous=False) == 0
+    # Before the switch the APPO clock buys only the floor, counted from the first update with
+    # training data, relative to the steps taken by then.
+    for _ in range(15):
+        assert pace.appo_update(32, continuous=False) == (False, False)
+    assert pace.floor_steps(32) == 0  # 7 owed: less than a chunk
+    assert pace.appo_update(32, continuous=False) == (False, True)
+    pace.arrival()
+    assert pace.spare_steps(32, continuous=False) == 0  # owed: the spare thread waits
+    assert pace.floor_steps(32) == 8
+    assert pace.spare_steps(40, continuous=False) == 32  # caught up: the pending session runs
+    # Continuous phase: one step per APPO update, a backlog capped at one session.
+    for _ in range(3):
+        pace.appo_update(72, continuous=True)
+    assert pace.spare_steps(72, continuous=True) == 3
+    assert pace.spare_steps(75, continuous=True) == 0
+    for _ in range(100):
+        pace.appo_update(75 + 100, continuous=True)  # the spare thread keeps up meanwhile
+    assert pace.spare_steps(175, continuous=True) == 32
+    pace.nothing_to_train(175)
+    assert pace.floor_steps(175) == 0 and pace.appo_updates == 0
+
+
+def test_a_resumed_run_past_continuous_after_trains_by_the_appo_clock() -> None:
     method = ClassificationReward(background=False)
     method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(30)})
     method.update(1)
-    resumed = ClassificationReward(continuous_after=20, updates_per_arrival=2)
+    resumed = ClassificationReward(continuous_after=20, priority="normal", floor=0.0)
     try:
         resumed.load_state_dict(method.state_dict())
+        assert resumed.inference_model is not None and resumed._thread is not None
+        for _ in range(4):
+            resumed.appo_update()
         _wait_for(lambda: resumed.updates >= 5)
     finally:
         resumed.close()
@@ -433,14 +503,18 @@ def test_the_feedback_thread_runs_at_its_scheduling_priority(
 ) -> None:
     method = ClassificationReward(priority=priority, updates_per_arrival=1, cpu_share=0.001)
     try:
-        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
-        _wait_for(lambda: method.inference_model is not None)  # resting now, the thread alive
+        method.add_labels(_labels("You kill the newt", 1.0))
         tid = method._thread.native_id
-        assert os.sched_getscheduler(tid) == policy
-        assert os.getpriority(os.PRIO_PROCESS, tid) == nice
-        # The learner's own thread is never touched.
-        assert os.sched_getscheduler(threading.get_native_id()) == os.SCHED_OTHER
-        assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == 0
+        _wait_for(
+            lambda: (
+                os.sched_getscheduler(tid) == policy
+                and os.getpriority(os.PRIO_PROCESS, tid) == nice
+            )
+        )
+        # The floor thread and the learner's own thread are never lowered.
+        for other in (method._floor_thread.native_id, threading.get_native_id()):
+            assert os.sched_getscheduler(other) == os.SCHED_OTHER
+            assert os.getpriority(os.PRIO_PROCESS, other) == 0
     finally:
         method.close()
     with pytest.raises(ValueError, match="priority"):
@@ -448,13 +522,15 @@ def test_the_feedback_thread_runs_at_its_scheduling_priority(
 
 
 def test_the_paper_schedule_lowers_the_continuous_phase_to_nice_19() -> None:
-    method = ClassificationReward(continuous_after=20, updates_per_arrival=1, cpu_share=0.01)
+    method = ClassificationReward(
+        continuous_after=20, updates_per_arrival=1, cpu_share=0.01, priority="paper"
+    )
     try:
-        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
+        method.add_labels(_labels("You kill the newt", 1.0))
         _wait_for(lambda: method.inference_model is not None)
         tid = method._thread.native_id
         assert os.getpriority(os.PRIO_PROCESS, tid) == 0
-        method.add_labels({f"It's a wall {i}.": 0.0 for i in range(10)})  # 20: continuous
+        method.add_labels(_labels("It's a wall", 0.0))  # 20: continuous
         _wait_for(lambda: os.getpriority(os.PRIO_PROCESS, tid) == 19)
     finally:
         method.close()
@@ -463,12 +539,14 @@ def test_the_paper_schedule_lowers_the_continuous_phase_to_nice_19() -> None:
 def test_a_resting_feedback_thread_skips_arrivals_and_stops_at_once() -> None:
     with pytest.raises(ValueError, match="cpu_share"):
         ClassificationReward(cpu_share=0.0)
-    method = ClassificationReward(updates_per_arrival=3, cpu_share=0.001)
+    method = ClassificationReward(
+        updates_per_arrival=3, cpu_share=0.001, priority="normal", floor=0.0
+    )
     try:
-        method.add_labels({f"You kill the newt {i}!": 1.0 for i in range(10)})
+        method.add_labels(_labels("You kill the newt", 1.0))
         _wait_for(lambda: method.inference_model is not None)
         # Resting for ~1000x its busy time: a new arrival is merged into a later session.
-        method.add_labels({f"It's a wall {i}.": 0.0 for i in range(10)})
+        method.add_labels(_labels("It's a wall", 0.0))
         time.sleep(0.2)
         assert method.updates == 3
     finally:

@@ -29,6 +29,10 @@ class IntrinsicReward(Protocol):
         """Method-specific scalars for the learner's train stats (``oni_...`` keys)."""
         ...
 
+    def appo_update(self) -> None:
+        """The learner has made one APPO update (the clock a reward model trains by)."""
+        ...
+
     def close(self) -> None:
         """Stop background work (a feedback thread)."""
         ...

@@ -7,15 +7,15 @@ Both methods fit a logit s to a soft binary target t with binary cross-entropy,
 with s = f(c), t = y(c) for classification and s = r(a) - r(b), t = P(a > b) for ranking.
 Adam, batch 256 (paper, appendix A.2); a batch is drawn uniformly with replacement.
 
-The 25k rule (paper §3.1): while the dataset holds fewer than ``continuous_after`` examples, the
-feedback thread runs a session of ``updates_per_arrival`` gradient steps each time new examples
-arrive (arrivals during a session are coalesced into the next one); from then on it runs sessions
-back to back. The paper moves the continuous phase to the learner's training thread; here the
-reward model lives on the CPU, where one step of batch 256 takes 80-140 ms, and the learner
-thread would wait for it after every APPO update (docs/benchmarks.md measures both). By default
-(``priority`` "paper", thread_priority.py) the sessions after label arrivals run at normal
-priority, as the paper's run in the learner process, and the continuous phase at nice 19: it
-trains on the cycles the rollout workers, the inference worker and the learner leave.
+The 25k rule (paper §3.1): while the dataset holds fewer than ``continuous_after`` examples, a
+session of ``updates_per_arrival`` gradient steps follows each arrival of new examples (arrivals
+during a session are coalesced into the next one); from then on one step per APPO update. The
+paper runs the continuous phase in the learner's training thread; here one step of batch 256 on
+the CPU takes 80-140 ms, which the learner would wait for after every APPO update
+(docs/benchmarks.md measures both). Instead the feedback thread ("spare", ``priority``; by
+default the kernel's idle class) runs that schedule on the cycles the agent leaves, and a floor
+thread at normal priority takes the steps it has not whenever the model falls below ``floor``
+steps per APPO update (pace.py says why and how much).
 add_labels / add_pairs append to the dataset themselves (a few array writes), so a checkpoint
 taken right after them already holds every example received.
 
@@ -47,6 +47,7 @@ import torch
 import torch.nn.functional as F
 
 from trainer.rewards.char_cnn import CharCNN, encode_captions
+from trainer.rewards.pace import Pace
 from trainer.rewards.table import LabelTable
 from trainer.rewards.thread_priority import (
     check_priority,
@@ -228,13 +229,16 @@ class OnlineRewardModel(LabelTable):
         val_size: int = 512,
         seed: int = 0,
         cpu_share: float = 1.0,
-        priority: str = "paper",
+        priority: str = "idle",
+        floor: float = 0.5,
         background: bool = True,
         device: str | torch.device = "cpu",
     ) -> None:
         """cpu_share: the feedback thread rests (1/cpu_share - 1) times as long as each session
-        took. priority: its scheduling class (lower_this_threads_priority). background=False: no
-        feedback thread, the caller runs update() (tests, offline training). device: where the
+        took. priority: its scheduling class (lower_this_threads_priority). floor: the fewest
+        steps per APPO update, taken at normal priority when spare cycles do not deliver them
+        (pace.py). background=False: no threads, the caller runs update() (tests, offline
+        training). device: where the
         model trains and scores (the policy's, trainer.methods); examples stay on the CPU and a
         batch is copied over per step."""
         super().__init__()
@@ -244,7 +248,7 @@ class OnlineRewardModel(LabelTable):
         self.cpu_share = cpu_share
         self.background = background
         self.continuous_after = continuous_after
-        self.updates_per_arrival = updates_per_arrival
+        self.pace = Pace(per_arrival=updates_per_arrival, floor=floor)
         self.batch_size = batch_size
         self.val_every = val_every
         self.val_size = val_size
@@ -262,10 +266,15 @@ class OnlineRewardModel(LabelTable):
         # _model_lock: train_model, optimizer and the update counter (held for one step).
         self._data_lock = threading.Lock()
         self._model_lock = threading.Lock()
-        self._arrived = threading.Event()
+        self._publish_lock = threading.Lock()  # guards the two lines of a publish, nothing else
+        self._published_version = 0
+        self._spare_due = threading.Event()
+        self._floor_due = threading.Event()
         self._stopping = threading.Event()
         self._thread: threading.Thread | None = None
+        self._floor_thread: threading.Thread | None = None
         self._error: BaseException | None = None
+        self._floor_updates = 0  # steps the floor thread took
         self._train_losses: list[float] = []
         self._metrics: dict[str, float] = {}
         self._last_sparsity = 0.0
@@ -314,15 +323,29 @@ class OnlineRewardModel(LabelTable):
             **super().stats(),
             **self._metrics,
             "oni_rm_updates": float(self.updates),
+            "oni_rm_floor_updates": float(self._floor_updates),
             "oni_reward_sparsity": self._last_sparsity,
         }
 
+    def appo_update(self) -> None:
+        """One APPO update has been made (learner thread): the clock of the paper's continuous
+        phase and of the floor."""
+        if not self.background or self.dataset_size() == 0:
+            return
+        spare_due, floor_due = self.pace.appo_update(self.updates, self._continuous())
+        if spare_due:
+            self._spare_due.set()
+        if floor_due:
+            self._floor_due.set()
+
     def close(self) -> None:
         self._stopping.set()
-        self._arrived.set()
-        if self._thread is not None:
-            self._thread.join()
-            self._thread = None
+        self._spare_due.set()
+        self._floor_due.set()
+        for thread in (self._thread, self._floor_thread):
+            if thread is not None:
+                thread.join()
+        self._thread = self._floor_thread = None
 
     def state_dict(self) -> dict[str, Any]:
         # The training state after the last finished step, copied by that step: taking the model
@@ -343,8 +366,8 @@ class OnlineRewardModel(LabelTable):
         self._trained_state = self._training_state()  # no feedback thread runs yet
         if self.updates > 0:
             self._publish()
-        if self.dataset_size() >= self.continuous_after:
-            self._examples_arrived()  # the continuous phase resumes without waiting for labels
+        if self._continuous():
+            self._start_threads()  # the continuous phase resumes without waiting for labels
 
     # -- training -------------------------------------------------------------------------------
 
@@ -378,11 +401,17 @@ class OnlineRewardModel(LabelTable):
         return trained
 
     def _publish(self) -> None:
-        """Make the current training weights the ones rewards() uses."""
+        """Make the current training weights the ones rewards() uses. Both threads publish;
+        a copy older than the one already published (its thread was descheduled while warming)
+        is dropped, so the inference model never steps back."""
         with self._model_lock:
             model = copy.deepcopy(self.train_model).eval()
+            version = self.updates
         self._scores.warm(model)
-        self.inference_model = model
+        with self._publish_lock:
+            if version > self._published_version:
+                self._published_version = version
+                self.inference_model = model
 
     def _training_state(self) -> dict[str, Any]:
         """Copies of what a resumed run needs to take the same next step (model lock held, or
@@ -424,40 +453,74 @@ class OnlineRewardModel(LabelTable):
 
     # -- the feedback thread --------------------------------------------------------------------
 
-    def _examples_arrived(self) -> None:
-        """Called by add_labels / add_pairs after appending: wake the feedback thread."""
-        self._raise_feedback_error()
-        if self._thread is None and self.background:
-            # Started lazily so that nothing runs before the learner process owns the method.
-            self._thread = threading.Thread(
-                target=self._feedback_loop, name=f"oni-{self.name}-feedback", daemon=True
-            )
-            self._thread.start()
-        self._arrived.set()
+    def _continuous(self) -> bool:
+        return self.dataset_size() >= self.continuous_after
 
-    def _feedback_loop(self) -> None:
+    def _examples_arrived(self) -> None:
+        """Called by add_labels / add_pairs after appending: a session is due."""
+        self._raise_feedback_error()
+        self.pace.arrival()
+        self._start_threads()
+        self._spare_due.set()
+
+    def _start_threads(self) -> None:
+        """Started lazily, from the learner's thread (whose normal priority the floor thread
+        inherits), so that nothing runs before the learner process owns the method."""
+        if self._thread is not None or not self.background:
+            return
+        self._thread = threading.Thread(
+            target=self._guarded, args=(self._spare_loop,), name=f"oni-{self.name}-feedback"
+        )
+        self._floor_thread = threading.Thread(
+            target=self._guarded, args=(self._floor_loop,), name=f"oni-{self.name}-floor"
+        )
+        for thread in (self._thread, self._floor_thread):
+            thread.daemon = True
+            thread.start()
+        self._spare_due.set()
+
+    def _guarded(self, loop: Any) -> None:
         try:
-            scheduled = phase_priority(self.priority, continuous=False)
-            lower_this_threads_priority(scheduled)
-            while not self._stopping.is_set():
-                continuous = self.dataset_size() >= self.continuous_after
-                wanted = phase_priority(self.priority, continuous)
-                if wanted != scheduled:
-                    scheduled = wanted
-                    lower_this_threads_priority(scheduled)
-                if not continuous:
-                    self._arrived.wait()
-                self._arrived.clear()
-                if self._stopping.is_set():
-                    return
-                start = time.perf_counter()
-                if self.update(self.updates_per_arrival) == 0:
-                    self._arrived.wait()  # only held-out examples so far: nothing to train on
-                    continue
-                busy = time.perf_counter() - start
-                self._stopping.wait(busy * (1 / self.cpu_share - 1))
+            loop()
         except BaseException as error:  # surfaced in the learner thread by the next call
             self._error = error
+            self._stopping.set()
+
+    def _spare_loop(self) -> None:
+        """The paper's schedule, on the cycles the scheduling class ``priority`` gets."""
+        scheduled = phase_priority(self.priority, continuous=False)
+        lower_this_threads_priority(scheduled)
+        while not self._stopping.is_set():
+            continuous = self._continuous()
+            wanted = phase_priority(self.priority, continuous)
+            if wanted != scheduled:
+                scheduled = wanted
+                lower_this_threads_priority(scheduled)
+            steps = self.pace.spare_steps(self.updates, continuous)
+            if steps == 0:
+                self._spare_due.wait()
+                self._spare_due.clear()
+                continue
+            start = time.perf_counter()
+            if self.update(steps) == 0:
+                self.pace.nothing_to_train(self.updates)  # only held-out examples so far
+                continue
+            busy = time.perf_counter() - start
+            self._stopping.wait(busy * (1 / self.cpu_share - 1))
+
+    def _floor_loop(self) -> None:
+        """At normal priority: the steps the spare thread fell behind by, chunk by chunk."""
+        while not self._stopping.is_set():
+            self._floor_due.wait()
+            self._floor_due.clear()
+            steps = self.pace.floor_steps(self.updates)
+            if steps == 0:
+                continue
+            taken = self.update(steps)
+            if taken == 0:
+                self.pace.nothing_to_train(self.updates)
+            self.pace.took(taken)
+            self._floor_updates += taken
 
     def _raise_feedback_error(self) -> None:
         if self._error is not None:

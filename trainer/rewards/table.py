@@ -24,6 +24,9 @@ class LabelTable:
     def stats(self) -> dict[str, float]:
         return {"oni_labels": float(len(self.table))}
 
+    def appo_update(self) -> None:
+        pass
+
     def close(self) -> None:
         pass
 
