@@ -4,12 +4,12 @@ On a machine whose cores the rollout workers keep busy, every cycle the reward m
 taken from them. At nice 19 ("low") it gets about 1.5% of a contended core and all of an idle
 one; in the kernel's idle class ("idle") only the cycles nobody else wants, which can be none.
 
-"paper", the default, keeps the paper's schedule where the paper has one: before the 25k rule's
-switch, the updates that follow each label arrival run at normal priority, as the authors ran
-them in the learner process itself; the continuous phase after it, which ONI Lab moves off the
-learner's path, runs at nice 19. At nice 19 throughout, a 2-core host kept busy gave the reward
-model 91 updates in 150k env steps against 2,667 labels, and classification rewarded nothing
-(docs/benchmarks.md, "learning"). docs/benchmarks.md compares them.
+"idle", the default, costs the agent nothing; the floor thread of pace.py, at normal priority,
+keeps the reward model training where idle cycles are none. "paper" keeps the paper's schedule
+where the paper has one: before the 25k rule's switch, the updates that follow each label arrival
+run at normal priority, as the authors ran them in the learner process itself; the continuous
+phase after it, which ONI Lab moves off the learner's path, runs at nice 19. docs/benchmarks.md
+compares them.
 """
 
 import os
