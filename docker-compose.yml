@@ -27,7 +27,8 @@ services:
     restart: unless-stopped
 
   vllm:
-    image: vllm/vllm-openai:v0.34.0
+    # The vLLM of requirements/vllm.txt (`make vllm`), so both ways serve with the same release.
+    image: vllm/vllm-openai:v0.33.0
     # The weights come from the mounted folder only: nothing is downloaded at run time.
     entrypoint: ["vllm", "serve"]
     command:

@@ -89,6 +89,12 @@ class Settings(BaseSettings):
         "vLLM in its own heterogeneous-job component. Unset: Slurm runs use llm_url.",
     )
     slurm_llm_port: int = Field(default=8000, description="Port of that vLLM server.")
+    vllm_bin: str = Field(
+        default="vllm",
+        description="The vllm executable that LLM component runs, as the GPU nodes see it: "
+        "vLLM has a venv of its own (`make vllm`: <checkout>/.venv-vllm/bin/vllm on the shared "
+        "filesystem). Default: vllm on their PATH.",
+    )
     slurm_llm_gpus: int = Field(default=1, ge=0, description="GPUs of the LLM component.")
     slurm_llm_cpus: int = Field(default=4, ge=1, description="CPUs of the LLM component.")
     slurm_partition: str | None = Field(default=None, description="Default: the cluster's.")

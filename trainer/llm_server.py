@@ -38,6 +38,10 @@ GGUF_FILE = "SmolLM2-135M-Instruct.Q4_1.gguf"
 # The [server] extra of llama-cpp-python: without these `python -m llama_cpp.server` dies at import.
 LLAMA_SERVER_MODULES = ("llama_cpp", "uvicorn", "fastapi", "sse_starlette", "starlette_context")
 ENGINE_LABELS = {"llama-cpp": "llama.cpp", "vllm": "vLLM"}
+# vLLM lives in a venv of its own (`make vllm`; requirements/vllm.txt says why), so it is found as
+# an executable, never imported. The backend's setting of the same name points Slurm runs at one.
+VLLM_BIN_ENV = "ONI_VLLM_BIN"
+VLLM_VENV = Path(__file__).resolve().parent.parent / ".venv-vllm"
 
 
 class LLMServerError(Exception):
@@ -68,7 +72,7 @@ def embedded_gguf_path() -> Path:
     raise LLMServerError("--model", f"{GGUF_FILE} is missing from the installed {GGUF_PACKAGE}")
 
 
-def check_engine_installed(engine: str) -> None:
+def check_engine_installed(engine: str, vllm_bin: str | None = None) -> None:
     if engine == "llama-cpp":
         missing = [m for m in LLAMA_SERVER_MODULES if importlib.util.find_spec(m) is None]
         if missing:
@@ -78,20 +82,35 @@ def check_engine_installed(engine: str) -> None:
                 "run `make install`, which builds its wheel once and caches it",
             )
     elif engine == "vllm":
-        if importlib.util.find_spec("vllm") is None or _vllm_executable() is None:
-            raise LLMServerError(
-                "--engine vllm",
-                "vLLM is not installed in this environment; on a GPU machine run "
-                "`pip install -e '.[gpu]'` (or use the embedded `--engine llama-cpp`)",
-            )
+        vllm_executable(vllm_bin)
     else:
         raise LLMServerError("--engine", f"unknown engine {engine!r}; choose from {ENGINES}")
 
 
-def _vllm_executable() -> str | None:
-    # Prefer the script next to this interpreter, so a venv's vLLM wins over one on PATH.
-    beside = Path(sys.executable).parent / "vllm"
-    return str(beside) if beside.is_file() else shutil.which("vllm")
+def vllm_executable(explicit: str | None = None) -> str:
+    """The vllm to run: ``explicit`` (--vllm-bin) or $ONI_VLLM_BIN, else the checkout's
+    .venv-vllm, else the one beside this interpreter, else PATH's; raises LLMServerError.
+
+    A choice that was named is never swapped for another vLLM found elsewhere.
+    """
+    chosen = explicit or os.environ.get(VLLM_BIN_ENV)
+    if chosen:
+        found = shutil.which(chosen)
+        if found is None:
+            raise LLMServerError(
+                "--vllm-bin", f"{chosen} (--vllm-bin or {VLLM_BIN_ENV}) is not a vllm executable"
+            )
+        return found
+    # A venv's vLLM wins over one on PATH; "vllm" alone is looked up on PATH.
+    for candidate in (VLLM_VENV / "bin" / "vllm", Path(sys.executable).parent / "vllm", "vllm"):
+        if found := shutil.which(str(candidate)):
+            return found
+    raise LLMServerError(
+        "--engine vllm",
+        f"vLLM is not installed: on a GPU machine run `make vllm` (it installs vLLM into "
+        f"{VLLM_VENV}), or point --vllm-bin or {VLLM_BIN_ENV} at a vllm executable "
+        "(or use the embedded `--engine llama-cpp`)",
+    )
 
 
 def embedded_server_command(
@@ -142,8 +161,8 @@ def vllm_server_command(
     *,
     model_name: str | None = None,
     n_ctx: int | None = None,
+    executable: str = "vllm",
 ) -> list[str]:
-    executable = _vllm_executable() or "vllm"
     command = [executable, "serve", model, "--host", host, "--port", str(port)]
     if model_name:
         command += ["--served-model-name", model_name]
@@ -260,7 +279,7 @@ def start_embedded_server(
 
 def resolve_command(args: argparse.Namespace) -> list[str]:
     """The server argv for parsed ``oni llm serve`` arguments; raises LLMServerError."""
-    check_engine_installed(args.engine)
+    check_engine_installed(args.engine, args.vllm_bin)
     if args.engine == "vllm":
         if not args.model:
             raise LLMServerError(
@@ -269,7 +288,12 @@ def resolve_command(args: argparse.Namespace) -> list[str]:
                 "the cache, e.g. meta-llama/Llama-3.1-8B-Instruct",
             )
         return vllm_server_command(
-            args.model, args.host, args.port, model_name=args.model_name, n_ctx=args.n_ctx
+            args.model,
+            args.host,
+            args.port,
+            model_name=args.model_name,
+            n_ctx=args.n_ctx,
+            executable=vllm_executable(args.vllm_bin),
         )
     return embedded_server_command(
         args.host,
@@ -312,7 +336,7 @@ def add_llm_parser(commands: argparse._SubParsersAction) -> None:
         "--engine",
         choices=ENGINES,
         default="llama-cpp",
-        help="llama-cpp: embedded CPU server (default); vllm: GPU server (pip install -e '.[gpu]')",
+        help="llama-cpp: embedded CPU server (default); vllm: GPU server (`make vllm`)",
     )
     serve.add_argument(
         "--model",
@@ -330,6 +354,12 @@ def add_llm_parser(commands: argparse._SubParsersAction) -> None:
         "--n-ctx",
         type=int,
         help=f"context length (llama-cpp default {DEFAULT_N_CTX}; vllm: --max-model-len)",
+    )
+    serve.add_argument(
+        "--vllm-bin",
+        metavar="PATH",
+        help=f"the vllm executable (default: ${VLLM_BIN_ENV}, else .venv-vllm/bin/vllm of the "
+        "checkout, else vllm beside this Python, else on the PATH)",
     )
     serve.add_argument(
         "--threads",

@@ -116,7 +116,7 @@ def _llm_server(run: Run, settings: Settings) -> LLMServerSpec | None:
         return None
     port = settings.slurm_llm_port
     command = [
-        "vllm", "serve", settings.slurm_llm_model_path, "--port", str(port),
+        settings.vllm_bin, "serve", settings.slurm_llm_model_path, "--port", str(port),
         "--served-model-name", run.llm_model or settings.llm_model,
     ]  # fmt: skip
     return LLMServerSpec(command=command, port=port, gpus=settings.slurm_llm_gpus)

@@ -1,6 +1,6 @@
 """`oni llm serve` and the `llm_server` fixture against the real embedded llama.cpp server."""
 
-import importlib.util
+import contextlib
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +9,14 @@ import httpx
 import pytest
 
 from tests.support.ports import free_port
-from trainer.llm_server import EMBEDDED_MODEL_NAME, ServerProcess, wait_until_ready
+from trainer.llm_server import (
+    EMBEDDED_MODEL_NAME,
+    VLLM_BIN_ENV,
+    LLMServerError,
+    ServerProcess,
+    vllm_executable,
+    wait_until_ready,
+)
 
 ONI = [sys.executable, "-m", "backend.cli"]
 
@@ -80,8 +87,10 @@ def test_llm_server_fixture_chat_uses_the_gguf_chat_template(llm_server: ServerP
     assert isinstance(message["content"], str) and "<|im_start|>" not in message["content"]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("vllm") is not None, reason="vLLM is installed")
-def test_oni_llm_serve_vllm_not_installed_exits_2() -> None:
+def test_oni_llm_serve_vllm_not_installed_exits_2(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(VLLM_BIN_ENV, raising=False)
+    with contextlib.suppress(LLMServerError):
+        pytest.skip(f"vLLM is installed: {vllm_executable()}")
     result = subprocess.run(
         [*ONI, "llm", "serve", "--engine", "vllm", "--model", "meta-llama/Llama-3.1-8B-Instruct"],
         capture_output=True,
@@ -90,7 +99,19 @@ def test_oni_llm_serve_vllm_not_installed_exits_2() -> None:
     )
     assert result.returncode == 2
     assert "--engine vllm" in result.stderr
-    assert "pip install -e '.[gpu]'" in result.stderr
+    assert "make vllm" in result.stderr and VLLM_BIN_ENV in result.stderr
+
+
+def test_oni_llm_serve_missing_vllm_bin_exits_2(tmp_path: Path) -> None:
+    absent = tmp_path / "absent" / "vllm"
+    result = subprocess.run(
+        [*ONI, "llm", "serve", "--engine", "vllm", "--model", "m", "--vllm-bin", str(absent)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert result.returncode == 2
+    assert f"--vllm-bin: {absent}" in result.stderr
 
 
 def test_oni_llm_serve_missing_gguf_exits_2(tmp_path: Path) -> None:

@@ -33,8 +33,14 @@ from backend.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPOSE, DOCKERFILE, ENV_EXAMPLE = "docker-compose.yml", "docker/Dockerfile", ".env.example"
+VLLM_REQUIREMENTS = "requirements/vllm.txt"
 # Read by the checks but owned elsewhere: the pins and versions the deployment must follow.
-FILES = (COMPOSE, DOCKERFILE, ENV_EXAMPLE, "pyproject.toml", "Makefile", "frontend/package.json")
+FILES = (
+    COMPOSE, DOCKERFILE, ENV_EXAMPLE, "pyproject.toml", "Makefile", "frontend/package.json",
+    VLLM_REQUIREMENTS,
+)  # fmt: skip
+# The guides whose install steps a user copies: they must install what resolves (issue 18).
+INSTALL_DOCS = ("docs/gpu.md", "docs/slurm.md", "docs/llm-server.md")
 
 # ONI_* variables that are not backend settings: only docker-compose.yml reads them, to configure
 # the vllm and trainer services and the host side of the backend (documented in .env.example).
@@ -191,6 +197,14 @@ def as_env(environment: Any) -> dict[str, str]:
     if isinstance(environment, Mapping):
         return {k: "" if v is None else str(v) for k, v in environment.items()}
     return dict(item.partition("=")[::2] for item in environment or [])
+
+
+def vllm_pin(requirements: str) -> str:
+    """The version of vllm==VERSION in requirements/vllm.txt."""
+    found = re.search(r"^vllm==([\w.]+)\s*$", requirements, re.MULTILINE)
+    if found is None:
+        raise ValueError(f"{VLLM_REQUIREMENTS} pins no vllm==VERSION")
+    return found.group(1)
 
 
 def option(argv: list[str], flag: str) -> str | None:
@@ -366,8 +380,7 @@ def check_commands(d: Deployment) -> None:
 def check_images(d: Deployment) -> None:
     version = d.pyproject["project"]["version"]
     requires = SpecifierSet(d.pyproject["project"]["requires-python"])
-    vllm_pin = next(p for p in d.pyproject["project"]["optional-dependencies"]["gpu"]
-                    if p.startswith("vllm=="))  # fmt: skip
+    vllm_version = vllm_pin(d.texts[VLLM_REQUIREMENTS])
     images = {f"{COMPOSE} {n}": s["image"] for n, s in d.services.items() if "image" in s}
     images |= {f"{DOCKERFILE} FROM": s.base for s in d.stages.values() if s.base not in d.stages}
     for where, image in images.items():
@@ -380,8 +393,8 @@ def check_images(d: Deployment) -> None:
             engines = json.loads(d.texts["frontend/package.json"])["engines"]["node"]
             if tag.split("-")[0] not in SpecifierSet(engines):
                 d.fail(f"{where}: {image} is not the Node.js frontend/package.json needs")
-        elif name == "vllm/vllm-openai" and tag != "v" + vllm_pin.split("==")[1]:
-            d.fail(f"{where}: {image} is not pyproject's gpu extra {vllm_pin}")
+        elif name == "vllm/vllm-openai" and tag != f"v{vllm_version}":
+            d.fail(f"{where}: {image} is not {VLLM_REQUIREMENTS}'s vllm=={vllm_version}")
         elif name.startswith("oni-lab") and tag != version:
             d.fail(f"{where}: {image} is not tagged with the project's version {version}")
 
@@ -460,6 +473,23 @@ def test_every_compose_only_variable_is_documented_in_the_env_file() -> None:
     assert set(COMPOSE_ONLY) <= set(documented)
 
 
+def test_the_install_docs_install_vllm_in_its_own_venv() -> None:
+    """vLLM's torch and fastapi pins conflict with the project's: no extra of the project's venv
+    may hold it, and every guide installs it with `make vllm` (requirements/vllm.txt, whose
+    resolution tests/integration/test_install_resolution.py checks)."""
+    texts = read_files()
+    extras = tomllib.loads(texts["pyproject.toml"])["project"]["optional-dependencies"]
+    assert not [p for pins in extras.values() for p in pins if p.startswith("vllm")], extras
+    assert f"pip install --quiet -r {VLLM_REQUIREMENTS}" in texts["Makefile"], "no `make vllm`"
+    pin = vllm_pin(texts[VLLM_REQUIREMENTS])
+    for doc in INSTALL_DOCS:
+        text = (ROOT / doc).read_text()
+        assert ".[gpu]" not in text and "extra `gpu`" not in text, f"{doc} names the gpu extra"
+        assert "make vllm" in text, f"{doc} does not say how vLLM is installed"
+        for version in re.findall(r"vllm(?:==|-openai:v)(\d+(?:\.\d+)*)", text):
+            assert version == pin, f"{doc} names vLLM {version}; {VLLM_REQUIREMENTS} pins {pin}"
+
+
 def _renamed_settings() -> type[BaseSettings]:
     """Settings as they would be if llm_url were renamed llm_endpoint in backend/settings.py."""
     fields = {name: (f.annotation, f) for name, f in Settings.model_fields.items()}
@@ -492,7 +522,10 @@ BREAKAGES = {
     "database host": (COMPOSE, "@postgres:5432/", "@db:5432/", "ONI_DATABASE_URL"),
     "latest image": (COMPOSE, "postgres:16.10-bookworm", "postgres:latest", "is not pinned"),
     "python version": (DOCKERFILE, "python:3.11.13-slim", "python:3.12.8-slim", "not the Python"),
-    "vllm version": (COMPOSE, "vllm-openai:v0.34.0", "vllm-openai:v0.33.0", "gpu extra"),
+    "vllm image version": (COMPOSE, "vllm-openai:v0.33.0", "vllm-openai:v0.34.0",
+                           "is not requirements/vllm.txt's vllm==0.33.0"),
+    "vllm pin": (VLLM_REQUIREMENTS, "vllm==0.33.0", "vllm==0.34.0",
+                 "is not requirements/vllm.txt's vllm==0.34.0"),
     "undeclared volume": (COMPOSE, "  oni-data:\n", "  oni-dat:\n", "'oni-data', which is not"),
     "undocumented variable": (ENV_EXAMPLE, "ONI_VLLM_MAX_MODEL_LEN=8192\n", "",
                               "${ONI_VLLM_MAX_MODEL_LEN}, which .env.example does not document"),
