@@ -27,17 +27,31 @@ def reward_model_device(cfg: Any) -> "torch.device":
     return policy_device(cfg, 0)
 
 
+def rm_floor(cfg: Any, device: "torch.device") -> float:
+    """--rm-floor, or its default: 1 step per APPO update on a GPU (the paper's continuous
+    cadence; a step costs the CPU little there), 0.5 on the CPU (trainer/rewards/pace.py)."""
+    if cfg.oni_rm_floor is not None:
+        return float(cfg.oni_rm_floor)
+    return 1.0 if device.type == "cuda" else 0.5
+
+
+def _reward_model_kwargs(cfg: Any) -> dict[str, Any]:
+    """What both online reward models take from the run's config: the 25k rule and who pays."""
+    device = reward_model_device(cfg)
+    return {
+        "continuous_after": cfg.oni_continuous_after,
+        "cpu_share": cfg.oni_rm_cpu_share,
+        "priority": cfg.oni_rm_priority,
+        "floor": rm_floor(cfg, device),
+        "device": device,
+    }
+
+
 def _classification(cfg: Any) -> IntrinsicReward:
     from trainer.rewards.classification import ClassificationReward
 
     return ClassificationReward(
-        eta=cfg.oni_eta,
-        threshold=cfg.oni_threshold,
-        continuous_after=cfg.oni_continuous_after,
-        cpu_share=cfg.oni_rm_cpu_share,
-        priority=cfg.oni_rm_priority,
-        floor=cfg.oni_rm_floor,
-        device=reward_model_device(cfg),
+        eta=cfg.oni_eta, threshold=cfg.oni_threshold, **_reward_model_kwargs(cfg)
     )
 
 
@@ -47,11 +61,7 @@ def _ranking(cfg: Any) -> IntrinsicReward:
     return RankingReward(
         nu_quantile=cfg.oni_nu_quantile,
         norm_window=cfg.oni_ranking_norm_window,
-        continuous_after=cfg.oni_continuous_after,
-        cpu_share=cfg.oni_rm_cpu_share,
-        priority=cfg.oni_rm_priority,
-        floor=cfg.oni_rm_floor,
-        device=reward_model_device(cfg),
+        **_reward_model_kwargs(cfg),
     )
 
 
@@ -171,8 +181,9 @@ REWARD_OPTIONS = (
     Option("rm_priority", str, "idle", "scheduling of the reward-model feedback thread, which "
            "runs the paper's schedule: idle (only spare cycles), low (nice 19), normal, paper "
            "(normal until the 25k switch, then nice 19)", PRIORITIES),
-    Option("rm_floor", float, 0.5, "fewest reward-model steps per APPO update, taken at normal "
-           "priority when the feedback thread's cycles do not deliver them (0: no floor)"),
+    Option("rm_floor", float, None, "fewest reward-model steps per APPO update (never more than "
+           "the paper's schedule), taken at normal priority when the feedback thread's cycles do "
+           "not deliver them (default 1 on a GPU, 0.5 on the CPU; 0: no floor)"),
     Option("label_subsample", float, 1.0, "fraction of LLM labels kept (the paper's 0.1 / 0.01 "
            "ablation)"),
 )  # fmt: skip

@@ -422,17 +422,19 @@ def test_feedback_thread_trains_on_arrival_then_once_per_appo_update() -> None:
 
 
 def test_the_floor_thread_takes_the_steps_the_feedback_thread_does_not() -> None:
-    # The feedback thread rests ~1000x its first session: from then on only the floor trains.
+    # Continuous from the first labels; after its first step the feedback thread rests ~10^4x as
+    # long as it took: from then on only the floor trains.
     method = ClassificationReward(
-        continuous_after=10**6, updates_per_arrival=1, priority="normal", cpu_share=0.001
+        continuous_after=10, updates_per_arrival=1, priority="normal", cpu_share=1e-4
     )
     floor_chunk = method.pace.floor_chunk
     try:
         method.add_labels(_labels("You kill the newt", 1.0))
+        method.appo_update()
         _wait_for(lambda: method.inference_model is not None)
         for _ in range(80):
             method.appo_update()
-        owed = int(method.pace.floor * 80)  # 0.5 step per APPO update: 40
+        owed = int(method.pace.floor * 81) - 1  # 0.5 step per APPO update, less the first step
         _wait_for(lambda: method.stats()["oni_rm_floor_updates"] >= owed - floor_chunk + 1)
         assert method.stats()["oni_rm_floor_updates"] == method.updates - 1
         # The floor thread was started by the learner's thread and keeps its normal priority.
@@ -448,30 +450,36 @@ def test_the_floor_thread_takes_the_steps_the_feedback_thread_does_not() -> None
 def test_pace_ceiling_is_the_papers_schedule_and_the_floor_a_minimum() -> None:
     pace = Pace(per_arrival=32, floor=0.5, floor_chunk=8)
     assert pace.spare_steps(0, continuous=False) == 0  # nothing arrived
-    pace.arrival()
-    pace.arrival()  # merged into the same session
+    pace.arrival(0, continuous=False)
+    pace.arrival(0, continuous=False)  # merged into the same session, due twice
     assert pace.spare_steps(0, continuous=False) == 32
     assert pace.spare_steps(32, continuous=False) == 0
-    # Before the switch the APPO clock buys only the floor, counted from the first update with
-    # training data, relative to the steps taken by then.
-    for _ in range(15):
+    # Before the switch the APPO clock buys only the floor: 0.5 a step per update, counted from
+    # when counting began, relative to the steps taken by then.
+    for _ in range(79):
         assert pace.appo_update(32, continuous=False) == (False, False)
-    assert pace.floor_steps(32) == 0  # 7 owed: less than a chunk
+    assert pace.floor_steps(32) == 0  # 39 wanted, 32 taken: less than a chunk
     assert pace.appo_update(32, continuous=False) == (False, True)
-    pace.arrival()
+    pace.arrival(32, continuous=False)
     assert pace.spare_steps(32, continuous=False) == 0  # owed: the spare thread waits
     assert pace.floor_steps(32) == 8
     assert pace.spare_steps(40, continuous=False) == 32  # caught up: the pending session runs
+    # ... and never asks for more than the paper's schedule: 3 arrivals, 96 steps due.
+    for _ in range(1000):
+        pace.appo_update(72, continuous=False)
+    assert pace.floor_steps(72) == 96 - 72
     # Continuous phase: one step per APPO update, a backlog capped at one session.
     for _ in range(3):
-        pace.appo_update(72, continuous=True)
-    assert pace.spare_steps(72, continuous=True) == 3
-    assert pace.spare_steps(75, continuous=True) == 0
-    for _ in range(100):
-        pace.appo_update(75 + 100, continuous=True)  # the spare thread keeps up meanwhile
-    assert pace.spare_steps(175, continuous=True) == 32
-    pace.nothing_to_train(175)
-    assert pace.floor_steps(175) == 0 and pace.appo_updates == 0
+        pace.appo_update(96, continuous=True)
+    assert pace.spare_steps(96, continuous=True) == 3
+    assert pace.spare_steps(99, continuous=True) == 0
+    pace.arrival(99, continuous=True)  # labels no longer buy sessions
+    assert pace.spare_steps(99, continuous=True) == 0
+    for step in range(100):
+        pace.appo_update(99 + step, continuous=True)  # the spare thread keeps up meanwhile
+    assert pace.spare_steps(199, continuous=True) == 32
+    pace.nothing_to_train(199)
+    assert pace.floor_steps(199) == 0 and pace.appo_updates == pace.due == 0
 
 
 def test_a_resumed_run_past_continuous_after_trains_by_the_appo_clock() -> None:

@@ -115,3 +115,23 @@ def test_reward_models_train_and_score_on_the_policy_device(
     assert asked == [("gpu", 0)]
     assert {p.device.type for p in reward.train_model.parameters()} == {"meta"}
     reward.close()
+
+
+@pytest.mark.parametrize(
+    ("args", "device", "floor"),
+    [
+        ((), "cuda", 1.0),  # the paper's continuous cadence, where a step costs the CPU little
+        ((), "cpu", 0.5),
+        (("--rm-floor", "0.25"), "cuda", 0.25),
+        (("--rm-floor", "0"), "cpu", 0.0),
+    ],
+)
+def test_the_reward_model_floor_follows_the_device_unless_set(
+    tmp_path: Path, args: tuple[str, ...], device: str, floor: float
+) -> None:
+    import torch
+
+    from trainer.methods import rm_floor
+
+    cfg = _cfg(tmp_path, "--method", "classification", *args)
+    assert rm_floor(cfg, torch.device(device)) == floor

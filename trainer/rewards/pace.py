@@ -6,16 +6,20 @@ thread ("spare", by default in the kernel's idle class) runs it on cycles the ag
 on a host with spare cycles the reward model costs the agent nothing.
 
 A host kept fully busy leaves none, and a reward model that never trains pays nothing (at nice 19
-a classification run got 91 steps in 150k env steps and rewarded no caption). So the model is
-never allowed to fall below ``floor`` steps per APPO update, counted from the first update with
-training data: a second thread at normal priority ("floor") takes whatever the spare one has not.
-The default floor, 0.5, is the rate the paper's own label arrivals bought before its 25k switch
-(32 steps per arrival of 100 labels, one arrival every ~60 APPO updates of 4,096 steps); after
-the switch the paper takes 1, which the spare thread reaches wherever cycles allow.
+a classification run got 91 steps in 150k env steps and rewarded no caption). So a second thread
+at normal priority ("floor") takes the steps the spare one has not whenever the model falls
+behind min(``floor`` x APPO updates, the paper's schedule), counted from the first update with
+training data. The floor never asks for more than the paper's schedule would have taken by then:
+before the 25k switch that is 32 steps per arrival, and training faster on few labels is the
+overfitting the switch exists to prevent. The default floor (trainer/methods.py) is 0.5 on the
+CPU, the rate the paper's own label arrivals bought before its switch (32 steps per arrival of
+100 labels, one arrival every ~60 APPO updates of 4,096 steps), and 1 on a GPU, the paper's
+continuous cadence, where a step costs the CPU little.
 
 The floor thread waits until ``floor_chunk`` steps are owed, so that a model is published (a copy
-and a scoring of the cached captions) once per chunk rather than after every step. While the
-floor is owed the spare thread starts no session: the two never queue for the model's lock
+and a scoring of the cached captions) once per chunk rather than after every step, and so that a
+spare thread keeping up within a chunk is left to do so. While a chunk is owed the spare thread
+starts no session: the two never queue for the model's lock
 beyond the one step the spare thread may be in.
 
 Everything here is counting under one lock: appo_update() runs in the learner's thread, once per
@@ -32,25 +36,31 @@ class Pace:
         self.per_arrival = per_arrival
         self.floor = floor
         self.floor_chunk = floor_chunk
-        self.appo_updates = 0  # those with training data, since this process started
-        self._baseline_steps: int | None = None  # the model's steps at the first such update
+        self.appo_updates = 0  # those with training data, since counting began
+        self.due = 0  # the steps the paper's schedule would have taken since counting began
+        self._baseline_steps: int | None = None  # the model's steps when counting began
         self._credit = 0  # continuous phase: one step per APPO update, not yet taken
         self._session_pending = False
         self._lock = threading.Lock()
 
-    def arrival(self) -> None:
-        """Labels arrived: one session is due (arrivals before it starts merge into it)."""
+    def arrival(self, steps: int, continuous: bool) -> None:
+        """Labels arrived (the model has taken ``steps``): before the switch a session is due;
+        arrivals before the spare thread starts it merge into it."""
+        if continuous:
+            return
         with self._lock:
+            self._begin(steps)
+            self.due += self.per_arrival
             self._session_pending = True
 
     def appo_update(self, steps: int, continuous: bool) -> tuple[bool, bool]:
-        """Count one APPO update with training data (the model has taken ``steps`` so far);
-        returns (spare work is due, the floor thread is owed a chunk)."""
+        """Count one APPO update with training data; returns (spare work is due, the floor
+        thread is owed a chunk)."""
         with self._lock:
-            if self._baseline_steps is None:
-                self._baseline_steps = steps
+            self._begin(steps)
             self.appo_updates += 1
             if continuous:
+                self.due += 1
                 # A backlog larger than one session is not worth keeping: the spare cycles it
                 # waited for did not come, and the floor covers what must be taken.
                 self._credit = min(self._credit + 1, self.per_arrival)
@@ -59,8 +69,8 @@ class Pace:
     def spare_steps(self, steps: int, continuous: bool) -> int:
         """The session the spare thread may run now (0: wait), taken from what is due."""
         with self._lock:
-            if self._owed(steps) >= 1:
-                return 0
+            if self._owed(steps) >= self.floor_chunk:
+                return 0  # the floor thread's turn
             if continuous:
                 n, self._credit = self._credit, 0
                 return n
@@ -81,13 +91,17 @@ class Pace:
             self._credit = max(0, self._credit - n)
 
     def nothing_to_train(self, steps: int) -> None:
-        """Only held-out examples so far: no step is owed for the updates until now."""
+        """Only held-out examples so far: nothing is owed for what came before."""
         with self._lock:
-            self.appo_updates = 0
+            self.appo_updates = self.due = self._credit = 0
             self._baseline_steps = steps
-            self._credit = 0
+
+    def _begin(self, steps: int) -> None:
+        if self._baseline_steps is None:
+            self._baseline_steps = steps
 
     def _owed(self, steps: int) -> int:
         if self._baseline_steps is None:
             return 0
-        return int(self.floor * self.appo_updates) - (steps - self._baseline_steps)
+        wanted = min(int(self.floor * self.appo_updates), self.due)
+        return wanted - (steps - self._baseline_steps)

@@ -15,7 +15,7 @@ the CPU takes 80-140 ms, which the learner would wait for after every APPO updat
 (docs/benchmarks.md measures both). Instead the feedback thread ("spare", ``priority``; by
 default the kernel's idle class) runs that schedule on the cycles the agent leaves, and a floor
 thread at normal priority takes the steps it has not whenever the model falls below ``floor``
-steps per APPO update (pace.py says why and how much).
+steps per APPO update or the paper's schedule, whichever is fewer (pace.py says why).
 add_labels / add_pairs append to the dataset themselves (a few array writes), so a checkpoint
 taken right after them already holds every example received.
 
@@ -236,11 +236,11 @@ class OnlineRewardModel(LabelTable):
     ) -> None:
         """cpu_share: the feedback thread rests (1/cpu_share - 1) times as long as each session
         took. priority: its scheduling class (lower_this_threads_priority). floor: the fewest
-        steps per APPO update, taken at normal priority when spare cycles do not deliver them
-        (pace.py). background=False: no threads, the caller runs update() (tests, offline
-        training). device: where the
-        model trains and scores (the policy's, trainer.methods); examples stay on the CPU and a
-        batch is copied over per step."""
+        steps per APPO update (never more than the paper's schedule), taken at normal priority
+        when spare cycles do not deliver them (pace.py). background=False: no threads, the
+        caller runs update() (tests, offline training). device: where the model trains and
+        scores (the policy's, trainer.methods); examples stay on the CPU and a batch is copied
+        over per step."""
         super().__init__()
         if not 0 < cpu_share <= 1:
             raise ValueError(f"cpu_share must be in (0, 1], not {cpu_share}")
@@ -459,7 +459,7 @@ class OnlineRewardModel(LabelTable):
     def _examples_arrived(self) -> None:
         """Called by add_labels / add_pairs after appending: a session is due."""
         self._raise_feedback_error()
-        self.pace.arrival()
+        self.pace.arrival(self.updates, self._continuous())
         self._start_threads()
         self._spare_due.set()
 
