@@ -447,6 +447,33 @@ def test_the_floor_thread_takes_the_steps_the_feedback_thread_does_not() -> None
         ClassificationReward(floor=-1.0)
 
 
+def test_the_floor_never_waits_for_a_feedback_thread_stuck_mid_step() -> None:
+    # On a busy machine the idle-class feedback thread can be descheduled for minutes inside a
+    # gradient step; here it blocks there until released. The floor thread must step regardless.
+    method = ClassificationReward(continuous_after=10, updates_per_arrival=1, priority="normal")
+    stuck, release = threading.Event(), threading.Event()
+    logits = method._logits
+
+    def slow_in_the_feedback_thread(model, inputs):  # type: ignore[no-untyped-def]
+        if threading.current_thread() is method._thread:
+            stuck.set()
+            release.wait(30)
+        return logits(model, inputs)
+
+    method._logits = slow_in_the_feedback_thread  # type: ignore[method-assign]
+    try:
+        method.add_labels(_labels("You kill the newt", 1.0))
+        method.appo_update()
+        assert stuck.wait(30)
+        for _ in range(40):
+            method.appo_update()
+        _wait_for(lambda: method.stats()["oni_rm_floor_updates"] >= 20 - method.pace.floor_chunk)
+        assert method.inference_model is not None  # the floor's steps were published
+    finally:
+        release.set()
+        method.close()
+
+
 def test_pace_ceiling_is_the_papers_schedule_and_the_floor_a_minimum() -> None:
     pace = Pace(per_arrival=32, floor=0.5, floor_chunk=8)
     assert pace.spare_steps(0, continuous=False) == 0  # nothing arrived

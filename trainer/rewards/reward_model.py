@@ -39,6 +39,7 @@ import math
 import threading
 import time
 import zlib
+from collections.abc import Callable
 from itertools import islice
 from typing import Any
 
@@ -371,31 +372,51 @@ class OnlineRewardModel(LabelTable):
 
     # -- training -------------------------------------------------------------------------------
 
-    def update(self, steps: int) -> int:
-        """Run up to ``steps`` gradient steps (fewer while there is no training data), then publish
-        the weights; returns the steps run. Called by the feedback thread, and by tests."""
+    def update(self, steps: int, give_way: Callable[[], bool] = lambda: False) -> int:
+        """Run up to ``steps`` gradient steps (fewer while there is no training data, or once
+        ``give_way()`` says so), then publish the weights; returns the steps run. Called by the
+        feedback and floor threads, and by tests.
+
+        Each gradient is computed on a scratch copy of the weights outside the model lock, which
+        is held only to copy them in and to apply the step: the feedback thread, in the kernel's
+        idle class, can be descheduled for minutes mid-step on a busy machine, and the floor
+        thread must never wait for it. A gradient of weights that the other thread has stepped
+        meanwhile is dropped and computed again from the new ones."""
         trained = 0
-        for _ in range(steps):
-            if self._stopping.is_set():
-                break
+        scratch: CharCNN | None = None
+        while trained < steps and not self._stopping.is_set() and not give_way():
             with self._data_lock:
                 batch = self._sample(held_out=False, n=self.batch_size)
             if batch is None:
                 break
             with self._model_lock:
-                *inputs, targets = self._to_model(batch)
-                loss = F.binary_cross_entropy_with_logits(
-                    self._logits(self.train_model, tuple(inputs)), targets
-                )
-                self.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
+                if scratch is None:
+                    scratch = copy.deepcopy(self.train_model)
+                else:
+                    scratch.load_state_dict(self.train_model.state_dict())
+                version = self.updates
+            *inputs, targets = self._to_model(batch)
+            loss = F.binary_cross_entropy_with_logits(self._logits(scratch, tuple(inputs)), targets)
+            scratch.zero_grad(set_to_none=True)
+            loss.backward()
+            with self._model_lock:
+                if self.updates != version:
+                    continue  # stale: the other thread stepped these weights meanwhile
+                for param, computed in zip(
+                    self.train_model.parameters(), scratch.parameters(), strict=True
+                ):
+                    param.grad = computed.grad
                 self.optimizer.step()
                 self.updates += 1
                 self._train_losses.append(loss.item())
+                losses = None
                 if self.updates % self.val_every == 0:
-                    self._validate()
+                    losses, self._train_losses = self._train_losses, []
+                    scratch.load_state_dict(self.train_model.state_dict())
                 self._trained_state = self._training_state()
             trained += 1
+            if losses is not None:
+                self._validate(scratch, losses)  # the weights just stepped, outside the lock
         if trained:
             self._publish()
         return trained
@@ -425,16 +446,15 @@ class OnlineRewardModel(LabelTable):
             "rng": rng,
         }
 
-    def _validate(self) -> None:
-        """Training loss since the last validation, and the held-out metrics."""
-        metrics = {**self._metrics, "oni_rm_loss": float(np.mean(self._train_losses))}
-        self._train_losses.clear()
+    def _validate(self, model: CharCNN, losses: list[float]) -> None:
+        """Training loss since the last validation, and the held-out metrics of ``model``."""
+        metrics = {**self._metrics, "oni_rm_loss": float(np.mean(losses))}
         with self._data_lock:
             batch = self._sample(held_out=True, n=self.val_size)
         if batch is not None:
             *inputs, targets = self._to_model(batch)
             with torch.inference_mode():
-                logits = self._logits(self.train_model, tuple(inputs)).cpu()
+                logits = self._logits(model, tuple(inputs)).cpu()
             metrics.update(
                 validation_metrics(logits, targets.cpu(), self.decision_prob, self.chance)
             )
@@ -502,11 +522,15 @@ class OnlineRewardModel(LabelTable):
                 self._spare_due.clear()
                 continue
             start = time.perf_counter()
-            if self.update(steps) == 0:
-                self.pace.nothing_to_train(self.updates)  # only held-out examples so far
+            if self.update(steps, give_way=self._floor_is_due) == 0:
+                if not self._floor_is_due():
+                    self.pace.nothing_to_train(self.updates)  # only held-out examples so far
                 continue
             busy = time.perf_counter() - start
             self._stopping.wait(busy * (1 / self.cpu_share - 1))
+
+    def _floor_is_due(self) -> bool:
+        return self.pace.floor_steps(self.updates) > 0
 
     def _floor_loop(self) -> None:
         """At normal priority: the steps the spare thread fell behind by, chunk by chunk."""
@@ -517,7 +541,7 @@ class OnlineRewardModel(LabelTable):
             if steps == 0:
                 continue
             taken = self.update(steps)
-            if taken == 0:
+            if taken == 0 and not self._stopping.is_set():
                 self.pace.nothing_to_train(self.updates)
             self.pace.took(taken)
             self._floor_updates += taken
