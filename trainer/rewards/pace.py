@@ -19,8 +19,9 @@ continuous cadence, where a step costs the CPU little.
 The floor thread waits until ``floor_chunk`` steps are owed, so that a model is published (a copy
 and a scoring of the cached captions) once per chunk rather than after every step, and so that a
 spare thread keeping up within a chunk is left to do so. While a chunk is owed the spare thread
-starts no session: the two never queue for the model's lock
-beyond the one step the spare thread may be in.
+takes no further step (it gives way mid-session), and neither ever waits for the other's
+gradient: the model's lock is held only to copy weights and to apply a step
+(OnlineRewardModel.update).
 
 Everything here is counting under one lock: appo_update() runs in the learner's thread, once per
 APPO update, and must stay as cheap as a few integer updates.
