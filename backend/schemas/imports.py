@@ -5,7 +5,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from backend.schemas.common import InputModel, Schema
+from backend.schemas.common import SQL_INT_MAX, InputModel, Schema
 from backend.schemas.runs import RunCreate, RunOut
 
 
@@ -19,7 +19,10 @@ class RunImport(InputModel):
     status: Literal["succeeded", "failed", "cancelled"] = Field(
         description="How the trainer ended: its exit status 0, another, or no word of an end."
     )
-    exit_code: int | None = None
+    exit_code: int | None = Field(
+        default=None, ge=-SQL_INT_MAX - 1, le=SQL_INT_MAX,
+        description="The trainer's exit status (a signal as its negative number).",
+    )  # fmt: skip
     path: str | None = Field(
         default=None, max_length=4096,
         description="The run's directory (`oni train --out`) on the backend's host, copied into "

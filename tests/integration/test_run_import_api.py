@@ -22,6 +22,7 @@ def test_bad_imports_are_refused_at_their_field(client: TestClient, tmp_path: Pa
         ({"run": {**RUN, "task": "chess"}, "status": "succeeded"}, "task"),
         ({"run": {**RUN, "seeds": [1, 2]}, "status": "succeeded"}, "run.seeds"),
         ({"run": RUN, "status": "exploded"}, "status"),
+        ({"run": RUN, "status": "failed", "exit_code": -(2**37)}, "exit_code"),  # no SQL INTEGER
         ({"run": RUN, "status": "succeeded", "path": str(tmp_path)}, "path"),
         ({"run": {**RUN, "goal": "nosuchgoal"}, "status": "succeeded",
           "prompt": {"system_prompt": "", "template": "Is {caption} good?"}}, "prompt.goal"),

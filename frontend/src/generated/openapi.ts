@@ -1953,7 +1953,10 @@ export interface components {
         };
         /** RunImport */
         RunImport: {
-            /** Exit Code */
+            /**
+             * Exit Code
+             * @description The trainer's exit status (a signal as its negative number).
+             */
             exit_code?: number | null;
             /**
              * Path
