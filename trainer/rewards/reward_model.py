@@ -545,6 +545,7 @@ class OnlineRewardModel(LabelTable):
                 self.pace.nothing_to_train(self.updates)
             self.pace.took(taken)
             self._floor_updates += taken
+            self._spare_due.set()  # caught up: a session still pending is the spare thread's again
 
     def _raise_feedback_error(self) -> None:
         if self._error is not None:
