@@ -331,9 +331,10 @@ class OnlineRewardModel(LabelTable):
     def appo_update(self) -> None:
         """One APPO update has been made (learner thread): the clock of the paper's continuous
         phase and of the floor."""
-        if not self.background or self.dataset_size() == 0:
+        size = self.dataset_size()
+        if not self.background or size == 0:
             return
-        spare_due, floor_due = self.pace.appo_update(self.updates, self._continuous())
+        spare_due, floor_due = self.pace.appo_update(self.updates, size >= self.continuous_after)
         if spare_due:
             self._spare_due.set()
         if floor_due:
@@ -499,7 +500,7 @@ class OnlineRewardModel(LabelTable):
             thread.start()
         self._spare_due.set()
 
-    def _guarded(self, loop: Any) -> None:
+    def _guarded(self, loop: Callable[[], None]) -> None:
         try:
             loop()
         except BaseException as error:  # surfaced in the learner thread by the next call
