@@ -6,9 +6,10 @@
 Every run is the Score task with extrinsic coefficient 0 (the paper's reward-free setting), so
 the agent learns from the intrinsic reward alone, at the method's reward-free beta (the trainer's
 default: the sparse tasks' beta). Labels come from ``trainer.labels.ScriptedLabelSource``, the
-LLM's stand-in: a caption matching gold|kill|welcome is helpful, and pairs prefer it. The
-rewarded behaviours are therefore killing monsters and picking up gold; `none` learns from
-nothing, so its agent is the baseline any teaching method must beat.
+LLM's stand-in: a caption saying the hero killed, picked up gold or gained a level
+(``trainer.labels.SCRIPTED_HELPFUL``) is helpful, and pairs prefer it. The rewarded behaviours
+are therefore the hero's kills and the gold in its purse, what the table reads; `none` learns
+from nothing, so its agent is the baseline any teaching method must beat.
 
 For each method the table gives, over the episodes that ended in the last ``--tail`` (20%) of
 each run's env steps, pooled over seeds, the mean and a 95% t interval of the rewarded behaviours
@@ -21,7 +22,9 @@ seeds. A third treats each seed as one observation (its tail's mean per episode 
 reward-free baseline drifts to a different behaviour in every seed (tail kills per episode
 0.04-1.13 over five `none` seeds, docs/benchmarks.md), so pooling episodes of one or two seeds
 understates the uncertainty that matters, and a method teaches only where this table says so.
-A fourth shows what each reward model had learned by the end (``oni_rm_*``: updates,
+A fourth follows each run through blocks of ``--block`` env steps (kills and gold per 1k, the
+mean r_int and the share of captions paid), where teaching starts or fades. A fifth shows what
+each reward model had learned by the end (``oni_rm_*``: updates,
 held-out accuracy, balanced accuracy, recall, whether it beats chance) and the intrinsic reward
 it paid.
 
@@ -202,6 +205,7 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
         steps = int(sum(e["episode_length"] for e in eps))
         print(f"| {method} | {steps:,} | {' | '.join(cells)} |")
     seed_table(args.methods, tails)
+    block_table(args)
     print("\nat the end of each run (seeds separated by /)")
     head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
             " | r_int mean | labels | steps/s | wall |")  # fmt: skip
@@ -250,6 +254,38 @@ def seed_table(methods: list[str], tails: dict[str, list[list[dict]]]) -> None:
         print(f"| {method} | {len(means.get('kills', []))} | {' | '.join(cells)} | {verdict} |")
 
 
+def block_table(args: argparse.Namespace) -> None:
+    """Each run's course: where in the run a method starts (or stops) teaching."""
+    blocks = range(0, args.steps, args.block)
+    print(
+        f"\nby {args.block:,}-step block, each run: kills / 1k, gold / 1k (over the episodes "
+        "that ended in the block); mean r_int a step and share of scored captions paid"
+    )
+    spans = (f"{b // 1000}k–{(b + args.block) // 1000}k" for b in blocks)
+    head = "| run | " + " | ".join(spans) + " |"
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for method in args.methods:
+        for seed in args.seeds:
+            run = records(args.out / f"{method}-s{seed}")
+            if not run:
+                continue
+            cells = []
+            for start in blocks:
+                inside = [r for r in run if start <= r["env_step"] < start + args.block]
+                eps = [r for r in inside if r["kind"] == "episode"]
+                trains = [r for r in inside if r["kind"] == "train"]
+                cell = f"{rate(eps, 'kills'):.2f}, {rate(eps, 'gold'):.2f}"
+                r_int = [t["oni_intrinsic_reward_mean"] for t in trains
+                         if "oni_intrinsic_reward_mean" in t]  # fmt: skip
+                paid = [t["oni_reward_sparsity"] for t in trains if "oni_reward_sparsity" in t]
+                if r_int:
+                    cell += f" ({statistics.fmean(r_int):.3f}"
+                    cell += f", {statistics.fmean(paid):.0%})" if paid else ")"
+                cells.append(cell)
+            print(f"| {method}-s{seed} | {' | '.join(cells)} |")
+
+
 def _config(out: Path) -> dict:
     path = out / "run" / "config.json"  # Sample Factory's, with every oni_* option
     return json.loads(path.read_text()) if path.exists() else {}
@@ -275,6 +311,7 @@ def main() -> None:
     parser.add_argument("--preset", default="small")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--tail", type=float, default=0.2, help="share of env steps reported")
+    parser.add_argument("--block", type=int, default=100_000, help="env steps a block")
     parser.add_argument("--out", type=Path, default=Path("bench-results/learning"))
     parser.add_argument("--timeout", type=float, default=6 * 3600, help="per run, seconds")
     parser.add_argument("--report-only", action="store_true")

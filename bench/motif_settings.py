@@ -7,7 +7,7 @@ A setting is epochs,batch,lr: ``10,1024,1e-5`` is the Motif README's ``train_rew
 (``oni motif train``'s default), ``5,1024,1e-4`` its script's own defaults. Both captions of a pair
 are drawn uniformly from the corpus's distinct captions (drawn by their counts almost every pair is
 "It's a wall." against itself, a tie) and labelled by ``trainer.labels.ScriptedLabelSource``'s
-rule: the caption matching gold|kill|welcome is preferred, both or neither is a tie. Printed per
+rule: the caption matching it is preferred, both or neither is a tie. Printed per
 setting: held-out accuracy on decided pairs (Motif's validation), loss, steps, seconds, and what
 rounding the quantiles to two decimals (Motif's ``train_norm_quantiles.csv``) does to nu at 0.5.
 """

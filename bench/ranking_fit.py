@@ -6,7 +6,7 @@
 A 500k-step reward-free ranking run (bench/learning.py) ended with its gate closed: was its model
 unable to learn, or were there too few pairs to show it? This bench separates the two. Captions
 are drawn by their counts in data/nethack_captions.tsv, 256 occurrences a learner batch, through
-``ScriptedLabelSource`` (the run's sampler and rule: the caption matching gold|kill|welcome is
+``ScriptedLabelSource`` (the run's sampler and rule: the caption matching its rule is
 preferred, both or neither is a tie), then ``RankingReward`` trains on them as the feedback thread
 would (batch 256, validation every 32 updates). Printed per setting, every ``--report-every``
 updates: the distinct decided held-out pairs (the verdict needs 20), their loss (ln 2 = 0.693 is

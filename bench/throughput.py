@@ -9,8 +9,8 @@ is the steady-state rate: env steps per second between the trainer's train recor
 first ``--warmup`` fraction of the run (start-up and the first batches are not what a long run
 sees).
 
-Labels are scripted (``trainer.labels.ScriptedLabelSource``: a caption matching gold|kill|welcome
-is 1; pairs prefer the matching caption), so new labels arrive with every batch: the reward
+Labels are scripted (``trainer.labels.ScriptedLabelSource``: a caption matching its rule is 1;
+pairs prefer the matching caption), so new labels arrive with every batch: the reward
 model's busiest case. "rm steps / 1k" (reward-model gradient steps per 1,000 env steps) shows
 what the reward model got in return; a ratio near 1 from a starved reward model would mean
 nothing. "reward ms" is the learner's time in the intrinsic reward per batch (the budget: at

@@ -9,6 +9,14 @@ import re
 from typing import Literal, Protocol
 
 from trainer.annotator.pairs import PairSampler
+from trainer.behaviours import GOLD_PICKUP, KILL, LEVEL_UP
+
+# The scripted source's helpful captions: the hero's own kills, gold pickups and level-ups, what
+# the episode statistics measure. The earlier rule, ``gold|kill|welcome`` anywhere, paid the
+# pet's gold ("The kitten picks up a gold piece.": 35% of its positives by occurrence in the
+# caption corpus, against 13% for the hero's own pickups) and every episode's first caption
+# ("Hello Agent, welcome to NetHack!").
+SCRIPTED_HELPFUL = f"{KILL}|{GOLD_PICKUP}|{LEVEL_UP}"
 
 Feedback = Literal["labels", "pairs"]
 Pair = tuple[str, str, int]  # caption_a, caption_b, preference (0 tie, 1 a, 2 b)
@@ -36,7 +44,8 @@ class LabelSource(Protocol):
 
 
 class ScriptedLabelSource:
-    """Labels a caption 1.0 when it matches ``pattern``, else 0.0, as soon as it is offered.
+    """Labels a caption 1.0 when it matches ``pattern`` (default :data:`SCRIPTED_HELPFUL`), else
+    0.0, as soon as it is offered.
 
     For ``pairs`` feedback it draws pairs the way the annotator does (natural frequency) and
     prefers the caption that matches; both or neither matching is a tie.
@@ -45,11 +54,11 @@ class ScriptedLabelSource:
     def __init__(
         self,
         feedback: Feedback = "labels",
-        pattern: str = r"\b(gold|kill|welcome)\b",
+        pattern: str = SCRIPTED_HELPFUL,
         pairs_per_offer: int = 10,
     ) -> None:
         self.feedback = feedback
-        self.pattern = re.compile(pattern, re.IGNORECASE)
+        self.pattern = re.compile(pattern)
         self.pairs_per_offer = pairs_per_offer
         self.sampler = PairSampler(per_offer=pairs_per_offer, max_credit=pairs_per_offer)
         self.pending: dict[str, float] = {}

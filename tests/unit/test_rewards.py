@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from bench.corpus import corpus_captions
+from trainer.envs import count_kills
 from trainer.labels import ScriptedLabelSource
 from trainer.rewards.composite import RewardConfig, composite_reward, decode_captions
 from trainer.rewards.retrieval import RetrievalReward
@@ -98,3 +100,27 @@ def test_scripted_label_source_labels_by_rule_once_polled() -> None:
     source.offer({"You kill the newt!": 3, "It's a wall.": 1})
     assert source.poll() == {"You kill the newt!": 1.0, "It's a wall.": 0.0}
     assert source.poll() == {}
+
+
+def test_scripted_rule_pays_the_heros_measured_behaviours_only() -> None:
+    """The bench reads kills and the purse; the rule must pay those and not look-alikes."""
+    label = ScriptedLabelSource().label
+    helpful = [
+        "You kill the newt!",
+        "You destroy the kobold zombie!",
+        "You swap places with your kitten.  $ - 4 gold pieces.",
+        "$ - 1 gold piece.",
+        "You kill the lichen!  Welcome to experience level 2.",
+    ]
+    unhelpful = [
+        "The kitten picks up a gold piece.",  # the pet's gold never reaches the purse
+        "The little dog drops a gold piece.  It's a wall.",
+        "Hello Agent, welcome to NetHack!  You are a neutral male human Caveman.",
+        "l - a golden potion.",
+        "The kitten kills the newt.",  # not the hero's kill, not counted by ``kills``
+        "It's a wall.",
+    ]
+    assert [label(c) for c in helpful] == [1.0] * len(helpful)
+    assert [label(c) for c in unhelpful] == [0.0] * len(unhelpful)
+    # Every caption the ``kills`` statistic counts is one the rule pays.
+    assert all(label(c) == 1.0 for c in corpus_captions() if count_kills([c]))

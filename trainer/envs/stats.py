@@ -33,7 +33,9 @@ import gymnasium as gym
 import numpy as np
 from nle import nethack
 
-_KILL = re.compile(r"\bYou (?:kill|destroy)\b")
+from trainer.behaviours import KILL
+
+_KILL = re.compile(KILL)
 
 STAT_FIELDS: tuple[str, ...] = (
     "experience_level",
