@@ -3,10 +3,11 @@ with the paper's per-method defaults (§4, appendix A)."""
 
 import dataclasses
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from trainer.annotator.options import annotator_config, sink_path
+from trainer.annotator.options import ANNOTATOR_OPTIONS, annotator_config, sink_path
 from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
 from trainer.options import Option
 from trainer.rewards.base import IntrinsicReward
@@ -77,41 +78,64 @@ def _ellm_bow(cfg: Any) -> IntrinsicReward:
     return EllmBowReward(goal=cfg.oni_llm_goal)
 
 
-# Reward-model methods import torch models and embedding tables only when chosen.
+@dataclass(frozen=True)
+class MethodSpec:
+    """A reward method, declared once: the trainer's ``--method``, the backend's ``MethodName``,
+    the prompt kind a run pins, /api/defaults and the launch form's fields all read it."""
+
+    name: str
+    factory: Callable[[Any], IntrinsicReward]  # imports its torch models only when chosen
+    # What it needs from the LLM during RL: single-caption labels, preference pairs, or nothing.
+    feedback: Feedback | None
+    # β for (Score, the sparse tasks and the reward-free agent), paper appendix A.
+    beta: tuple[float, float]
+    prompt: Literal["label", "pair"] = "label"  # the kind of prompt version its runs pin
+    # The options (REWARD_OPTIONS, by name) it reads; a method that asks the LLM also reads the
+    # launchable annotator options (ANNOTATOR_OPTIONS), so those are not repeated here.
+    knobs: tuple[str, ...] = ()
+    llm_modes: tuple[str, ...] = ("generate", "score")  # the annotation modes its labels allow
+    launchable: bool = True  # offered by POST /api/runs and the launch form
+
+    @property
+    def reads(self) -> tuple[str, ...]:
+        """The options a run of it reads: its knobs, and the launchable LLM ones if it asks the
+        LLM (the launch form shows these)."""
+        llm = tuple(o.name for o in ANNOTATOR_OPTIONS if o.launchable) if self.feedback else ()
+        return (*self.knobs, *llm)
+
+
+# The reward model's schedule (trainer/rewards/pace.py), read by both online reward models.
+_REWARD_MODEL = ("continuous_after", "rm_cpu_share", "rm_priority", "rm_floor")
+METHOD_SPECS = {
+    spec.name: spec
+    for spec in (
+        MethodSpec("none", lambda cfg: NoIntrinsicReward(), None, (0.0, 0.0)),
+        MethodSpec("retrieval", lambda cfg: RetrievalReward(), "labels", (0.1, 0.5),
+                   knobs=("label_subsample",)),
+        MethodSpec("classification", _classification, "labels", (0.1, 0.4),
+                   knobs=("eta", "threshold", "label_subsample", *_REWARD_MODEL)),
+        # Ranking learns from preferences between two captions, which only generate answers.
+        MethodSpec("ranking", _ranking, "pairs", (0.05, 0.05), prompt="pair",
+                   knobs=("nu_quantile", "ranking_norm_window", *_REWARD_MODEL),
+                   llm_modes=("generate",)),
+        # Motif's pairs were labelled before RL (`oni motif train`); its β is not given in the
+        # paper: ranking's, whose reward equation and scale it shares.
+        MethodSpec("motif", _motif, None, (0.05, 0.05), prompt="pair", knobs=("nu_quantile",)),
+        MethodSpec("ellm_bow", _ellm_bow, None, (0.1, 0.1)),  # its β is ours
+    )
+}  # fmt: skip
+# Views of the registry by fact, for the code that needs one.
 METHODS: dict[str, Callable[[Any], IntrinsicReward]] = {
-    "none": lambda cfg: NoIntrinsicReward(),
-    "retrieval": lambda cfg: RetrievalReward(),
-    "classification": _classification,
-    "ranking": _ranking,
-    "motif": _motif,
-    "ellm_bow": _ellm_bow,
+    name: spec.factory for name, spec in METHOD_SPECS.items()
 }
-# What each method needs from the LLM: single-caption labels, preference pairs, or nothing.
-FEEDBACK: dict[str, Feedback | None] = {
-    "none": None,
-    "retrieval": "labels",
-    "classification": "labels",
-    "ranking": "pairs",
-    "motif": None,  # its pairs were labelled before RL (`oni motif train`)
-    "ellm_bow": None,
-}
-# beta for (Score, the sparse tasks and the reward-free agent), paper appendix A. ELLM-BoW's and
-# Motif's are not given: ELLM-BoW's is ours; Motif's is ranking's, whose reward equation and scale
-# it shares.
-PAPER_BETA = {
-    "none": (0.0, 0.0),
-    "retrieval": (0.1, 0.5),
-    "classification": (0.1, 0.4),
-    "ranking": (0.05, 0.05),
-    "motif": (0.05, 0.05),
-    "ellm_bow": (0.1, 0.1),
-}
+FEEDBACK: dict[str, Feedback | None] = {name: spec.feedback for name, spec in METHOD_SPECS.items()}
+PAPER_BETA = {name: spec.beta for name, spec in METHOD_SPECS.items()}
 
 
 def prompt_kind(method: str) -> Literal["label", "pair"]:
     """The prompt version a method's runs pin: ranking (and Motif, whose pairs were labelled
     before RL) learn from preferences between two captions, the rest from one."""
-    return "pair" if method in ("ranking", "motif") else "label"
+    return METHOD_SPECS[method].prompt
 
 
 def is_reward_free(task: str, ext_coeff: float | None) -> bool:
@@ -164,29 +188,43 @@ REWARD_OPTIONS = (
     Option("count_exponent", float, 3.0, "z of the episodic normalisation r / N(c)^z", cli=False),
     Option("label_source", str, "llm", "llm: the annotator and an LLM server; scripted: a fixed "
            "rule, for tests", ("none", *LABEL_SOURCES)),
-    Option("eta", float, 0.5, "classification threshold"),
+    # Per-run knobs (launchable): the paper's ablations and the reward model's schedule, which a
+    # sweep varies run by run. Not launchable: count_exponent (a constant of the method) and
+    # motif_model (a RunCreate field of its own, checked to exist on the host).
+    Option("eta", float, 0.5, "classification threshold", launchable=True,
+           title="η (classification threshold)", gt=0, lt=1),
     Option("threshold", bool, True, "classification: reward P(y=1|c) itself instead of "
-           "1[P > eta]"),
+           "1[P > eta]", launchable=True, title="Threshold at η (off: reward P(y=1|c))"),
     Option("nu_quantile", float, 0.5, "ranking: reward z above this standard-normal quantile "
            "(0.5: nu = 0); motif: above this quantile of z over the model's unique training "
-           "captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)"),
+           "captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)",
+           launchable=True, title="ν quantile (reward threshold)", gt=0, lt=1),
     Option("ranking_norm_window", float, 0.0, "ranking: normalise r(c) by the mean and std of "
-           "about the last this many caption occurrences (0: of all the experience, the paper's)"),
+           "about the last this many caption occurrences (0: of all the experience, the paper's)",
+           launchable=True, title="Normalisation window (occurrences)", ge=0, le=1e9),
     Option("motif_model", Path, None, "motif: the reward model written by `oni motif train` "
            "(required for --method motif)", metavar="MODEL.pt"),
     Option("continuous_after", int, 25_000, "labels after which the reward model trains "
-           "continuously rather than on arrivals (paper §3.1)"),
+           "continuously rather than on arrivals (paper §3.1)", launchable=True,
+           title="Continuous training after (labels)", ge=0, le=1_000_000_000),
     Option("rm_cpu_share", float, 1.0, "most of one core the reward-model feedback thread may "
-           "use (1: no rest between its sessions)"),
+           "use (1: no rest between its sessions)", launchable=True,
+           title="Reward-model CPU share", gt=0, le=1),
     Option("rm_priority", str, "idle", "scheduling of the reward-model feedback thread, which "
            "runs the paper's schedule: idle (only spare cycles), low (nice 19), normal, paper "
-           "(normal until the 25k switch, then nice 19)", PRIORITIES),
+           "(normal until the 25k switch, then nice 19)", PRIORITIES, launchable=True,
+           title="Reward-model thread priority"),
     Option("rm_floor", float, None, "fewest reward-model steps per APPO update (never more than "
            "the paper's schedule), taken at normal priority when the feedback thread's cycles do "
-           "not deliver them (default 1 on a GPU, 0.5 on the CPU; 0: no floor)"),
+           "not deliver them (default 1 on a GPU, 0.5 on the CPU; 0: no floor)", launchable=True,
+           title="Reward-model steps per update, at least", ge=0, le=1000),
     Option("label_subsample", float, 1.0, "fraction of LLM labels kept (the paper's 0.1 / 0.01 "
-           "ablation)"),
+           "ablation, §5): which captions keep theirs depends on the caption and the seed",
+           launchable=True, title="Labels kept (fraction)", gt=0, le=1),
 )  # fmt: skip
+
+# The options a launch may set per run (POST /api/runs, the launch form), in the form's order.
+LAUNCH_OPTIONS = tuple(o for o in (*REWARD_OPTIONS, *ANNOTATOR_OPTIONS) if o.launchable)
 
 
 def make_method(cfg: Any) -> IntrinsicReward:

@@ -5,6 +5,11 @@ which is what reaches the learner and annotator processes (``cfg.oni_eta``).
 Booleans become ``--no-<name>`` on the CLI when they default to on, ``--<name>`` when off. Paths
 reach Sample Factory absolute (``""`` for none): other processes, with other working directories,
 open them, and ``config.json`` records which files a run used.
+
+An option marked ``launchable`` is one a launch may set per run: the backend derives its
+``RunCreate`` field (with the bounds below, and ``help`` as its description), its flag in the
+trainer command, its key in ``oni import`` and its field in the launch form (via /api/defaults)
+from this declaration alone (docs/architecture.md, "Recipes").
 """
 
 import argparse
@@ -26,6 +31,19 @@ class Option:
     metavar: str | None = None
     cli: bool = True  # False: a Sample Factory setting only
     env: str | None = None  # an environment variable that, when set, is the CLI's default
+    launchable: bool = False  # a launch may set it per run (RunCreate, the form)
+    title: str = ""  # the launch form's label (default: the name)
+    # Bounds a launch is validated with (RunCreate's ge / gt / le / lt), None: unbounded.
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+    lt: float | None = None
+
+    @property
+    def bounds(self) -> dict[str, float]:
+        """The bounds given, by pydantic's names: {"gt": 0, "le": 1}."""
+        given = {"ge": self.ge, "gt": self.gt, "le": self.le, "lt": self.lt}
+        return {name: bound for name, bound in given.items() if bound is not None}
 
     @property
     def cli_default(self) -> Any:

@@ -1,16 +1,18 @@
 """The launch form's choices and defaults, read from the code that enforces them (RunCreate, the
-task, method and preset registries, PAPER_BETA), so the dashboard never keeps its own copy."""
+task, method and preset registries, the launchable trainer options), so the dashboard never keeps
+its own copy."""
 
 from typing import Any, get_args
 
 from fastapi import APIRouter
 
 from backend.api.deps import SettingsDep
-from backend.schemas.defaults import Defaults
+from backend.schemas.defaults import Defaults, LaunchOption, MethodOut
 from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
 from backend.services.llm_check import default_mode, probe_own_server
 from backend.services.runs import llm_engine_of
-from trainer.methods import METHODS, paper_beta
+from trainer.methods import LAUNCH_OPTIONS, METHOD_SPECS, paper_beta
+from trainer.options import Option
 from trainer.policy.presets import PRESETS
 from trainer.task_specs import TASKS
 
@@ -21,6 +23,33 @@ def _default(field: str) -> Any:
     return RunCreate.model_fields[field].default
 
 
+LAUNCHABLE = [name for name, spec in METHOD_SPECS.items() if spec.launchable]
+
+
+def _option(option: Option) -> LaunchOption:
+    return LaunchOption(
+        name=option.name,
+        type=option.type.__name__,  # type: ignore[arg-type]  # LAUNCH_OPTIONS: float, int, bool, str
+        default=option.default,
+        title=option.title or option.name,
+        help=option.help,
+        choices=list(option.choices) if option.choices else None,
+        ge=option.ge,
+        gt=option.gt,
+        le=option.le,
+        lt=option.lt,
+        methods=[m for m in LAUNCHABLE if option.name in METHOD_SPECS[m].reads],
+    )
+
+
+def _method(name: str) -> MethodOut:
+    spec = METHOD_SPECS[name]
+    return MethodOut(
+        name=name, feedback=spec.feedback, prompt_kind=spec.prompt,
+        llm_modes=list(spec.llm_modes), options=list(spec.reads),
+    )  # fmt: skip
+
+
 @router.get("/defaults", response_model=Defaults)
 def defaults(settings: SettingsDep) -> Defaults:
     server = probe_own_server(settings)
@@ -28,14 +57,16 @@ def defaults(settings: SettingsDep) -> Defaults:
     mode, why = default_mode(engine or llm_engine_of(RunCreate(), settings.llm_url, settings))
     return Defaults(
         tasks=list(TASKS),
-        methods=list(METHODS),
+        methods=LAUNCHABLE,
+        method_specs={m: _method(m) for m in LAUNCHABLE},
+        options=[_option(o) for o in LAUNCH_OPTIONS],
         presets=list(PRESETS),
         schedulers=list(get_args(SchedulerName)),
         llm_modes=list(get_args(LLMMode)),
         llm_mode=mode,
         llm_mode_why=why,
-        paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in METHODS},
-        paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in METHODS},
+        paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in LAUNCHABLE},
+        paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in LAUNCHABLE},
         ext_coeff={t: spec.ext_coeff for t, spec in TASKS.items()},
         eta=_default("eta"),
         nu_quantile=_default("nu_quantile"),

@@ -11,12 +11,14 @@ from pydantic import (
     Field,
     HttpUrl,
     ValidationInfo,
+    create_model,
     field_validator,
     model_validator,
 )
 
 from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel, Schema
-from trainer.methods import METHODS, is_reward_free
+from trainer.methods import LAUNCH_OPTIONS, METHOD_SPECS, is_reward_free
+from trainer.options import Option
 from trainer.policy.presets import PRESETS
 from trainer.task_specs import TASKS
 
@@ -26,19 +28,42 @@ if TYPE_CHECKING:  # a Literal built at run time is no type to mypy: there, plai
     PresetName = str
 else:
     TaskName = Literal[tuple(sorted(TASKS))]
-    MethodName = Literal[tuple(sorted(METHODS))]
+    MethodName = Literal[tuple(sorted(n for n, spec in METHOD_SPECS.items() if spec.launchable))]
     PresetName = Literal[tuple(sorted(PRESETS))]
 LLMMode = Literal["generate", "score"]  # the annotator's two ways to ask (docs/annotator.md)
 RunStatus = Literal["queued", "starting", "running", "succeeded", "failed", "cancelled"]
 SchedulerName = Literal["local", "slurm"]
 
 
-class RunCreate(InputModel):
+def launch_field(option: Option) -> tuple[Any, Any]:
+    """The RunCreate field of a launchable trainer option: its type (its choices a Literal, None
+    allowed where its default is None), default, bounds and help, all from the option."""
+    kind: Any = Literal[option.choices] if option.choices else option.type
+    if option.default is None:
+        kind = kind | None
+    return kind, Field(
+        default=option.default, title=option.title or None, description=option.help,
+        ge=option.ge, gt=option.gt, le=option.le, lt=option.lt,
+    )  # fmt: skip
+
+
+if TYPE_CHECKING:  # fields made at run time are no fields to mypy; none reads them by name
+    LaunchOptions = InputModel
+else:
+    # The trainer options a launch may set per run (trainer/methods.py, LAUNCH_OPTIONS).
+    LaunchOptions = create_model(
+        "LaunchOptions", __base__=InputModel, **{o.name: launch_field(o) for o in LAUNCH_OPTIONS}
+    )
+
+
+class RunCreate(LaunchOptions):
     """One config trained once per seed: the runs form one group (a seed sweep).
 
     Left out, β is the paper's for the method and task (the sparse tasks' for a reward-free run),
     ext_coeff the task's; the prompt version is the goal's newest of the kind the method needs
-    (pair prompts for ranking, single-caption prompts otherwise).
+    (pair prompts for ranking, single-caption prompts otherwise). The method's knobs (eta,
+    rm_priority, llm_concurrency, ...) are the trainer's launchable options, with its defaults
+    and bounds (trainer/methods.py); GET /api/defaults lists them and the methods that read each.
     """
 
     name: str = Field(
@@ -66,14 +91,6 @@ class RunCreate(InputModel):
         description="Extrinsic reward coefficient. Default: the task's (0.1 Score, 10 the sparse "
         "tasks; 0 when reward_free).",
     )  # fmt: skip
-    eta: float = Field(default=0.5, gt=0, lt=1)
-    label_subsample: float = Field(
-        default=1.0, gt=0, le=1,
-        description="Fraction of the LLM's labels kept (the paper's 0.1 / 0.01 ablation, §5): "
-        "which captions keep theirs depends on the caption and the seed.",
-    )  # fmt: skip
-    threshold: bool = True
-    nu_quantile: float = Field(default=0.5, gt=0, lt=1)
     label_source: Literal["llm", "scripted", "none"] = "llm"
     llm_url: HttpUrl | None = Field(default=None, description="Default: the backend's LLM server.")
     llm_model: str | None = Field(default=None, min_length=1, max_length=256)
@@ -142,8 +159,9 @@ class RunCreate(InputModel):
         if (self.method == "motif") != (self.motif_model is not None):
             # Offline Motif's reward model is trained before RL, by `oni motif train`.
             raise ValueError("motif_model is given with method motif, and only with it")
-        if self.method == "ranking" and self.llm_mode == "score":
-            raise ValueError("llm_mode score labels single captions; ranking needs generate")
+        modes = METHOD_SPECS[self.method].llm_modes
+        if self.llm_mode is not None and self.llm_mode not in modes:
+            raise ValueError(f"method {self.method} takes llm_mode {' or '.join(modes)}")
         return self
 
 

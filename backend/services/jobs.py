@@ -8,6 +8,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from sqlalchemy.orm import Session
 
@@ -16,6 +17,7 @@ from backend.scheduler.base import JobSpec, LLMServerSpec
 from backend.services.tokens import create_token
 from backend.settings import Settings, llm_key
 from trainer.annotator import LLM_API_KEY_ENV
+from trainer.methods import LAUNCH_OPTIONS
 from trainer.sf_args import argv_of
 
 TOKEN_FILE = "run-token"
@@ -68,8 +70,6 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         "--steps", str(c["steps"]),
         "--preset", c["preset"],
         "--device", c["device"],
-        "--eta", str(c["eta"]),
-        "--nu-quantile", str(c["nu_quantile"]),
         "--label-source", c["label_source"],
         "--llm-model", run.llm_model or settings.llm_model,
         "--llm-mode", c["llm_mode"],
@@ -86,7 +86,6 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         "--save-every-sec": c.get("save_every_sec"),  # absent from runs made before the field
         "--llm-url": llm_url,
         "--llm-max-tokens": c.get("llm_max_tokens"),
-        "--label-subsample": c.get("label_subsample"),  # absent from runs made before the field
         "--motif-model": c.get("motif_model"),
     }
     for flag, value in optional.items():
@@ -96,12 +95,26 @@ def trainer_command(run: Run, settings: Settings, llm_url: str | None) -> list[s
         command += ["--llm-api-key-file", str(run_dir / LLM_KEY_FILE)]
     if run.prompt_version_id is not None:
         command += ["--prompt-file", str(run_dir / PROMPT_FILE)]
-    if not c["threshold"]:
-        command.append("--no-threshold")
+    command += launch_flags(c)
     if run.warm_start:
         command.append("--warm-start")
     # Sample Factory's own flags last, as `oni train` takes them (absent from older runs).
     return command + argv_of(c.get("sf_args") or {})
+
+
+def launch_flags(config: dict[str, Any]) -> list[str]:
+    """The flags of the trainer's launchable options (trainer/methods.py) a run's config sets. An
+    option absent from a run made before it was launchable, or None, is the trainer's default."""
+    flags: list[str] = []
+    for option in LAUNCH_OPTIONS:
+        value = config.get(option.name)
+        if value is None:
+            continue
+        if option.type is bool:
+            flags += [option.cli_flag] if value != option.default else []
+        else:
+            flags += [option.cli_flag, str(value)]
+    return flags
 
 
 def _gets_llm_key(run: Run, settings: Settings) -> bool:

@@ -8,6 +8,7 @@ from backend.db.models import Run
 from backend.services.jobs import trainer_command
 from tests.support.api import issue_token
 from trainer.llm_server import ServerProcess
+from trainer.methods import LAUNCH_OPTIONS
 
 
 def test_defaults_carry_the_papers_values(client: TestClient) -> None:
@@ -30,6 +31,31 @@ def test_defaults_carry_the_papers_values(client: TestClient) -> None:
     }  # fmt: skip
     assert (d["eta"], d["nu_quantile"]) == (0.5, 0.5)
     assert d["schedulers"] == ["local", "slurm"] and d["llm_modes"] == ["generate", "score"]
+
+
+def test_defaults_list_each_launchable_option_as_the_trainer_declares_it(
+    client: TestClient,
+) -> None:
+    d = client.get("/api/defaults").json()
+    listed = {o["name"]: o for o in d["options"]}
+    assert list(listed) == [o.name for o in LAUNCH_OPTIONS]
+    assert {"rm_priority", "llm_concurrency", "label_subsample", "eta"} <= set(listed)
+    for option in LAUNCH_OPTIONS:
+        out = listed[option.name]
+        assert (out["type"], out["default"], out["help"]) == (
+            option.type.__name__, option.default, option.help,
+        )  # fmt: skip
+        assert {b: out[b] for b in ("ge", "gt", "le", "lt") if out[b] is not None} == option.bounds
+        assert out["choices"] == (list(option.choices) if option.choices else None)
+        assert out["methods"] == [m for m in d["methods"] if option.name in d["method_specs"][m]
+                                  ["options"]]  # fmt: skip
+    assert (listed["llm_concurrency"]["ge"], listed["llm_concurrency"]["le"]) == (1, 256)
+    assert listed["rm_priority"]["methods"] == ["classification", "ranking"]
+    assert listed["label_subsample"]["methods"] == ["retrieval", "classification"]
+    assert "llm_concurrency" in d["method_specs"]["ranking"]["options"]
+    assert d["method_specs"]["none"]["options"] == []
+    ranking = d["method_specs"]["ranking"]
+    assert (ranking["prompt_kind"], ranking["llm_modes"]) == ("pair", ["generate"])
 
 
 def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(

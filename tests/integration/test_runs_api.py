@@ -66,6 +66,11 @@ def test_bad_launches_name_the_field_and_write_nothing(client: TestClient) -> No
         "goal": {**LAUNCH, "goal": "no-such-goal"},
         "ext_coeff": {**LAUNCH, "ext_coeff": -1},
         "label_subsample": {**LAUNCH, "label_subsample": 0},
+        # The trainer's launchable options, refused with the bounds and choices it declares.
+        "rm_priority": {**LAUNCH, "rm_priority": "urgent"},
+        "llm_concurrency": {**LAUNCH, "llm_concurrency": 0},
+        "rm_floor": {**LAUNCH, "rm_floor": -1},
+        "continuous_after": {**LAUNCH, "continuous_after": 2.5},
         "reward_free": {**LAUNCH, "task": "oracle", "reward_free": True},  # reward-free is Score
     }
     # Reward-free spelled both ways must agree: its extrinsic coefficient is 0.
@@ -102,6 +107,33 @@ def test_launch_the_papers_label_subsampling(client: TestClient) -> None:
     assert _flag(command, "--label-subsample") == "0.1" and cfg.oni_label_subsample == 0.1
     plain = client.post("/api/runs", json=LAUNCH, headers=headers).json()["runs"][0]
     assert _trainer_cfg(client, plain["id"])[1].oni_label_subsample == 1.0
+
+
+def test_launch_the_reward_models_schedule_and_the_llms_concurrency(client: TestClient) -> None:
+    """The trainer's launchable options reach its real config; a run made before an option was
+    launchable (its config without the key) trains with the trainer's default."""
+    headers = issue_token(client, "automation")
+    knobs = {"rm_priority": "paper", "llm_concurrency": 8, "rm_floor": 0.25,
+             "continuous_after": 1000, "threshold": False}  # fmt: skip
+    body = {**LAUNCH, "method": "classification", **knobs}
+    launched = client.post("/api/runs", json=body, headers=headers)
+    assert launched.status_code == 201, launched.text
+    run = launched.json()["runs"][0]
+    assert {k: run["config"][k] for k in knobs} == knobs
+    command, cfg = _trainer_cfg(client, run["id"])
+    assert (_flag(command, "--rm-priority"), _flag(command, "--llm-concurrency")) == ("paper", "8")
+    assert "--no-threshold" in command
+    assert (cfg.oni_rm_priority, cfg.oni_llm_concurrency, cfg.oni_rm_floor) == ("paper", 8, 0.25)
+    assert (cfg.oni_continuous_after, cfg.oni_threshold) == (1000, False)
+
+    with client.app.state.session_factory() as session:
+        old = session.get(Run, run["id"])
+        old.config = {k: v for k, v in old.config.items() if k not in knobs}
+        session.commit()
+    command, cfg = _trainer_cfg(client, run["id"])
+    assert "--rm-priority" not in command and "--no-threshold" not in command
+    assert (cfg.oni_rm_priority, cfg.oni_llm_concurrency, cfg.oni_rm_floor) == ("idle", 2, None)
+    assert (cfg.oni_continuous_after, cfg.oni_threshold) == (25_000, True)
 
 
 def test_launch_a_reward_free_run(client: TestClient) -> None:

@@ -23,22 +23,22 @@ import httpx
 
 from trainer.annotator.options import load_prompt_file
 from trainer.annotator.prompts import PromptSpec
-from trainer.methods import prompt_kind
+from trainer.methods import LAUNCH_OPTIONS, prompt_kind
 from trainer.reporter.client import BackendLink, read_token
 from trainer.reporter.reporter import Reporter
 from trainer.reporter.spool import read_lines
 
 CONFIG = Path("run") / "config.json"
-# RunCreate's fields from Sample Factory's config keys (trainer/config.py, trainer/options.py).
+# RunCreate's fields from Sample Factory's config keys (trainer/config.py, trainer/options.py):
+# the launchable options' follow from their table.
 FIELDS = {
     "task": "oni_task", "method": "oni_method", "goal": "oni_llm_goal", "steps":
     "train_for_env_steps", "preset": "policy_preset", "workers": "num_workers", "device": "device",
-    "beta": "oni_beta", "ext_coeff": "oni_ext_coeff", "eta": "oni_eta", "threshold":
-    "oni_threshold", "nu_quantile": "oni_nu_quantile", "label_source": "oni_label_source",
+    "beta": "oni_beta", "ext_coeff": "oni_ext_coeff", "label_source": "oni_label_source",
     "llm_url": "oni_llm_url", "llm_model": "oni_llm_model", "llm_mode": "oni_llm_mode",
     "llm_max_tokens": "oni_llm_max_tokens", "max_episode_steps": "oni_max_episode_steps",
     "save_every_sec": "save_every_sec", "motif_model": "oni_motif_model",
-    "label_subsample": "oni_label_subsample",
+    **{option.name: option.sf_name for option in LAUNCH_OPTIONS},
 }  # fmt: skip
 
 

@@ -886,12 +886,24 @@ export interface components {
             /** Method */
             method: string;
             /**
+             * Method Specs
+             * @description Those methods' registry entries.
+             */
+            method_specs: {
+                [key: string]: components["schemas"]["MethodOut"];
+            };
+            /**
              * Methods
              * @description Methods a launch may name (motif with motif_model).
              */
             methods: string[];
             /** Nu Quantile */
             nu_quantile: number;
+            /**
+             * Options
+             * @description The trainer options a launch may set per run, in the form's order.
+             */
+            options: components["schemas"]["LaunchOption"][];
             /**
              * Paper Beta
              * @description β per method, then per task (paper appendix A).
@@ -1292,6 +1304,50 @@ export interface components {
             /** Value */
             value?: number | null;
         };
+        /**
+         * LaunchOption
+         * @description A trainer option a launch may set per run, as trainer/methods.py declares it: the form
+         *     renders a field of it for the methods that read it, and RunCreate validates with its bounds.
+         */
+        LaunchOption: {
+            /** Choices */
+            choices: string[] | null;
+            /**
+             * Default
+             * @description The trainer's default (None: the trainer decides, see help).
+             */
+            default: number | boolean | string | null;
+            /** Ge */
+            ge: number | null;
+            /** Gt */
+            gt: number | null;
+            /** Help */
+            help: string;
+            /** Le */
+            le: number | null;
+            /** Lt */
+            lt: number | null;
+            /**
+             * Methods
+             * @description The methods whose runs read it.
+             */
+            methods: string[];
+            /**
+             * Name
+             * @description Its RunCreate field (and the trainer's cfg.oni_<name>).
+             */
+            name: string;
+            /**
+             * Title
+             * @description The form's label.
+             */
+            title: string;
+            /**
+             * Type
+             * @enum {string}
+             */
+            type: "float" | "int" | "bool" | "str";
+        };
         /** LogTail */
         LogTail: {
             /** Lines */
@@ -1305,6 +1361,35 @@ export interface components {
              * @description True when the log holds more lines than returned.
              */
             truncated: boolean;
+        };
+        /**
+         * MethodOut
+         * @description A reward method's registry entry (trainer/methods.py), as the launch form needs it.
+         */
+        MethodOut: {
+            /**
+             * Feedback
+             * @description What it needs from the LLM during RL (None: nothing).
+             */
+            feedback: ("labels" | "pairs") | null;
+            /**
+             * Llm Modes
+             * @description The annotation modes its labels allow.
+             */
+            llm_modes: string[];
+            /** Name */
+            name: string;
+            /**
+             * Options
+             * @description The launch options it reads, by name.
+             */
+            options: string[];
+            /**
+             * Prompt Kind
+             * @description The kind of prompt version its runs pin.
+             * @enum {string}
+             */
+            prompt_kind: "label" | "pair";
         };
         /** MetricKey */
         MetricKey: {
@@ -1602,11 +1687,19 @@ export interface components {
          *
          *     Left out, β is the paper's for the method and task (the sparse tasks' for a reward-free run),
          *     ext_coeff the task's; the prompt version is the goal's newest of the kind the method needs
-         *     (pair prompts for ranking, single-caption prompts otherwise).
+         *     (pair prompts for ranking, single-caption prompts otherwise). The method's knobs (eta,
+         *     rm_priority, llm_concurrency, ...) are the trainer's launchable options, with its defaults
+         *     and bounds (trainer/methods.py); GET /api/defaults lists them and the methods that read each.
          */
         RunCreate: {
             /** Beta */
             beta?: number | null;
+            /**
+             * Continuous training after (labels)
+             * @description labels after which the reward model trains continuously rather than on arrivals (paper §3.1)
+             * @default 25000
+             */
+            continuous_after?: number;
             /**
              * Device
              * @default cpu
@@ -1614,7 +1707,8 @@ export interface components {
              */
             device?: "cpu" | "gpu";
             /**
-             * Eta
+             * η (classification threshold)
+             * @description classification threshold
              * @default 0.5
              */
             eta?: number;
@@ -1635,11 +1729,17 @@ export interface components {
              */
             label_source?: "llm" | "scripted" | "none";
             /**
-             * Label Subsample
-             * @description Fraction of the LLM's labels kept (the paper's 0.1 / 0.01 ablation, §5): which captions keep theirs depends on the caption and the seed.
+             * Labels kept (fraction)
+             * @description fraction of LLM labels kept (the paper's 0.1 / 0.01 ablation, §5): which captions keep theirs depends on the caption and the seed
              * @default 1
              */
             label_subsample?: number;
+            /**
+             * LLM requests in flight
+             * @description requests in flight
+             * @default 2
+             */
+            llm_concurrency?: number;
             /**
              * Llm Max Tokens
              * @description Generate mode: the longest answer asked for (default 4096, the trainer's).
@@ -1677,7 +1777,8 @@ export interface components {
              */
             name?: string;
             /**
-             * Nu Quantile
+             * ν quantile (reward threshold)
+             * @description ranking: reward z above this standard-normal quantile (0.5: nu = 0); motif: above this quantile of z over the model's unique training captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)
              * @default 0.5
              */
             nu_quantile?: number;
@@ -1690,11 +1791,35 @@ export interface components {
             /** Prompt Version Id */
             prompt_version_id?: number | null;
             /**
+             * Normalisation window (occurrences)
+             * @description ranking: normalise r(c) by the mean and std of about the last this many caption occurrences (0: of all the experience, the paper's)
+             * @default 0
+             */
+            ranking_norm_window?: number;
+            /**
              * Reward Free
              * @description The paper's reward-free agent: the Score task with ext_coeff 0 (ext_coeff 0 on Score sets it too). Its β defaults to the sparse tasks' (classification 0.4, retrieval 0.5).
              * @default false
              */
             reward_free?: boolean;
+            /**
+             * Reward-model CPU share
+             * @description most of one core the reward-model feedback thread may use (1: no rest between its sessions)
+             * @default 1
+             */
+            rm_cpu_share?: number;
+            /**
+             * Reward-model steps per update, at least
+             * @description fewest reward-model steps per APPO update (never more than the paper's schedule), taken at normal priority when the feedback thread's cycles do not deliver them (default 1 on a GPU, 0.5 on the CPU; 0: no floor)
+             */
+            rm_floor?: number | null;
+            /**
+             * Reward-model thread priority
+             * @description scheduling of the reward-model feedback thread, which runs the paper's schedule: idle (only spare cycles), low (nice 19), normal, paper (normal until the 25k switch, then nice 19)
+             * @default idle
+             * @enum {string}
+             */
+            rm_priority?: "paper" | "idle" | "low" | "normal";
             /**
              * Save Every Sec
              * @description Seconds between checkpoints: a resumed run continues from the last one.
@@ -1733,7 +1858,8 @@ export interface components {
              */
             task?: "oracle" | "score" | "staircase_lvl3" | "staircase_lvl4";
             /**
-             * Threshold
+             * Threshold at η (off: reward P(y=1|c))
+             * @description classification: reward P(y=1|c) itself instead of 1[P > eta]
              * @default true
              */
             threshold?: boolean;

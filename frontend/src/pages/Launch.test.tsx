@@ -17,7 +17,7 @@ const defaults: Defaults = {
   paper_beta_reward_free: { retrieval: 0.5, classification: 0.4 },
   ext_coeff: { score: 0.1, oracle: 10 },
   eta: 0.5, nu_quantile: 0.5, steps: 1_000_000, seeds: [0], task: "score", method: "retrieval",
-  preset: "small", goal: "default",
+  preset: "small", goal: "default", method_specs: {}, options: [],
 };
 
 describe("LaunchPage's reward-free choice", () => {

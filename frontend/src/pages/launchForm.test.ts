@@ -13,7 +13,7 @@ const defaults: Defaults = {
   paper_beta_reward_free: { none: 0, retrieval: 0.5, classification: 0.4, ranking: 0.05 },
   ext_coeff: { score: 0.1, oracle: 10 },
   eta: 0.5, nu_quantile: 0.5, steps: 1_000_000, seeds: [0], task: "score", method: "retrieval",
-  preset: "small", goal: "default",
+  preset: "small", goal: "default", method_specs: {}, options: [],
 };
 
 describe("the launch form's paper defaults", () => {
