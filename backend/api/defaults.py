@@ -68,8 +68,6 @@ def defaults(settings: SettingsDep) -> Defaults:
         paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in LAUNCHABLE},
         paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in LAUNCHABLE},
         ext_coeff={t: spec.ext_coeff for t, spec in TASKS.items()},
-        eta=_default("eta"),
-        nu_quantile=_default("nu_quantile"),
         steps=_default("steps"),
         seeds=_default("seeds"),
         task=_default("task"),

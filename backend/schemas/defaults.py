@@ -61,8 +61,6 @@ class Defaults(Schema):
     ext_coeff: dict[str, float] = Field(
         description="Extrinsic coefficient per task (0 for a reward-free run)."
     )
-    eta: float
-    nu_quantile: float
     steps: int
     seeds: list[int]
     task: str

@@ -71,6 +71,8 @@ export type GroupQuery = Query<"list_groups_api_groups_get">;
 
 /** GET /api/defaults: what the launch form offers and the paper's defaults. */
 export type Defaults = Schemas["Defaults"];
+/** A trainer option a launch may set per run: the form renders a field of it from this. */
+export type LaunchOption = Schemas["LaunchOption"];
 
 // ---- metrics ----------------------------------------------------------------------------------
 

@@ -29,7 +29,8 @@ def test_defaults_carry_the_papers_values(client: TestClient) -> None:
     assert d["ext_coeff"] == {
         "score": 0.1, "oracle": 10.0, "staircase_lvl3": 10.0, "staircase_lvl4": 10.0,
     }  # fmt: skip
-    assert (d["eta"], d["nu_quantile"]) == (0.5, 0.5)
+    options = {o["name"]: o["default"] for o in d["options"]}
+    assert (options["eta"], options["nu_quantile"]) == (0.5, 0.5)
     assert d["schedulers"] == ["local", "slurm"] and d["llm_modes"] == ["generate", "score"]
 
 
@@ -70,10 +71,13 @@ def test_every_default_the_form_fills_in_is_a_launch_the_api_accepts(
             body = {
                 "task": task, "method": method, "goal": d["goal"], "preset": d["preset"],
                 "steps": d["steps"], "seeds": d["seeds"], "beta": d["paper_beta"][method][task],
-                "eta": d["eta"], "nu_quantile": d["nu_quantile"], "scheduler": "local",
+                "scheduler": "local",
                 "llm_mode": d["llm_modes"][0], "llm_url": llm_server.url,
                 "llm_model": llm_server.model,
                 **({"motif_model": str(motif_model)} if method == "motif" else {}),
+                # The method's knobs at the defaults the form shows.
+                **{o["name"]: o["default"] for o in d["options"]
+                   if method in o["methods"] and o["default"] is not None},
             }  # fmt: skip
             launched = client.post("/api/runs", json=body, headers=headers)
             assert launched.status_code == 201, (method, task, launched.text)

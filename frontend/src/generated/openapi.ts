@@ -860,8 +860,6 @@ export interface components {
         };
         /** Defaults */
         Defaults: {
-            /** Eta */
-            eta: number;
             /**
              * Ext Coeff
              * @description Extrinsic coefficient per task (0 for a reward-free run).
@@ -897,8 +895,6 @@ export interface components {
              * @description Methods a launch may name (motif with motif_model).
              */
             methods: string[];
-            /** Nu Quantile */
-            nu_quantile: number;
             /**
              * Options
              * @description The trainer options a launch may set per run, in the form's order.

@@ -5,10 +5,10 @@ import ErrorBanner from "../components/ErrorBanner";
 import Field from "../components/Field";
 import Loading from "../components/Loading";
 import { href, navigate, runHref } from "../components/route";
-import type { Defaults } from "../types";
+import type { Defaults, LaunchOption } from "../types";
 import { useApi } from "../useApi";
 import {
-  allowsRewardFree, defaultName, extCoeff, initialForm, paperBeta, promptKindFor, toRequest, updateForm, usesEta, usesLabels, usesNu,
+  allowsRewardFree, defaultName, extCoeff, initialForm, optionsFor, paperBeta, promptKindFor, toRequest, updateForm,
   type LaunchForm,
 } from "./launchForm";
 
@@ -32,7 +32,7 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
   const token = useAdminToken();
   const goals = useApi("goals", fetchGoals);
   const health = useApi("health", fetchHealth);
-  const kind = promptKindFor(form.method);
+  const kind = promptKindFor(defaults, form.method);
   const versions = useApi(`${form.goal}/${kind}`, (signal) => fetchPromptVersions(form.goal, signal, kind));
 
   // A goal that no longer exists (or the default one, before goals arrive) falls back to the first.
@@ -46,11 +46,12 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
   const paper = paperBeta(defaults, form.method, form.task, form.rewardFree);
   const ext = extCoeff(defaults, form);
   const setting = form.rewardFree ? "reward-free" : form.task;
+  const modes = defaults.method_specs[form.method]?.llm_modes ?? defaults.llm_modes;
 
   const submit = async (e: FormEvent) => {
     e.preventDefault();
     setFailure(null);
-    const { body, errors: local } = toRequest(form);
+    const { body, errors: local } = toRequest(defaults, form);
     setErrors(local);
     if (Object.keys(local).length) return;
     setSubmitting(true);
@@ -62,7 +63,7 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
       const byField = fieldErrors(err);
       setErrors(byField);
       const general = byField[""];
-      const unplaced = Object.keys(byField).filter((k) => k && !FIELDS.has(k));
+      const unplaced = Object.keys(byField).filter((k) => k && !FIELDS.has(k) && !defaults.options.some((o) => o.name === k));
       if (!(err instanceof ApiError) || err.isAuth || !err.issues.length) setFailure(`Launch failed — ${errorMessage(err)}`);
       else if (general || unplaced.length) {
         setFailure(`Launch refused — ${[general, ...unplaced.map((k) => `${k}: ${byField[k]}`)].filter(Boolean).join("; ")}`);
@@ -157,12 +158,12 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           >
             {input("beta", "beta", { inputMode: "decimal" })}
           </Field>
-          <Field id="eta" label="η (classification threshold)" error={errors.eta} hint={usesEta(form.method) ? `paper: ${defaults.eta}` : "classification only"}>
-            {input("eta", "eta", { inputMode: "decimal", disabled: !usesEta(form.method) })}
-          </Field>
-          <Field id="nuQuantile" label="ν quantile (ranking threshold)" error={errors.nu_quantile} hint={usesNu(form.method) ? `paper: ${defaults.nu_quantile}` : "ranking only"}>
-            {input("nuQuantile", "nu_quantile", { inputMode: "decimal", disabled: !usesNu(form.method) })}
-          </Field>
+          {optionsFor(defaults, form.method).map((option) => (
+            <OptionField
+              key={option.name} option={option} value={form.options[option.name]} error={errors[option.name]}
+              onChange={(value) => set({ options: { ...form.options, [option.name]: value } })}
+            />
+          ))}
           <Field id="goal" label="Goal" error={errors.goal}>
             <select id="goal" value={form.goal} onChange={(e) => set({ goal: e.target.value })}>
               {!goals.data?.some((g) => g.name === form.goal) && <option>{form.goal}</option>}
@@ -200,20 +201,15 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           </Field>
           <Field
             id="llmMode" label="Annotation mode" error={errors.llm_mode}
-            hint={form.method === "ranking" ? "ranking: generate (score mode rates one caption, not a pair)" : `default ${defaults.llm_mode}: ${defaults.llm_mode_why}`}
+            hint={modes.length < defaults.llm_modes.length ? `${form.method}: ${modes.join(" or ")} (score mode rates one caption, not a pair)` : `default ${defaults.llm_mode}: ${defaults.llm_mode_why}`}
           >
             <select id="llmMode" value={form.llmMode} onChange={(e) => set({ llmMode: e.target.value })}>
-              {defaults.llm_modes.map((m) => <option key={m} disabled={form.method === "ranking" && m === "score"}>{m}</option>)}
+              {defaults.llm_modes.map((m) => <option key={m} disabled={!modes.includes(m)}>{m}</option>)}
             </select>
           </Field>
           {form.method === "motif" && (
             <Field id="motifModel" label="Motif reward model" error={errors.motif_model} hint="the file `oni motif train` wrote, on the trainer's host">
               {input("motifModel", "motif_model", { placeholder: "/data/motif/score.pt" })}
-            </Field>
-          )}
-          {usesLabels(form.method) && (
-            <Field id="labelSubsample" label="Labels kept (fraction)" error={errors.label_subsample} hint="default 1; the paper's ablation keeps 0.1 or 0.01 of the LLM's labels">
-              {input("labelSubsample", "label_subsample", { inputMode: "decimal", placeholder: "1" })}
             </Field>
           )}
           <Field id="sfFlags" label="Sample Factory flags" error={errors.sf_args} hint="any of its own, e.g. --with_wandb True --wandb_project oni --gamma 0.995">
@@ -235,8 +231,35 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
   );
 }
 
-// Body fields the form shows errors next to; others go to the banner.
+/** A trainer option's field, rendered from its declaration: a checkbox, a select of its choices, or
+ * a number (blank: the trainer's default). */
+function OptionField({ option, value, error, onChange }: {
+  option: LaunchOption; value: string | boolean | undefined; error?: string; onChange: (value: string | boolean) => void;
+}) {
+  const id = `option-${option.name}`;
+  const fallback = option.default === null ? "the trainer's" : String(option.default);
+  const hint = `${option.help}; default ${fallback}`;
+  const described = { "aria-invalid": Boolean(error), "aria-describedby": error ? `${id}-error` : undefined };
+  return (
+    <Field id={id} label={option.title} error={error} hint={hint}>
+      {option.type === "bool" ? (
+        <input id={id} name={option.name} type="checkbox" checked={value === true} onChange={(e) => onChange(e.target.checked)} {...described} />
+      ) : option.choices ? (
+        <select id={id} name={option.name} value={String(value ?? "")} onChange={(e) => onChange(e.target.value)} {...described}>
+          {option.choices.map((c) => <option key={c}>{c}</option>)}
+        </select>
+      ) : (
+        <input
+          id={id} name={option.name} value={String(value ?? "")} inputMode={option.type === "int" ? "numeric" : "decimal"}
+          placeholder={option.default === null ? "" : String(option.default)} onChange={(e) => onChange(e.target.value)} {...described}
+        />
+      )}
+    </Field>
+  );
+}
+
+// Body fields the form shows errors next to (besides the trainer options'); others go to the banner.
 const FIELDS = new Set([
-  "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "eta", "nu_quantile", "goal",
-  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "label_subsample", "sf_args", "motif_model",
+  "task", "method", "reward_free", "ext_coeff", "name", "steps", "seeds", "preset", "beta", "goal",
+  "prompt_version_id", "warm_start", "scheduler", "llm_url", "llm_model", "llm_mode", "llm_max_tokens", "sf_args", "motif_model",
 ]);

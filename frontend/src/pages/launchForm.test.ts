@@ -1,6 +1,20 @@
 import { describe, expect, it } from "vitest";
-import type { Defaults } from "../types";
-import { defaultName, extCoeff, initialForm, parseSeeds, parseSfFlags, toRequest, updateForm } from "./launchForm";
+import type { Defaults, LaunchOption } from "../types";
+import { defaultName, extCoeff, initialForm, optionsFor, parseSeeds, parseSfFlags, promptKindFor, toRequest, updateForm } from "./launchForm";
+
+function option(name: string, type: LaunchOption["type"], fields: Partial<LaunchOption>): LaunchOption {
+  return { name, type, default: null, title: name, help: "", choices: null, ge: null, gt: null, le: null, lt: null, methods: [], ...fields };
+}
+// As GET /api/defaults lists the trainer's launchable options (trainer/methods.py).
+const options = [
+  option("eta", "float", { default: 0.5, gt: 0, lt: 1, methods: ["classification"] }),
+  option("threshold", "bool", { default: true, methods: ["classification"] }),
+  option("nu_quantile", "float", { default: 0.5, gt: 0, lt: 1, methods: ["ranking", "motif"] }),
+  option("rm_priority", "str", { default: "idle", choices: ["paper", "idle", "low", "normal"], methods: ["classification", "ranking"] }),
+  option("label_subsample", "float", { default: 1, gt: 0, le: 1, methods: ["retrieval", "classification"] }),
+  option("llm_concurrency", "int", { default: 2, ge: 1, le: 256, methods: ["retrieval", "classification", "ranking"] }),
+];
+const spec = (prompt_kind: "label" | "pair", llm_modes = ["generate", "score"]) => ({ name: "", feedback: null, prompt_kind, llm_modes, options: [] });
 
 const defaults: Defaults = {
   tasks: ["score", "oracle"], methods: ["none", "retrieval", "classification", "ranking"],
@@ -12,14 +26,19 @@ const defaults: Defaults = {
   },
   paper_beta_reward_free: { none: 0, retrieval: 0.5, classification: 0.4, ranking: 0.05 },
   ext_coeff: { score: 0.1, oracle: 10 },
-  eta: 0.5, nu_quantile: 0.5, steps: 1_000_000, seeds: [0], task: "score", method: "retrieval",
-  preset: "small", goal: "default", method_specs: {}, options: [],
+  steps: 1_000_000, seeds: [0], task: "score", method: "retrieval", preset: "small", goal: "default",
+  method_specs: {
+    none: spec("label"), retrieval: spec("label"), classification: spec("label"), ranking: spec("pair", ["generate"]), motif: spec("pair"),
+  },
+  options,
 };
 
 describe("the launch form's paper defaults", () => {
   it("starts from the paper's β for the default method and task", () => {
     const form = initialForm(defaults);
-    expect([form.method, form.task, form.beta, form.eta, form.nuQuantile]).toEqual(["retrieval", "score", "0.1", "0.5", "0.5"]);
+    expect([form.method, form.task, form.beta]).toEqual(["retrieval", "score", "0.1"]);
+    // Text knobs start blank (the trainer's default), a checkbox and a select at their defaults.
+    expect(form.options).toEqual({ eta: "", threshold: true, nu_quantile: "", rm_priority: "idle", label_subsample: "", llm_concurrency: "" });
   });
 
   it("follows task and method until β is edited, then keeps the edit", () => {
@@ -39,10 +58,10 @@ describe("the launch form's paper defaults", () => {
     expect([form.beta, extCoeff(defaults, form), defaultName(form)]).toEqual(["0.4", 0, "reward_free-classification"]);
     form = updateForm(defaults, form, { method: "retrieval" });
     expect(form.beta).toBe("0.5");
-    expect(toRequest(form).body).toMatchObject({ task: "score", reward_free: true, beta: 0.5 });
+    expect(toRequest(defaults, form).body).toMatchObject({ task: "score", reward_free: true, beta: 0.5 });
     form = updateForm(defaults, form, { rewardFree: false });
     expect(form.beta).toBe("0.1");
-    expect(toRequest(form).body.reward_free).toBeUndefined();
+    expect(toRequest(defaults, form).body.reward_free).toBeUndefined();
   });
 
   it("keeps reward-free to the Score task", () => {
@@ -58,32 +77,45 @@ describe("the launch form's paper defaults", () => {
 
 describe("toRequest", () => {
   it("sends what the method reads and leaves blanks to the backend", () => {
-    const { body, errors } = toRequest({ ...initialForm(defaults), seeds: "0, 1 2", steps: "20000" });
+    const { body, errors } = toRequest(defaults, { ...initialForm(defaults), seeds: "0, 1 2", steps: "20000" });
     expect(errors).toEqual({});
     expect(body).toEqual({
       task: "score", method: "retrieval", goal: "default", preset: "small", scheduler: "local",
       llm_mode: "score", warm_start: false, seeds: [0, 1, 2], steps: 20000, beta: 0.1,
     });
-    const ranking = toRequest(updateForm(defaults, initialForm(defaults), { method: "ranking", nuQuantile: "0.7" }));
-    expect(ranking.body.nu_quantile).toBe(0.7);
-    expect(ranking.body.eta).toBeUndefined();
+    const ranking = updateForm(defaults, initialForm(defaults), { method: "ranking" });
+    const sent = toRequest(defaults, { ...ranking, options: { ...ranking.options, nu_quantile: "0.7", eta: "0.2" } }).body;
+    expect([sent.nu_quantile, sent.eta, sent.rm_priority, sent.threshold]).toEqual([0.7, undefined, "idle", undefined]);
   });
 
   it("starts from the mode the backend's server serves well; generate takes a token limit", () => {
     expect(initialForm(defaults).llmMode).toBe("score");
     const generate = { ...initialForm(defaults), llmMode: "generate", llmMaxTokens: "512" };
-    expect(toRequest(generate).body).toMatchObject({ llm_mode: "generate", llm_max_tokens: 512 });
-    expect(toRequest({ ...generate, llmMaxTokens: "" }).body.llm_max_tokens).toBeUndefined();
-    expect(toRequest({ ...generate, llmMaxTokens: "5.5" }).errors).toEqual({ llm_max_tokens: "a whole number of tokens" });
-    expect(toRequest({ ...generate, llmMode: "score" }).body.llm_max_tokens).toBeUndefined(); // score asks one token
+    expect(toRequest(defaults, generate).body).toMatchObject({ llm_mode: "generate", llm_max_tokens: 512 });
+    expect(toRequest(defaults, { ...generate, llmMaxTokens: "" }).body.llm_max_tokens).toBeUndefined();
+    expect(toRequest(defaults, { ...generate, llmMaxTokens: "5.5" }).errors).toEqual({ llm_max_tokens: "a whole number of tokens" });
+    expect(toRequest(defaults, { ...generate, llmMode: "score" }).body.llm_max_tokens).toBeUndefined(); // score asks one token
   });
 
   it("sends the share of labels kept for the methods that learn from labels, and only those", () => {
-    const retrieval = { ...initialForm(defaults), method: "retrieval", labelSubsample: "0.1" };
-    expect(toRequest(retrieval).body.label_subsample).toBe(0.1);
-    expect(toRequest({ ...retrieval, labelSubsample: "" }).body.label_subsample).toBeUndefined();
-    expect(toRequest({ ...retrieval, method: "ranking" }).body.label_subsample).toBeUndefined();
-    expect(toRequest({ ...retrieval, labelSubsample: "a tenth" }).errors.label_subsample).toBeDefined();
+    const retrieval = { ...initialForm(defaults), method: "retrieval" };
+    const kept = { ...retrieval, options: { ...retrieval.options, label_subsample: "0.1" } };
+    expect(toRequest(defaults, kept).body.label_subsample).toBe(0.1);
+    expect(toRequest(defaults, retrieval).body.label_subsample).toBeUndefined();
+    expect(toRequest(defaults, { ...kept, method: "ranking" }).body.label_subsample).toBeUndefined();
+    expect(toRequest(defaults, { ...kept, options: { label_subsample: "a tenth" } }).errors.label_subsample).toBeDefined();
+  });
+
+  it("renders each method's knobs from the registry and checks them against their bounds", () => {
+    expect(optionsFor(defaults, "classification").map((o) => o.name)).toEqual(["eta", "threshold", "rm_priority", "label_subsample", "llm_concurrency"]);
+    expect(optionsFor(defaults, "none")).toEqual([]);
+    expect([promptKindFor(defaults, "ranking"), promptKindFor(defaults, "motif"), promptKindFor(defaults, "retrieval")]).toEqual(["pair", "pair", "label"]);
+    const form = updateForm(defaults, initialForm(defaults), { method: "classification" });
+    const knobs = { ...form.options, threshold: false, rm_priority: "paper", llm_concurrency: "8", eta: "0.3" };
+    expect(toRequest(defaults, { ...form, options: knobs }).body).toMatchObject({ threshold: false, rm_priority: "paper", llm_concurrency: 8, eta: 0.3 });
+    const bad = { ...knobs, llm_concurrency: "0", eta: "1", label_subsample: "1.5" };
+    expect(toRequest(defaults, { ...form, options: bad }).errors).toEqual({ llm_concurrency: "at least 1", eta: "below 1", label_subsample: "at most 1" });
+    expect(toRequest(defaults, { ...form, options: { ...knobs, llm_concurrency: "2.5" } }).errors).toEqual({ llm_concurrency: "a whole number" });
   });
 
   it("asks ranking's pairs in generate mode, and follows the server's mode until the user picks one", () => {
@@ -97,9 +129,9 @@ describe("toRequest", () => {
 
   it("asks Motif for its reward model file", () => {
     const motif = updateForm(defaults, initialForm(defaults), { method: "motif" });
-    expect(toRequest(motif).errors.motif_model).toMatch(/required/);
-    expect(toRequest({ ...motif, motifModel: " /m/score.pt " }).body.motif_model).toBe("/m/score.pt");
-    expect(toRequest({ ...initialForm(defaults), motifModel: "/m.pt" }).body.motif_model).toBeUndefined();
+    expect(toRequest(defaults, motif).errors.motif_model).toMatch(/required/);
+    expect(toRequest(defaults, { ...motif, motifModel: " /m/score.pt " }).body.motif_model).toBe("/m/score.pt");
+    expect(toRequest(defaults, { ...initialForm(defaults), motifModel: "/m.pt" }).body.motif_model).toBeUndefined();
   });
 
   it("reads Sample Factory's flags as the API's sf_args", () => {
@@ -108,13 +140,13 @@ describe("toRequest", () => {
     expect(parseSfFlags("--with_wandb")).toMatch(/give --with_wandb a value/);
     expect(parseSfFlags("gamma 0.9")).toBe("not a --flag: gamma");
     const form = { ...initialForm(defaults), sfFlags: "--gamma 0.995" };
-    expect(toRequest(form).body.sf_args).toEqual({ gamma: "0.995" });
-    expect(toRequest(initialForm(defaults)).body.sf_args).toBeUndefined();
-    expect(toRequest({ ...form, sfFlags: "-x" }).errors).toEqual({ sf_args: "not a --flag: -x" });
+    expect(toRequest(defaults, form).body.sf_args).toEqual({ gamma: "0.995" });
+    expect(toRequest(defaults, initialForm(defaults)).body.sf_args).toBeUndefined();
+    expect(toRequest(defaults, { ...form, sfFlags: "-x" }).errors).toEqual({ sf_args: "not a --flag: -x" });
   });
 
   it("names the field at fault with the API's field names", () => {
-    const { errors } = toRequest({ ...initialForm(defaults), seeds: "0, x", steps: "1e3.5", beta: "abc" });
+    const { errors } = toRequest(defaults, { ...initialForm(defaults), seeds: "0, x", steps: "1e3.5", beta: "abc" });
     expect(errors).toEqual({ seeds: "not a seed: x", steps: "not a number", beta: "not a number" });
     expect(parseSeeds(" ")).toBe("give at least one seed");
   });

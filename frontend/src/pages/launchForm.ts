@@ -1,6 +1,6 @@
 // The launch form's state and its translation to POST /api/runs, kept apart from the page so the
 // rules (paper defaults follow task, method and reward-free until edited; seeds parse) are testable.
-import type { Defaults, RunCreate } from "../types";
+import type { Defaults, LaunchOption, RunCreate } from "../types";
 
 export interface LaunchForm {
   name: string;
@@ -14,8 +14,9 @@ export interface LaunchForm {
   beta: string;
   /** False until the user edits β: until then it follows the paper's default for the setting. */
   betaEdited: boolean;
-  eta: string;
-  nuQuantile: string;
+  /** The method's knobs (GET /api/defaults' options) by name: text as typed ("" = the trainer's
+   * default), a checkbox's state, or a select's choice. */
+  options: Record<string, string | boolean>;
   steps: string;
   seeds: string;
   preset: string;
@@ -26,7 +27,6 @@ export interface LaunchForm {
   /** False until the user picks a mode: until then it follows the server's (and the method's). */
   llmModeEdited: boolean;
   llmMaxTokens: string;
-  labelSubsample: string;
   sfFlags: string;
   motifModel: string;
   warmStart: boolean;
@@ -57,11 +57,18 @@ export function initialForm(defaults: Defaults): LaunchForm {
   const beta = paperBeta(defaults, defaults.method, defaults.task);
   return {
     name: "", task: defaults.task, method: defaults.method, goal: defaults.goal, promptVersionId: "",
-    rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false, eta: String(defaults.eta),
-    nuQuantile: String(defaults.nu_quantile), steps: String(defaults.steps),
+    rewardFree: false, beta: beta === null ? "" : String(beta), betaEdited: false,
+    options: Object.fromEntries(defaults.options.map((o) => [o.name, initialValue(o)])), steps: String(defaults.steps),
     seeds: defaults.seeds.join(", "), preset: defaults.preset, scheduler: defaults.schedulers[0] ?? "local",
-    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", labelSubsample: "", sfFlags: "", motifModel: "", warmStart: false,
+    llmUrl: "", llmModel: "", llmMode: defaults.llm_mode, llmModeEdited: false, llmMaxTokens: "", sfFlags: "", motifModel: "", warmStart: false,
   };
+}
+
+/** A checkbox starts at the trainer's default, a select at its default choice, text blank (the
+ * trainer's default, shown as the placeholder). */
+function initialValue(option: LaunchOption): string | boolean {
+  if (option.type === "bool") return option.default === true;
+  return option.choices ? String(option.default ?? option.choices[0] ?? "") : "";
 }
 
 /**
@@ -72,9 +79,10 @@ export function updateForm(defaults: Defaults, form: LaunchForm, patch: Partial<
   const next = { ...form, ...patch };
   if ("beta" in patch) next.betaEdited = true;
   if ("llmMode" in patch) next.llmModeEdited = true;
-  // Ranking asks for preferences between two captions, which only generate mode answers.
-  if (next.method === "ranking") next.llmMode = "generate";
-  else if ("method" in patch && !next.llmModeEdited) next.llmMode = defaults.llm_mode;
+  if ("method" in patch && !next.llmModeEdited) next.llmMode = defaults.llm_mode;
+  // A method's labels allow some modes only (ranking's pairs: generate): the form keeps to them.
+  const modes = defaults.method_specs[next.method]?.llm_modes ?? [];
+  if (modes.length && !modes.includes(next.llmMode)) next.llmMode = modes[0] ?? next.llmMode;
   if (!allowsRewardFree(next.task)) next.rewardFree = false;
   if (("task" in patch || "method" in patch || "rewardFree" in patch) && !next.betaEdited) {
     const beta = paperBeta(defaults, next.method, next.task, next.rewardFree);
@@ -85,19 +93,39 @@ export function updateForm(defaults: Defaults, form: LaunchForm, patch: Partial<
   return next;
 }
 
-/** Which knobs a method reads: η thresholds classification, ν the ranking model. */
-export function usesEta(method: string): boolean {
-  return method === "classification";
+/** The knobs a method's runs read (the registry's, via GET /api/defaults), in the form's order. */
+export function optionsFor(defaults: Defaults, method: string): LaunchOption[] {
+  return defaults.options.filter((o) => o.methods.includes(method));
 }
-export function usesNu(method: string): boolean {
-  return method === "ranking";
+export function promptKindFor(defaults: Defaults, method: string): "label" | "pair" {
+  return defaults.method_specs[method]?.prompt_kind ?? "label";
 }
-/** The methods that learn from single-caption labels, which --label-subsample thins. */
-export function usesLabels(method: string): boolean {
-  return method === "retrieval" || method === "classification";
+
+/** "above 0", "at most 1": why a value is outside an option's bounds, or null. */
+export function outOfBounds(option: LaunchOption, n: number): string | null {
+  if (option.gt !== null && !(n > option.gt)) return `above ${option.gt}`;
+  if (option.ge !== null && !(n >= option.ge)) return `at least ${option.ge}`;
+  if (option.lt !== null && !(n < option.lt)) return `below ${option.lt}`;
+  if (option.le !== null && !(n <= option.le)) return `at most ${option.le}`;
+  return null;
 }
-export function promptKindFor(method: string): "label" | "pair" {
-  return method === "ranking" ? "pair" : "label";
+
+/** The knobs' part of the request: what the method reads, blanks left to the trainer. */
+function optionValues(defaults: Defaults, form: LaunchForm, errors: Record<string, string>): Record<string, number | string | boolean> {
+  const values: Record<string, number | string | boolean> = {};
+  for (const option of optionsFor(defaults, form.method)) {
+    const value = form.options[option.name];
+    if (typeof value === "boolean" || option.type === "str") {
+      if (value !== undefined && value !== "") values[option.name] = value;
+      continue;
+    }
+    const n = number(value ?? "", option.name, errors);
+    if (n === undefined || errors[option.name]) continue;
+    const why = option.type === "int" && !Number.isInteger(n) ? "a whole number" : outOfBounds(option, n);
+    if (why) errors[option.name] = why;
+    else values[option.name] = n;
+  }
+  return values;
 }
 
 /** "--gamma 0.995 --with_wandb=True" -> {gamma: "0.995", with_wandb: "True"}: Sample Factory's own
@@ -138,7 +166,7 @@ function number(text: string, field: string, errors: Record<string, string>): nu
  * local and server errors show at the same place). Blank optional fields are left out: the
  * backend then applies its own defaults.
  */
-export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<string, string> } {
+export function toRequest(defaults: Defaults, form: LaunchForm): { body: RunCreate; errors: Record<string, string> } {
   const errors: Record<string, string> = {};
   const seeds = parseSeeds(form.seeds);
   if (typeof seeds === "string") errors.seeds = seeds;
@@ -157,8 +185,7 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
   if (form.rewardFree) body.reward_free = true;
   const beta = number(form.beta, "beta", errors);
   if (beta !== undefined) body.beta = beta;
-  if (usesEta(form.method)) body.eta = number(form.eta, "eta", errors);
-  if (usesNu(form.method)) body.nu_quantile = number(form.nuQuantile, "nu_quantile", errors);
+  Object.assign(body, optionValues(defaults, form, errors));
   if (form.llmUrl.trim()) body.llm_url = form.llmUrl.trim();
   if (form.llmModel.trim()) body.llm_model = form.llmModel.trim();
   if (form.llmMode === "generate") {
@@ -166,7 +193,6 @@ export function toRequest(form: LaunchForm): { body: RunCreate; errors: Record<s
     if (maxTokens !== undefined && !errors.llm_max_tokens && !Number.isInteger(maxTokens)) errors.llm_max_tokens = "a whole number of tokens";
     body.llm_max_tokens = maxTokens;
   }
-  if (form.labelSubsample.trim() && usesLabels(form.method)) body.label_subsample = number(form.labelSubsample, "label_subsample", errors);
   if (form.method === "motif") {
     if (form.motifModel.trim()) body.motif_model = form.motifModel.trim();
     else errors.motif_model = "required: the reward model `oni motif train` wrote";
