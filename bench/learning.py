@@ -8,25 +8,24 @@ the agent learns from the intrinsic reward alone, at the method's reward-free be
 default: the sparse tasks' beta). Labels come from ``trainer.labels.ScriptedLabelSource``, the
 LLM's stand-in: a caption saying the hero killed, picked up gold or gained a level
 (``trainer.labels.SCRIPTED_HELPFUL``) is helpful, and pairs prefer it. The rewarded behaviours
-are therefore the hero's kills and the gold in its purse, what the table reads; `none` learns
+are therefore the hero's kills and gold pickups, what the tables read; `none` learns
 from nothing, so its agent is the baseline any teaching method must beat.
 
-For each method the table gives, over the episodes that ended in the last ``--tail`` (20%) of
-each run's env steps, pooled over seeds, the mean and a 95% t interval of the rewarded behaviours
-(kills, gold per episode) and the paper's progress metrics (experience level, dungeon level,
-scout, episode length), and the difference to `none` with its 95% Welch interval. A second table
-gives the same behaviours per 1,000 env steps: an agent that lives longer kills more per episode
-without killing more often, and reward-free agents' episode lengths differ by tenfold between
-seeds. A third treats each seed as one observation (its tail's mean per episode and rate per
+For each method the table gives, over the episodes that ended in the last ``--tail`` (20%) of each
+run's env steps, pooled over seeds, the mean and a 95% t interval of the rewarded behaviours (kills,
+gold in the purse and gold pickups per episode) and the paper's progress metrics (experience level,
+dungeon level, scout, episode length), and the difference to `none` with its 95% Welch interval. A
+second table gives the same behaviours per 1,000 env steps: an agent that lives longer kills more
+per episode without killing more often, and reward-free agents' episode lengths differ by tenfold
+between seeds. A third treats each seed as one observation (its tail's mean per episode and rate per
 1,000 steps), with 95% t intervals over seeds and Welch intervals against `none`'s seeds: a
-reward-free baseline drifts to a different behaviour in every seed (tail kills per episode
-0.04-1.13 over five `none` seeds, docs/benchmarks.md), so pooling episodes of one or two seeds
-understates the uncertainty that matters, and a method teaches only where this table says so.
-A fourth follows each run through blocks of ``--block`` env steps (kills and gold per 1k, the
-mean r_int and the share of captions paid), where teaching starts or fades. A fifth shows what
-each reward model had learned by the end (``oni_rm_*``: updates,
-held-out accuracy, balanced accuracy, recall, whether it beats chance) and the intrinsic reward
-it paid.
+reward-free baseline drifts to a different behaviour in every seed (tail kills per episode 0.04-1.13
+over five `none` seeds, docs/benchmarks.md), so pooling episodes of one or two seeds understates the
+uncertainty that matters, and a method teaches only where this table says so. A fourth follows each
+run through blocks of ``--block`` env steps (kills, gold and gold pickups per 1k, the mean r_int and
+the share of captions paid), where teaching starts or fades. A fifth shows what each reward model
+had learned by the end (``oni_rm_*``: updates, held-out accuracy, balanced accuracy, recall, whether
+it beats chance) and the intrinsic reward it paid.
 
 Runs live under ``--out`` (one directory per method and seed); a run already finished there is
 not trained again, so the bench resumes after an interruption and ``--report-only`` reprints the
@@ -47,7 +46,7 @@ from pathlib import Path
 
 from trainer.methods import METHODS
 
-BEHAVIOURS = ("kills", "gold")
+BEHAVIOURS = ("kills", "gold", "gold_pickups")  # gold: how much; gold_pickups: how often
 RM_METHODS = ("classification", "ranking")  # the methods with a reward model
 PROGRESS = ("experience_level", "max_dungeon_level", "scout", "episode_length")
 RM_KEYS = (
@@ -102,7 +101,9 @@ def tail_episodes(out: Path, steps: int, tail: float) -> list[dict]:
     run = records(out)
     last = max((r["env_step"] for r in run), default=steps)
     start = (1 - tail) * max(last, steps)
-    return [r for r in run if r["kind"] == "episode" and r["env_step"] >= start]
+    # Runs recorded before a behaviour was measured read as nan for it.
+    missing = dict.fromkeys(BEHAVIOURS, math.nan)
+    return [missing | r for r in run if r["kind"] == "episode" and r["env_step"] >= start]
 
 
 def last_train(out: Path) -> dict:
@@ -174,7 +175,9 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
     print(f"\nlast {args.tail:.0%} of each run's env steps; mean ± 95% t interval over episodes of"
           f" seeds {args.seeds}; Δ: difference to none ± 95% Welch interval")  # fmt: skip
     head = (
-        f"| method | beta | rm share | episodes | {' | '.join(keys)} | Δ kills | Δ gold | teaches |"
+        f"| method | beta | rm share | episodes | {' | '.join(keys)} | "
+        + " | ".join(f"Δ {k}" for k in BEHAVIOURS)
+        + " | teaches |"
     )
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
@@ -258,7 +261,7 @@ def block_table(args: argparse.Namespace) -> None:
     """Each run's course: where in the run a method starts (or stops) teaching."""
     blocks = range(0, args.steps, args.block)
     print(
-        f"\nby {args.block:,}-step block, each run: kills / 1k, gold / 1k (over the episodes "
+        f"\nby {args.block:,}-step block, each run: kills, gold, gold pickups / 1k (episodes "
         "that ended in the block); mean r_int a step and share of scored captions paid"
     )
     spans = (f"{b // 1000}k–{(b + args.block) // 1000}k" for b in blocks)
@@ -275,7 +278,7 @@ def block_table(args: argparse.Namespace) -> None:
                 inside = [r for r in run if start <= r["env_step"] < start + args.block]
                 eps = [r for r in inside if r["kind"] == "episode"]
                 trains = [r for r in inside if r["kind"] == "train"]
-                cell = f"{rate(eps, 'kills'):.2f}, {rate(eps, 'gold'):.2f}"
+                cell = ", ".join(f"{rate(eps, k):.2f}" for k in BEHAVIOURS)
                 r_int = [t["oni_intrinsic_reward_mean"] for t in trains
                          if "oni_intrinsic_reward_mean" in t]  # fmt: skip
                 paid = [t["oni_reward_sparsity"] for t in trains if "oni_reward_sparsity" in t]

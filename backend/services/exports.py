@@ -36,7 +36,7 @@ CHUNK_ROWS = 20_000
 EPISODE_KEYS = (
     "reward", "len", "true_objective",
     "experience_level", "dungeon_level", "max_dungeon_level", "gold", "score", "scout",
-    "squares_visited", "kills", "episode_length", "success", "death",
+    "squares_visited", "kills", "gold_pickups", "episode_length", "success", "death",
 )  # fmt: skip
 
 METRIC_COLUMNS = ("run_id", "key", "env_step", "wall_time", "value")

@@ -22,6 +22,7 @@ from trainer.envs import (
     KeyNLE,
     MacroWrapper,
     answer_prompt,
+    count_gold_pickups,
     count_kills,
     decode_caption,
     get_task,
@@ -414,6 +415,12 @@ def test_count_kills() -> None:
     assert count_kills([*captions, "Your kitten kills the jackal.", "You miss the newt."]) == 3
 
 
+def test_count_gold_pickups() -> None:
+    captions = ["$ - 6 gold pieces.", "You swap places with your kitten.  $ - 1 gold piece."]
+    others = ["The kitten picks up a gold piece.", "You see here 5 gold pieces."]
+    assert count_gold_pickups([*captions, *others]) == 2
+
+
 def monster_glyph(name: str) -> int:
     for glyph in range(nethack.GLYPH_MON_OFF, nethack.GLYPH_PET_OFF):
         if nethack.permonst(nethack.glyph_to_mon(glyph)).mname == name:
@@ -465,6 +472,7 @@ def test_episode_stats_after_a_short_random_episode(envs: list[gym.Env]) -> None
     # Squares seen: at least those stood on, at most the whole map of each level visited.
     assert stats["squares_visited"] <= stats["scout"] <= 21 * 79 * stats["max_dungeon_level"]
     assert stats["gold"] >= 0 and stats["kills"] >= 0 and stats["score"] >= 0
+    assert stats["gold_pickups"] >= 0
 
 
 def level_blstats(dnum: int, dlevel: int, x: int = 1, y: int = 1) -> np.ndarray:

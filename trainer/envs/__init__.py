@@ -13,7 +13,13 @@ from trainer.envs.captions import (
 )
 from trainer.envs.factory import DEFAULT_MAX_EPISODE_STEPS, make_env
 from trainer.envs.macros import MacroWrapper, answer_prompt
-from trainer.envs.stats import STAT_FIELDS, EpisodeStats, EpisodeStatsWrapper, count_kills
+from trainer.envs.stats import (
+    STAT_FIELDS,
+    EpisodeStats,
+    EpisodeStatsWrapper,
+    count_gold_pickups,
+    count_kills,
+)
 from trainer.envs.tasks import (
     ORACLE_GLYPH,
     TaskRewardWrapper,
@@ -40,6 +46,7 @@ __all__ = [
     "TaskRewardWrapper",
     "TaskSpec",
     "answer_prompt",
+    "count_gold_pickups",
     "count_kills",
     "decode_caption",
     "get_task",

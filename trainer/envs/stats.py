@@ -18,6 +18,8 @@ Fields of ``info["episode_stats"]`` (given on the step that terminates or trunca
   latter is NetHack's verb for undead and golems, "You kill it!" for unseen monsters) in every
   caption of the episode, ``--More--`` pages included. A heuristic: kills by pets, traps or
   spells that do not print these words are missed;
+* ``gold_pickups``: gold piles the hero picked up, counted as autopickup's "$ - N gold pieces."
+  lines the same way: the event the scripted labels reward, where ``gold`` is how much;
 * ``episode_length``: agent steps; ``success``: the task's success flag (0/1);
 * ``death``: 1 if the game itself ended (in practice death: leaving the dungeon is declined by
   the macros), 0 if the episode was truncated or the task succeeded.
@@ -26,16 +28,17 @@ Fields of ``info["episode_stats"]`` (given on the step that terminates or trunca
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 from nle import nethack
 
-from trainer.behaviours import KILL
+from trainer.behaviours import GOLD_PICKUP, KILL
 
 _KILL = re.compile(KILL)
+_GOLD_PICKUP = re.compile(GOLD_PICKUP)
 
 STAT_FIELDS: tuple[str, ...] = (
     "experience_level",
@@ -46,6 +49,7 @@ STAT_FIELDS: tuple[str, ...] = (
     "scout",
     "squares_visited",
     "kills",
+    "gold_pickups",
     "episode_length",
     "success",
     "death",
@@ -54,6 +58,10 @@ STAT_FIELDS: tuple[str, ...] = (
 
 def count_kills(captions: Iterable[str]) -> int:
     return sum(len(_KILL.findall(caption)) for caption in captions)
+
+
+def count_gold_pickups(captions: Iterable[str]) -> int:
+    return sum(len(_GOLD_PICKUP.findall(caption)) for caption in captions)
 
 
 class EpisodeStats:
@@ -68,13 +76,15 @@ class EpisodeStats:
         self._seen: dict[tuple[int, int], int] = {}  # (dnum, dlevel) -> non-stone squares
         self._max_depth = 0
         self._kills = 0
+        self._gold_pickups = 0
         self._steps = 0
 
     def observe(
-        self, blstats: np.ndarray, glyphs: np.ndarray, captions: Iterable[str], in_game: bool
+        self, blstats: np.ndarray, glyphs: np.ndarray, captions: Sequence[str], in_game: bool
     ) -> None:
         """Take in one observation (reset or step) and the captions that came with it."""
         self._kills += count_kills(captions)
+        self._gold_pickups += count_gold_pickups(captions)
         if not in_game:
             return
         self._blstats = blstats.copy()
@@ -98,6 +108,7 @@ class EpisodeStats:
             "scout": float(sum(self._seen.values())),
             "squares_visited": float(len(self._squares)),
             "kills": float(self._kills),
+            "gold_pickups": float(self._gold_pickups),
             "episode_length": float(self._steps),
             "success": float(success),
             "death": float(death),
