@@ -17,6 +17,7 @@ from backend.schemas.runs import LLMMode
 from backend.services.errors import FieldError
 from backend.settings import Settings, llm_key
 from trainer.annotator import llm_auth_headers
+from trainer.methods import METHOD_SPECS
 
 # How long a read that must answer fast (/api/health, /api/defaults) waits for /models.
 QUICK_PROBE_S = 2.0
@@ -55,8 +56,9 @@ def probe_own_server(settings: Settings) -> LLMServerState | None:
 
 def default_mode(engine: str | None, method: str | None = None) -> tuple[LLMMode, str]:
     """The annotation mode a run of ``method`` on this server gets unless it names one, and why:
-    ranking always generates (score mode reads one label's log-probabilities, not a preference)."""
-    if method == "ranking":
+    a method whose labels allow one mode only gets it (ranking generates: score mode reads one
+    label's log-probabilities, not a preference; METHOD_SPECS, trainer/methods.py)."""
+    if method in METHOD_SPECS and "score" not in METHOD_SPECS[method].llm_modes:
         return "generate", PAIRS_NEED_GENERATE
     return MODE_FOR_ENGINE.get(engine, MODE_FOR_ENGINE[None])
 
