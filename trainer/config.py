@@ -130,11 +130,9 @@ def _sf_argv(sf_args: dict[str, Any]) -> list[str]:
 
 def check_args(args: argparse.Namespace) -> str | None:
     """What is wrong with the arguments that their parser cannot see, before anything starts."""
-    for option in TRACE_OPTIONS:
-        if getattr(args, option.name) < 0:
-            return f"{option.cli_flag} must be 0 or more, not {getattr(args, option.name)}"
-    if args.llm_pairs_per_batch < 1:
-        return f"--pairs-per-batch must be at least 1, not {args.llm_pairs_per_batch}"
+    for option in ONI_OPTIONS:
+        if option.cli and (wrong := option.out_of_bounds(getattr(args, option.name))):
+            return wrong
     if args.method == "motif":
         if args.motif_model is None:
             return "--method motif needs --motif-model MODEL.pt (write one with `oni motif train`)"

@@ -13,11 +13,18 @@ from this declaration alone (docs/architecture.md, "Recipes").
 """
 
 import argparse
+import operator
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+# A bound's name (pydantic's) -> how a refusal says it, and the test a value must pass.
+_BOUND_TESTS = {
+    "ge": ("at least", operator.ge), "gt": ("above", operator.gt),
+    "le": ("at most", operator.le), "lt": ("below", operator.lt),
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -44,6 +51,17 @@ class Option:
         """The bounds given, by pydantic's names: {"gt": 0, "le": 1}."""
         given = {"ge": self.ge, "gt": self.gt, "le": self.le, "lt": self.lt}
         return {name: bound for name, bound in given.items() if bound is not None}
+
+    def out_of_bounds(self, value: Any) -> str | None:
+        """What is wrong with ``value`` by the bounds, or None: ``oni train`` refuses what the
+        API would."""
+        if value is None:
+            return None
+        for name, bound in self.bounds.items():
+            word, holds = _BOUND_TESTS[name]
+            if not holds(value, bound):
+                return f"{self.cli_flag} must be {word} {bound:g}, not {value:g}"
+        return None
 
     @property
     def cli_default(self) -> Any:

@@ -5,9 +5,13 @@ they cannot drift from it."""
 import typing
 from typing import Any
 
+import pytest
+from pydantic import ValidationError
+
 from backend.cli import build_parser
 from backend.schemas.runs import RunCreate
 from backend.services.jobs import launch_flags
+from trainer.config import ONI_OPTIONS, check_args
 from trainer.methods import LAUNCH_OPTIONS, METHOD_SPECS, REWARD_OPTIONS
 from trainer.options import Option
 from trainer.reporter.importer import FIELDS
@@ -62,3 +66,24 @@ def test_the_trainer_command_and_oni_import_carry_every_launchable_option() -> N
         assert getattr(args, option.name) == changed[option.name] != option.default, option.name
         assert FIELDS[option.name] == option.sf_name
     assert launch_flags({}) == []  # a run made before the options: the trainer's defaults
+
+
+def test_oni_train_refuses_what_the_launch_refuses() -> None:
+    """Every bounded option, just outside each bound: `oni train` names the flag (so a run it
+    trained can always be imported), and the launch refuses the same value at its field."""
+    checked = 0
+    for option in (o for o in ONI_OPTIONS if o.cli and o.bounds):
+        for name, bound in option.bounds.items():
+            step = 1 if option.type is int else 0.5
+            outside = bound - step if name in ("ge", "gt") else bound + step
+            if name in ("gt", "lt"):
+                outside = bound  # the bound itself is outside an open one
+            args = build_parser().parse_args(
+                ["train", "--out", "x", option.cli_flag, str(option.type(outside))]
+            )
+            assert (check_args(args) or "").startswith(f"{option.cli_flag} must be"), option.name
+            if option.launchable:
+                with pytest.raises(ValidationError, match=option.name):
+                    RunCreate(**{option.name: option.type(outside)})
+            checked += 1
+    assert checked >= 10

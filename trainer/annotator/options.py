@@ -30,7 +30,8 @@ ANNOTATOR_OPTIONS = (
     Option("llm_queue_size", int, 10_000, "captions kept waiting; the oldest are dropped",
            flag="--annotation-queue-size"),
     Option("llm_pairs_per_batch", int, 10, "preference pairs drawn per learner batch (ranking): "
-           "the authors' pacing; the scripted source draws as many", flag="--pairs-per-batch"),
+           "the authors' pacing; the scripted source draws as many", flag="--pairs-per-batch",
+           ge=1),
     Option("llm_max_tokens", int, 4096, "generation limit per answer"),
     Option("llm_timeout_s", float, 120.0, "seconds before a request is given up and retried"),
     Option("llm_chat_format", str, "auto", "template for /v1/completions",
