@@ -121,6 +121,8 @@ def t95(n: int) -> float:
 
 
 def mean_ci(values: list[float]) -> tuple[float, float]:
+    if any(math.isnan(v) for v in values):  # a run recorded before the behaviour was measured
+        return math.nan, math.nan
     if len(values) < 2:
         return (values[0] if values else math.nan), math.nan
     return statistics.fmean(values), t95(len(values) - 1) * statistics.stdev(values) / math.sqrt(
@@ -132,7 +134,7 @@ def rate(episodes: list[dict], key: str) -> float:
     """``key`` per 1,000 env steps over the episodes: a ratio of sums, so long episodes weigh
     as much as the steps they took."""
     steps = sum(e["episode_length"] for e in episodes)
-    return 1000 * sum(e[key] for e in episodes) / steps if steps else math.nan
+    return 1000 * sum(e.get(key, math.nan) for e in episodes) / steps if steps else math.nan
 
 
 def rate_diff(a: list[dict], b: list[dict], key: str, draws: int = 2000) -> tuple[float, float]:
@@ -150,7 +152,7 @@ def rate_diff(a: list[dict], b: list[dict], key: str, draws: int = 2000) -> tupl
 
 def welch_diff(a: list[float], b: list[float]) -> tuple[float, float]:
     """mean(a) - mean(b) and the half-width of its 95% Welch interval."""
-    if len(a) < 2 or len(b) < 2:
+    if len(a) < 2 or len(b) < 2 or any(math.isnan(v) for v in (*a, *b)):
         return math.nan, math.nan
     va, vb = statistics.variance(a) / len(a), statistics.variance(b) / len(b)
     se = math.sqrt(va + vb)
