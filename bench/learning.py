@@ -21,11 +21,13 @@ between seeds. A third treats each seed as one observation (its tail's mean per 
 1,000 steps), with 95% t intervals over seeds and Welch intervals against `none`'s seeds: a
 reward-free baseline drifts to a different behaviour in every seed (tail kills per episode 0.04-1.13
 over five `none` seeds, docs/benchmarks.md), so pooling episodes of one or two seeds understates the
-uncertainty that matters, and a method teaches only where this table says so. A fourth follows each
-run through blocks of ``--block`` env steps (kills, gold and gold pickups per 1k, the mean r_int and
-the share of captions paid), where teaching starts or fades. A fifth shows what each reward model
-had learned by the end (``oni_rm_*``: updates, held-out accuracy, balanced accuracy, recall, whether
-it beats chance) and the intrinsic reward it paid.
+uncertainty that matters, and a method teaches only where this table says so. A fourth compares them
+at equal episode length (bins of agent steps): per episode favours agents that live longer, per step
+penalises them where a level's supply is finite (gold), so a method that teaches beats `none` within
+each bin. A fifth follows each run through blocks of ``--block`` env steps (kills, gold and gold
+pickups per 1k, the mean r_int and the share of captions paid), where teaching starts or fades. A
+sixth shows what each reward model had learned by the end (``oni_rm_*``: updates, held-out accuracy,
+balanced accuracy, recall, whether it beats chance) and the intrinsic reward it paid.
 
 Runs live under ``--out`` (one directory per method and seed); a run already finished there is
 not trained again, so the bench resumes after an interruption and ``--report-only`` reprints the
@@ -210,6 +212,7 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
         steps = int(sum(e["episode_length"] for e in eps))
         print(f"| {method} | {steps:,} | {' | '.join(cells)} |")
     seed_table(args.methods, tails)
+    length_table(args.methods, episodes)
     block_table(args)
     print("\nat the end of each run (seeds separated by /)")
     head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
@@ -257,6 +260,32 @@ def seed_table(methods: list[str], tails: dict[str, list[list[dict]]]) -> None:
             teaches.append(d - dh > 0)
         verdict = "—" if method == "none" else ("yes" if any(teaches) else "no")
         print(f"| {method} | {len(means.get('kills', []))} | {' | '.join(cells)} | {verdict} |")
+
+
+# Episode-length bins of length_table, in agent steps.
+LENGTH_BINS = ((0, 300), (300, 1000), (1000, 3000), (3000, math.inf))
+
+
+def length_table(methods: list[str], episodes: dict[str, list[dict]]) -> None:
+    """The rewarded behaviours per episode at equal episode length. Per episode favours agents
+    that live longer; per step penalises them where a level's supply is finite (gold: in `none`'s
+    own episodes gold per episode levels off as they lengthen while gold per step falls), so a
+    method that teaches should beat `none` within each bin."""
+    spans = [
+        f"{lo:g}–{hi:g} steps" if hi < math.inf else f"{lo:g}+ steps" for lo, hi in LENGTH_BINS
+    ]
+    print(f"\nby episode length (the tail episodes, pooled over seeds): {', '.join(BEHAVIOURS)}"
+          " per episode (episodes)")  # fmt: skip
+    print("| method | " + " | ".join(f"{span} steps" for span in spans) + " |")
+    print("|" + "---|" * (len(spans) + 1))
+    for method in methods:
+        cells = []
+        for lo, hi in LENGTH_BINS:
+            inside = [e for e in episodes[method] if lo <= e["episode_length"] < hi]
+            means = (statistics.fmean(e[k] for e in inside) if inside else math.nan
+                     for k in BEHAVIOURS)  # fmt: skip
+            cells.append(", ".join(f"{m:.2f}" for m in means) + f" ({len(inside)})")
+        print(f"| {method} | {' | '.join(cells)} |")
 
 
 def block_table(args: argparse.Namespace) -> None:
