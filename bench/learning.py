@@ -271,9 +271,7 @@ def length_table(methods: list[str], episodes: dict[str, list[dict]]) -> None:
     that live longer; per step penalises them where a level's supply is finite (gold: in `none`'s
     own episodes gold per episode levels off as they lengthen while gold per step falls), so a
     method that teaches should beat `none` within each bin."""
-    spans = [
-        f"{lo:g}–{hi:g} steps" if hi < math.inf else f"{lo:g}+ steps" for lo, hi in LENGTH_BINS
-    ]
+    spans = [f"{lo:g}–{hi:g}" if hi < math.inf else f"{lo:g}+" for lo, hi in LENGTH_BINS]
     print(f"\nby episode length (the tail episodes, pooled over seeds): {', '.join(BEHAVIOURS)}"
           " per episode (episodes)")  # fmt: skip
     print("| method | " + " | ".join(f"{span} steps" for span in spans) + " |")
