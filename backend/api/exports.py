@@ -11,7 +11,8 @@ from backend.api.deps import SessionFactoryDep
 from backend.api.errors import field_error
 from backend.schemas.common import Id
 from backend.schemas.exports import CaptionExportQuery, ExportFormat, RunExportKind
-from backend.services import exports, metrics
+from backend.services import compare as comparison
+from backend.services import exports
 
 router = APIRouter(prefix="/exports", tags=["exports"])
 
@@ -42,8 +43,8 @@ def caption_search(
 def run_tables(
     factory: SessionFactoryDep,
     kind: RunExportKind,
-    run: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
-    group: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
+    run: Annotated[list[Id], Query(max_length=comparison.MAX_SELECTIONS)] = [],  # noqa: B006
+    group: Annotated[list[Id], Query(max_length=comparison.MAX_SELECTIONS)] = [],  # noqa: B006
     key: Annotated[list[Key], Query(max_length=MAX_KEYS)] = [],  # noqa: B006
     format: ExportFormat = "csv",
 ) -> StreamingResponse:
@@ -58,8 +59,8 @@ def run_tables(
     # checked out (and, on SQLite, keep a read transaction open) for the whole download.
     with factory() as session:
         try:
-            selections = metrics.resolve(session, run, group)
-        except metrics.NotFoundError as err:
+            selections = comparison.resolve(session, run, group)
+        except comparison.NotFoundError as err:
             raise HTTPException(status.HTTP_404_NOT_FOUND, str(err)) from err
     run_ids = list(dict.fromkeys(i for s in selections for i in s.run_ids))
     if kind != "metrics" and key:

@@ -20,6 +20,7 @@ from backend.schemas.metrics import (
     RunMetrics,
     Stat,
 )
+from backend.services import compare as comparison
 from backend.services import metrics
 
 router = APIRouter(tags=["metrics"])
@@ -73,9 +74,9 @@ Field_ = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9
 def compare(
     session: SessionDep,
     key: Annotated[str, Query(min_length=1, max_length=128)],
-    run: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
-    group: Annotated[list[Id], Query(max_length=metrics.MAX_SELECTIONS)] = [],  # noqa: B006
-    grid: Annotated[int, Query(ge=2, le=metrics.MAX_GRID)] = metrics.DEFAULT_GRID,
+    run: Annotated[list[Id], Query(max_length=comparison.MAX_SELECTIONS)] = [],  # noqa: B006
+    group: Annotated[list[Id], Query(max_length=comparison.MAX_SELECTIONS)] = [],  # noqa: B006
+    grid: Annotated[int, Query(ge=2, le=comparison.MAX_GRID)] = comparison.DEFAULT_GRID,
     axis: Axis = "env_step",
     smooth: Annotated[float, Query(ge=0, lt=1)] = 0.0,
     band: BandKind = "ci95",
@@ -85,11 +86,11 @@ def compare(
     if not run and not group:
         raise field_error(422, "query", "run", "give at least one run or group")
     try:
-        selections = metrics.resolve(session, run, group, by)
-    except metrics.NotFoundError as err:
+        selections = comparison.resolve(session, run, group, by)
+    except comparison.NotFoundError as err:
         raise HTTPException(status.HTTP_404_NOT_FOUND, str(err)) from err
-    bands = metrics.compare(session, key, selections, grid, axis, smooth, band, best)
-    differing = metrics.differing_fields([r for s in selections for r in s.runs])
+    bands = comparison.compare(session, key, selections, grid, axis, smooth, band, best)
+    differing = comparison.differing_fields([r for s in selections for r in s.runs])
     return Compare(
         key=key,
         axis=axis,
@@ -102,14 +103,14 @@ def compare(
     )
 
 
-def _stat(stat: metrics.Stat | None) -> Stat | None:
+def _stat(stat: comparison.Stat | None) -> Stat | None:
     if stat is None:
         return None
     value, lo, hi = (v if np.isfinite(v) else None for v in (stat.value, stat.lo, stat.hi))
     return Stat(value=value, lo=lo, hi=hi)
 
 
-def _series(b: metrics.Band, differing: list[str]) -> CompareSeries:
+def _series(b: comparison.Band, differing: list[str]) -> CompareSeries:
     return CompareSeries(
         label=b.label,
         run_ids=b.run_ids,

@@ -36,7 +36,7 @@ from backend.db.models import (
 )
 from backend.db.session import rowcount
 from backend.schemas.ingest import IngestBatchIn, IngestResult, MetricPoint
-from backend.services.metrics import rollup_rows
+from backend.services.rollups import rollup_rows
 from backend.services.runs import RESUME_FLOOR, note_progress
 from oni_core.annotations import LabelRecord, PairLabelRecord
 
@@ -247,7 +247,7 @@ def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -
 
 
 def _insert_metrics(session: Session, run: Run, points: list[MetricPoint]) -> None:
-    """The points, and their sums added into the series' rollups (metrics.rollup_rows): one
+    """The points, and their sums added into the series' rollups (rollups.rollup_rows): one
     statement each, in the batch's transaction, so the rollups always equal the points."""
     if not points:
         return

@@ -10,7 +10,7 @@ from sqlalchemy import Row, func, select, true
 from sqlalchemy.orm import Session
 
 from backend.db.models import Event, Label, Metric, MetricRollup, Run
-from backend.services import metrics as metrics_service
+from backend.services.rollups import LEVELS
 
 
 @dataclass
@@ -29,7 +29,7 @@ def stream_start(session: Session, run_id: int) -> tuple[tuple[int, int, int], d
     The newest point and the counts come from one statement, so from one snapshot on either
     database (each statement of a PostgreSQL read-committed transaction sees its own); the counts
     are the rollups' (ingest writes them with the points), a few rows per key."""
-    top = metrics_service.LEVELS[-1]
+    top = LEVELS[-1]
     newest = select(func.max(Metric.id).label("id")).where(Metric.run_id == run_id).subquery()
     counts = (
         select(MetricRollup.key, func.sum(MetricRollup.n).label("n"))

@@ -11,7 +11,7 @@ from sqlalchemy import MetaData, Table, func, insert, select
 from backend.db import migrate
 from backend.db.models import Metric, MetricRollup
 from backend.db.session import make_engine, make_session_factory
-from backend.services.metrics import LEVELS, rollup_level, rollup_rows
+from backend.services.rollups import LEVELS, rollup_level, rollup_rows
 from tests.support.api import create_run_row
 
 ROLLUP_COLUMNS = ("n", "step_min", "step_max", "step_sum", "value_min", "value_max",

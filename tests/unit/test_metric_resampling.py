@@ -3,7 +3,7 @@
 
 import numpy as np
 
-from backend.services.metrics import ema, resample, whole_grid
+from backend.services.compare import ema, resample, whole_grid
 
 
 def test_ema_weight_zero_is_identity_and_debiased_constant_stays_constant() -> None:
