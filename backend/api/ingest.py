@@ -19,7 +19,8 @@ from backend.api.deps import RunReporterToken, SessionDep, SessionFactoryDep, ge
 from backend.api.run_labels import ndjson_labels
 from backend.schemas.common import Offset
 from backend.schemas.ingest import MAX_BODY_BYTES, IngestBatchIn, IngestResult, RunOverride
-from backend.services.ingest import IngestError, ingest, overrides_after, warm_start_labels
+from backend.services.ingest import IngestError, ingest
+from backend.services.run_labels import overrides_after, warm_start_labels
 
 
 class _BatchRequest(Request):

@@ -1,4 +1,4 @@
-"""Trainer ingest, label overrides for running trainers, and warm-start labels.
+"""Trainer ingest: a reporter batch of metrics, labels, pair labels, caption counts and events.
 
 A batch is applied in one transaction, exactly once per (run, batch id): its ``ingest_batches``
 row is inserted first with ON CONFLICT DO NOTHING, so a replay (or a concurrent duplicate, which
@@ -26,7 +26,6 @@ from backend.db.models import (
     Event,
     IngestBatch,
     Label,
-    LabelOverride,
     Metric,
     MetricRollup,
     PairLabel,
@@ -42,7 +41,6 @@ from oni_core.annotations import LabelRecord, PairLabelRecord
 
 # Bound parameters per IN (...) list: under SQLite's and psycopg's limits, whatever the batch.
 _CHUNK = 5_000
-_WARM_START_FETCH = 2_000
 # Rows to insert: column name -> one value per row, every list as long.
 Columns = dict[str, list[Any]]
 
@@ -368,54 +366,3 @@ def _add_counts(
             set_={"count": stats.c.count + insert.excluded["count"]},
         ),
     )
-
-
-# --- what running trainers read back -------------------------------------------------------
-
-
-def overrides_after(session: Session, run: Run, after: int, limit: int) -> list[dict[str, Any]]:
-    """Overrides of the run's prompt version with id > ``after``, oldest first.
-
-    A run without warm start gets only the overrides made since it was created: like the LLM
-    labels of earlier runs, earlier human labels would change what the paper's setup measures.
-    """
-    if run.prompt_version_id is None:
-        return []
-    query = (
-        select(LabelOverride.id, Caption.text, LabelOverride.value)
-        .join(Caption, Caption.id == LabelOverride.caption_id)
-        .where(LabelOverride.prompt_version_id == run.prompt_version_id, LabelOverride.id > after)
-        .order_by(LabelOverride.id)
-        .limit(limit)
-    )
-    if not run.warm_start:
-        query = query.where(LabelOverride.created_at >= run.created_at)
-    return [{"id": i, "caption": text, "value": value} for i, text, value in session.execute(query)]
-
-
-def warm_start_labels(session: Session, run: Run) -> Iterator[tuple[str, float]]:
-    """(caption, value) of every ok label of the run's prompt version and model, the newest
-    override of a caption replacing its LLM value; streamed, never all in memory."""
-    if run.prompt_version_id is None or run.llm_model is None:
-        return
-    newest = (
-        select(LabelOverride.caption_id, func.max(LabelOverride.id).label("id"))
-        .where(LabelOverride.prompt_version_id == run.prompt_version_id)
-        .group_by(LabelOverride.caption_id)
-        .subquery()
-    )
-    override = LabelOverride.__table__.alias("override")
-    query = (
-        select(Caption.text, func.coalesce(override.c.value, Label.value))
-        .join(Caption, Caption.id == Label.caption_id)
-        .outerjoin(newest, newest.c.caption_id == Label.caption_id)
-        .outerjoin(override, override.c.id == newest.c.id)
-        .where(
-            Label.prompt_version_id == run.prompt_version_id,
-            Label.model == run.llm_model,
-            Label.parse_status == "ok",
-            Label.value.is_not(None),
-        )
-        .execution_options(yield_per=_WARM_START_FETCH)
-    )
-    yield from session.execute(query)
