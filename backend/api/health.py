@@ -1,11 +1,11 @@
 from dataclasses import asdict
 
 from fastapi import APIRouter
-from sqlalchemy import text
 
 from backend import __version__
 from backend.api.deps import EngineDep, SessionDep, SettingsDep
 from backend.schemas.health import Health, LLMHealth
+from backend.services.health import check_database
 from backend.services.llm_check import probe_own_server
 
 router = APIRouter(tags=["health"])
@@ -13,7 +13,7 @@ router = APIRouter(tags=["health"])
 
 @router.get("/health", response_model=Health)
 def health(session: SessionDep, settings: SettingsDep, engine: EngineDep) -> Health:
-    session.execute(text("SELECT 1"))
+    check_database(session)
     server = probe_own_server(settings)
     llm = LLMHealth(**asdict(server)) if server is not None else None
     return Health(
