@@ -61,7 +61,7 @@ sys.path.insert(0, str(REPO))
 from backend.app import create_app  # noqa: E402
 from backend.db.models import Goal, PromptVersion, Run, RunGroup  # noqa: E402
 from backend.db.session import make_session_factory  # noqa: E402
-from backend.services.metrics import backfill_rollups  # noqa: E402
+from backend.services.rollups import backfill_rollups  # noqa: E402
 from backend.services.tokens import create_token  # noqa: E402
 from backend.settings import Settings  # noqa: E402
 from bench.corpus import corpus_captions  # noqa: E402

@@ -6,7 +6,7 @@ Revises: 0003
 The backfill gives runs stored before this revision their rollups: the finest level from the raw
 points, each coarser level from the level below it (4x fewer rows per step). Its levels are this
 revision's, frozen here on purpose (a migration must not change when the service code does); they
-equal ``backend.services.metrics.LEVELS`` at this revision.
+equal the service's ``LEVELS`` (``backend.services.rollups``) as of this revision.
 """
 
 from collections.abc import Sequence
