@@ -39,7 +39,7 @@ FILES = (
     COMPOSE, DOCKERFILE, ENV_EXAMPLE, "pyproject.toml", "Makefile", "frontend/package.json",
     VLLM_REQUIREMENTS,
 )  # fmt: skip
-# The guides whose install steps a user copies: they must install what resolves (issue 18).
+# The guides whose install steps a user copies: they must install what resolves.
 INSTALL_DOCS = ("docs/gpu.md", "docs/slurm.md", "docs/llm-server.md")
 
 # ONI_* variables that are not backend settings: only docker-compose.yml reads them, to configure
