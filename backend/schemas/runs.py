@@ -170,7 +170,7 @@ MAX_QUERY_CHARS = 1000
 MAX_CURSOR_CHARS = 1024
 # The runs table's sort keys and the type of their values (a cursor carries one). The float
 # sorts put a run without the value last in descending order (first in ascending), except
-# "eta", read soonest first: a run without one (not running, no FPS yet) comes last ascending.
+# "eta", read soonest first: a run without one (not running, no FPS yet) comes last in both.
 RUN_SORTS: dict[str, type[int | float | str]] = {
     "created": int, "name": str, "status": str, "task": str, "method": str, "env_steps": int,
     "progress": float, "reward_last": float, "reward_best": float, "success_last": float,

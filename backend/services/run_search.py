@@ -35,7 +35,8 @@ from backend.schemas.runs import RunListQuery, decode_cursor, encode_cursor
 from backend.services.errors import FieldError
 
 # A float sort's stand-in for "no value": below every finite value, so such runs come last in
-# descending order; a cursor carries it like any other value. The ETA's is above every value.
+# descending order; a cursor carries it like any other value. A run without an ETA comes last in
+# either order: its stand-in is above every value ascending and MISSING descending.
 MISSING = -1e300
 NO_ETA = 1e300
 TERM = re.compile(
@@ -209,7 +210,8 @@ def search_condition(dialect: str, q: str) -> ColumnElement[bool]:
     return and_(true(), *conditions)
 
 
-def sort_key(dialect: str, sort: str) -> SQLColumnExpression[Any]:
+def sort_key(dialect: str, sort: str, order: str = "desc") -> SQLColumnExpression[Any]:
+    """The value a sort orders by; ``order`` places a run without an ETA last either way."""
     sql = _JsonSql(dialect)
     if sort in ("reward_last", "reward_best", "success_last"):
         metric, field = sort.rsplit("_", 1)
@@ -223,7 +225,8 @@ def sort_key(dialect: str, sort: str) -> SQLColumnExpression[Any]:
         fps = func.nullif(sql.stored_number(Run.summary, "fps.last"), 0)
         left = sql.number(Run.config, "steps") - cast(Run.env_steps, Float)
         eta = case((left < 0, 0.0), else_=left) / fps
-        return case((Run.status == "running", func.coalesce(eta, NO_ETA)), else_=NO_ETA)
+        none = NO_ETA if order == "asc" else MISSING
+        return case((Run.status == "running", func.coalesce(eta, none)), else_=none)
     return {"created": Run.id, "name": Run.name, "status": Run.status, "task": Run.task,
             "method": Run.method, "env_steps": Run.env_steps}[sort]  # fmt: skip
 
@@ -252,7 +255,7 @@ def list_runs(session: Session, query: RunListQuery) -> tuple[list[Run], str | N
     elif query.archived == "only":
         stmt = stmt.where(Run.archived_at.is_not(None))
 
-    key = sort_key(dialect, query.sort)
+    key = sort_key(dialect, query.sort, query.order)
     descending = query.order == "desc"
     if query.cursor is not None:
         position = tuple_(key, Run.id)

@@ -116,6 +116,15 @@ def test_group_tags_note_pages_and_search(client: TestClient) -> None:
     assert sorted(_ids(client, tag="ablation")) == members
     seeds = {r["id"] for r in runs}
     assert set(_ids(client, q="tag!=ablation")) == seeds - set(members)
+    # The run's own tag and its group's find it alike, once when it carries both.
+    other = next(r["id"] for r in runs if r["group_id"] == groups[2])
+    for run_id in (other, members[0]):
+        body = {"tags": ["ablation"]}
+        assert client.patch(f"/api/runs/{run_id}", json=body, headers=headers).status_code == 200
+    found = _ids(client, q="tag:ablation")
+    assert sorted(found) == sorted([*members, other]) and len(set(found)) == len(found)
+    assert sorted(_ids(client, q="tag:ablation", group_id=groups[1])) == members
+    assert _ids(client, q=f"tag:ablation group:{groups[2]}") == [other]
 
 
 def test_search_by_field_tag_and_config(client: TestClient) -> None:
@@ -240,9 +249,44 @@ def test_sort_by_eta_soonest_first(client: TestClient) -> None:
             session.commit()
         ids[run_id] = name
     order = [ids[i] for i in _ids(client, sort="eta", order="asc")]
-    assert order[:3] == ["overshot", "fast", "slow"]
-    assert set(order[3:]) == {"done", "no_fps", "no_target"}
-    assert [ids[i] for i in _ids(client, sort="eta")][-3:] == ["slow", "fast", "overshot"]
+    # Runs without an ETA come last in either order, among themselves by id (as the order goes).
+    assert order == ["overshot", "fast", "slow", "done", "no_fps", "no_target"]
+    order = [ids[i] for i in _ids(client, sort="eta", order="desc")]
+    assert order == ["slow", "fast", "overshot", "no_target", "no_fps", "done"]
+    for direction in ("asc", "desc"):  # pages of 2 cross from the ETAs into the runs without
+        paged, cursor = [], None
+        while True:
+            params = {"sort": "eta", "order": direction, "limit": 2, "cursor": cursor}
+            page = client.get("/api/runs", params={k: v for k, v in params.items() if v}).json()
+            paged += [r["id"] for r in page["items"]]
+            if (cursor := page["next_cursor"]) is None:
+                break
+        assert paged == _ids(client, sort="eta", order=direction), direction
+
+
+def test_sort_by_progress_of_target_steps(client: TestClient) -> None:
+    """% of target steps = env steps / config steps; a run without a target (none, or 0) has no
+    value and, as every float sort's, comes last descending and first ascending."""
+    made = {
+        "quarter": ({"steps": 1000}, 250),
+        "most": ({"steps": 1000}, 900),
+        "overshot": ({"steps": 100}, 500),  # past its target: above every other
+        "no_target": ({}, 400),
+        "zero_target": ({"steps": 0}, 400),
+        "text_target": ({"steps": "1000"}, 400),  # not a number: no target
+    }
+    ids = {}
+    for name, (config, env_steps) in made.items():
+        run_id, _ = create_run_row(client, name=name, config=config, env_steps=env_steps)
+        ids[run_id] = name
+    desc = [ids[i] for i in _ids(client, sort="progress")]
+    assert desc == ["overshot", "most", "quarter", "text_target", "zero_target", "no_target"]
+    assert [ids[i] for i in _ids(client, sort="progress", order="asc")] == desc[::-1]
+    first = client.get("/api/runs", params={"sort": "progress", "limit": 4}).json()
+    rest = client.get(
+        "/api/runs", params={"sort": "progress", "limit": 4, "cursor": first["next_cursor"]}
+    ).json()
+    assert [ids[r["id"]] for r in first["items"] + rest["items"]] == desc
 
 
 def test_labels_and_parse_failures_are_counted_apart(client: TestClient) -> None:
