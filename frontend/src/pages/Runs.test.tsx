@@ -72,6 +72,59 @@ describe("RunsPage", () => {
     expect(screen.queryByRole("button", { name: "Load more" })).toBeNull();
   });
 
+  it("shows the seed group's tags apart from the run's, and searches either", async () => {
+    const grouped = { ...running, group_tags: ["sweep", "paper"] };
+    mockFetch({
+      "/api/defaults": () => jsonResponse(defaults),
+      [FIRST]: () => jsonResponse({ items: [grouped], next_cursor: null }),
+    });
+    render(<RunsPage />);
+    const row = (await screen.findByText("#4 score-retrieval")).closest("tr") as HTMLElement;
+    const tags = within(row).getAllByRole("button").filter((b) => b.classList.contains("tag"));
+    expect(tags.map((b) => [b.textContent, b.classList.contains("group-tag")])).toEqual([
+      ["paper", false],
+      ["sweep", true],
+      ["paper", true],
+    ]);
+    expect(tags[1]?.title).toMatch(/seed group/);
+    fireEvent.click(tags[1] as HTMLElement);
+    await waitFor(() => expect(window.location.hash).toBe("#/runs?q=tag%3Asweep"));
+  });
+
+  it("sorts by ETA and % of target on the server, the sort and columns in the URL", async () => {
+    const sorted = (sort: string, order: string) => `/api/runs?sort=${sort}&order=${order}&limit=100`;
+    const page = () => jsonResponse({ items: [running], next_cursor: null });
+    const fetchMock = mockFetch({
+      "/api/defaults": () => jsonResponse(defaults),
+      [FIRST]: page,
+      [sorted("eta", "desc")]: page,
+      [sorted("eta", "asc")]: page,
+      [sorted("progress", "desc")]: page,
+    });
+    render(<RunsPage />);
+    await screen.findByText("#4 score-retrieval");
+    const fetched = () => fetchMock.mock.calls.map(([url]) => url);
+    fireEvent.click(screen.getByRole("button", { name: "ETA" }));
+    await waitFor(() => expect(window.location.hash).toBe("#/runs?sort=eta"));
+    await waitFor(() => expect(fetched()).toContain(sorted("eta", "desc")));
+    const eta = (await screen.findByRole("button", { name: "ETA ▼" })).closest("th") as HTMLElement;
+    expect(eta.getAttribute("aria-sort")).toBe("descending");
+    fireEvent.click(screen.getByRole("button", { name: "ETA ▼" }));
+    await waitFor(() => expect(window.location.hash).toBe("#/runs?sort=eta&order=asc"));
+    await waitFor(() => expect(fetched()).toContain(sorted("eta", "asc")));
+    expect((await screen.findByRole("button", { name: "ETA ▲" })).closest("th")?.getAttribute("aria-sort")).toBe("ascending");
+    fireEvent.click(screen.getByRole("button", { name: "% of target" }));
+    await waitFor(() => expect(window.location.hash).toBe("#/runs?sort=progress"));
+    await waitFor(() => expect(fetched()).toContain(sorted("progress", "desc")));
+    // Both are columns to choose; hiding one names the rest in the URL.
+    const picker = screen.getByTestId("column-picker");
+    fireEvent.click(within(picker).getByRole("checkbox", { name: "ETA" }));
+    await waitFor(() => expect(window.location.hash).toMatch(/^#\/runs\?sort=progress&cols=[^&]*progress/));
+    expect(new URLSearchParams(window.location.hash.split("?")[1]).get("cols")?.split(",")).not.toContain("eta");
+    await waitFor(() => expect(document.querySelector('[data-col="eta"]')).toBeNull());
+    expect(document.querySelector('[data-col="progress"]')?.textContent).toBe("20%");
+  });
+
   it("keeps the search in the URL and names a bad term", async () => {
     window.location.hash = "#/runs?q=colour%3Ared";
     mockFetch({

@@ -40,6 +40,15 @@ describe("the runs view", () => {
     expect(viewQuery(view)).toMatchObject({ q: "tag:paper beta>0.1", sort: "reward_best", order: "asc", archived: "include" });
   });
 
+  it("keeps an ETA or % of target sort and those columns in the URL", () => {
+    for (const sort of ["eta", "progress"] as const) {
+      const view = { ...parseView(new URLSearchParams()), sort, order: "asc" as const, columns: ["eta", "progress"] };
+      expect(viewParams(view)).toEqual({ sort, order: "asc", cols: "eta,progress" });
+      expect(parseView(new URLSearchParams(viewParams(view)))).toEqual(view);
+      expect(viewQuery(view)).toMatchObject({ sort, order: "asc" });
+    }
+  });
+
   it("ignores what it does not know", () => {
     const view = parseView(new URLSearchParams("sort=colour&status=bogus&cols=status,nope&archived=x"));
     expect([view.sort, view.status, view.columns, view.archived]).toEqual(["created", "", ["status"], "hide"]);
