@@ -331,10 +331,18 @@ def test_paging_past_200_runs(client: TestClient) -> None:
 
 
 def test_a_page_costs_the_same_queries_for_5_or_50_runs(sqlite_client: TestClient) -> None:
-    """The summary metrics and label counts of a page come with it, not a query per run."""
+    """The summary metrics, label counts and group tags of a page come with it, not a query
+    per run."""
     client = sqlite_client
+    with make_session_factory(client.app.state.engine)() as session:
+        groups = [RunGroup(name=f"sweep-{g}", tags=[f"g{g}"]) for g in range(25)]
+        session.add_all(groups)
+        session.commit()
+        group_ids = [g.id for g in groups]
     for i in range(50):
-        run_id, headers = create_run_row(client, status="running", name=f"run-{i}")
+        run_id, headers = create_run_row(
+            client, status="running", name=f"run-{i}", group_id=group_ids[i // 2]
+        )
         _report(client, run_id, headers, "a", [("reward", 10, float(i)), ("fps", 10, 99.0)])
     statements: list[str] = []
 
@@ -352,7 +360,8 @@ def test_a_page_costs_the_same_queries_for_5_or_50_runs(sqlite_client: TestClien
     finally:
         event.remove(engine, "before_cursor_execute", count)
     assert len(page["items"]) == 50 and page["items"][0]["summary"]["reward"]["best"] == 49.0
-    assert large == small <= 3
+    assert page["items"][0]["group_tags"] == ["g24"]
+    assert large == small <= 4  # the runs, the label counts of captions and of pairs, the groups
 
 
 def _counts(client: TestClient, run_id: int) -> dict[str, int]:
