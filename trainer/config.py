@@ -6,6 +6,7 @@ from typing import Any
 
 from sample_factory.cfg.arguments import parse_full_cfg, parse_sf_args
 
+from oni_core.run_layout import EXPERIMENT
 from trainer.annotator.options import (
     ANNOTATOR_OPTIONS,
     REPORTING_OPTIONS,
@@ -21,7 +22,6 @@ from trainer.task_specs import TASKS
 from trainer.traces.options import TRACE_OPTIONS
 
 ENV_NAME = "oni_nethack"
-EXPERIMENT = "run"
 # APPO as the authors ran it: the paper's table 2, their configuration where the paper is silent
 # (reference notes §3.1), each set explicitly even where Sample Factory 2's default agrees, so that
 # a changed default cannot move a curve. docs/trainer.md lists every value with its source.

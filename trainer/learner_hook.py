@@ -22,13 +22,13 @@ from sample_factory.algo.learning.learner import Learner
 from sample_factory.algo.utils.misc import TRAIN_STATS
 from sample_factory.algo.utils.tensor_dict import TensorDict
 
+from oni_core.run_layout import CAPTIONS_FILE, TRACES_DIR
 from trainer.labels import LabelSource
 from trainer.methods import make_label_source, make_method
 from trainer.rewards.composite import RewardConfig, composite_reward, decode_captions
-from trainer.traces.store import TRACES_DIR, append_tagged_rewards
+from trainer.traces.store import append_tagged_rewards
 
 CHECKPOINT_KEY = "oni_reward"
-CAPTIONS_FILE = "captions.jsonl"
 
 
 class OniLearner(Learner):

@@ -13,6 +13,8 @@ import psutil
 from sample_factory.algo.runners.runner import AlgoObserver, Runner
 from sample_factory.algo.utils.misc import EPISODIC, TRAIN_STATS
 
+from oni_core.run_layout import METRICS_FILE
+
 
 class MetricsRecorder(AlgoObserver):
     """Writes episode and training stats to metrics.jsonl and prints a progress line.
@@ -24,7 +26,7 @@ class MetricsRecorder(AlgoObserver):
     def __init__(
         self, out: Path, total_steps: int, every_s: float = 10.0, train_every_s: float = 2.0
     ) -> None:
-        self.path = out / "metrics.jsonl"
+        self.path = out / METRICS_FILE
         self.total_steps = total_steps
         self.every_s = every_s
         self.train_every_s = train_every_s

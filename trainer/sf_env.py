@@ -12,10 +12,11 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
+from oni_core.run_layout import TRACES_DIR
 from trainer.envs.factory import make_env
 from trainer.lifetime import die_with_parent_if_worker
 from trainer.traces.recorder import NO_TAG, EpisodeRecorder
-from trainer.traces.store import TRACES_DIR, worker_prefix
+from trainer.traces.store import worker_prefix
 
 POLICY_KEYS = ("tty_chars", "tty_colors", "tty_cursor", "blstats", "message")
 

@@ -29,7 +29,6 @@ from backend.schemas.runs import (
     RunsLaunched,
 )
 from backend.services.groups import group_out
-from backend.services.jobs import LOG_FILE
 from backend.services.run_log import tail
 from backend.services.run_search import list_runs as search_runs
 from backend.services.run_views import run_events, run_outs
@@ -44,6 +43,7 @@ from backend.services.runs import (
     edit_run,
     resume_run,
 )
+from oni_core.run_layout import LOG_FILE
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 

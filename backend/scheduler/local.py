@@ -16,9 +16,8 @@ import time
 from pathlib import Path
 
 from backend.scheduler.base import JobSpec, JobState, SchedulerError
+from oni_core.run_layout import EXIT_CODE_FILE, PID_FILE
 
-EXIT_CODE_FILE = "exit_code"
-PID_FILE = "job.pid"
 # `exec` is not possible (the exit code must be written after), so sh waits for the command.
 WRAPPER = (
     'code=0; "$@" || code=$?; echo "$code" > {exit_file}.tmp && mv {exit_file}.tmp {exit_file}'

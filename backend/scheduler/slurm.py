@@ -15,8 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from backend.scheduler.base import JobSpec, JobState, JobStatus, SchedulerError, job_name
-
-SCRIPT_FILE = "slurm.sbatch"
+from oni_core.run_layout import SLURM_SCRIPT_FILE
 
 # Slurm's job states (squeue %T, scontrol JobState, the first word of sacct State).
 _STATUS: dict[str, JobStatus] = {
@@ -159,7 +158,7 @@ class SlurmScheduler:
     def submit(self, job: JobSpec) -> str:
         text = self.script(job)
         job.run_dir.mkdir(parents=True, exist_ok=True)
-        path = job.run_dir / SCRIPT_FILE
+        path = job.run_dir / SLURM_SCRIPT_FILE
         path.write_text(text)
         done = self._run("sbatch", "--parsable", str(path))
         if done.returncode != 0:

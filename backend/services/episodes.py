@@ -5,14 +5,8 @@ from pathlib import Path
 from typing import Any
 
 from backend.services.errors import FieldError
-from backend.services.jobs import TRAINER_OUT
-from trainer.traces.store import (
-    TRACES_DIR,
-    check_id,
-    list_episodes,
-    read_episode,
-    read_frames,
-)
+from oni_core.run_layout import TRACES_DIR, TRAINER_OUT
+from trainer.traces.store import check_id, list_episodes, read_episode, read_frames
 
 MAX_FRAMES = 200  # per request: ~1.2 MB of JSON
 

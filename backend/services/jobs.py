@@ -16,16 +16,12 @@ from backend.db.models import Run
 from backend.scheduler.base import JobSpec, LLMServerSpec
 from backend.services.tokens import create_token
 from backend.settings import Settings, llm_key
+from oni_core.run_layout import LLM_KEY_FILE, LOG_FILE, PROMPT_FILE, TOKEN_FILE, TRAINER_OUT
 from trainer.annotator import LLM_API_KEY_ENV
 from trainer.methods import LAUNCH_OPTIONS
 from trainer.sf_args import argv_of
 
-TOKEN_FILE = "run-token"
-LLM_KEY_FILE = "llm-api-key"  # the backend's LLM API key, for runs on its server
-PROMPT_FILE = "prompt.json"
-LOG_FILE = "train.log"
 TRAINER = [sys.executable, "-m", "backend.cli", "train"]
-TRAINER_OUT = "train"  # the trainer's --out, inside the run's directory
 
 
 def prepare_job(session: Session, run: Run, settings: Settings) -> JobSpec:

@@ -7,7 +7,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from backend.services.errors import FieldError
-from backend.services.jobs import LLM_KEY_FILE, TOKEN_FILE
+from oni_core.run_layout import LLM_KEY_FILE, TOKEN_FILE
 
 MAX_FILES = 2_000  # a run directory holds tens of files; a listing stops here
 # Credentials: never listed, never served.

@@ -13,24 +13,24 @@ from backend.schemas.common import PromptKind
 from backend.schemas.imports import PromptText, RunImport
 from backend.schemas.prompts import PromptVersionCreate
 from backend.services.errors import FieldError
-from backend.services.jobs import TRAINER_OUT
 from backend.services.prompts import create_version, production_version
 from backend.services.run_files import HIDDEN
 from backend.services.runs import add_event
 from backend.services.tokens import create_token
 from backend.settings import Settings
 from oni_core.prompts import prompt_sha256
+from oni_core.run_layout import CONFIG_FILE, EXPERIMENT, TRAINER_OUT
 from trainer.methods import prompt_kind
 
-CONFIG_FILE = "run/config.json"  # Sample Factory's, under the trainer's --out
+CONFIG = f"{EXPERIMENT}/{CONFIG_FILE}"  # Sample Factory's, under the trainer's --out
 
 
 def _source(path: str | None) -> Path | None:
     if path is None:
         return None
     source = Path(path)
-    if not (source / CONFIG_FILE).is_file():
-        raise FieldError("path", f"{path} is not a trained run's directory (no {CONFIG_FILE})")
+    if not (source / CONFIG).is_file():
+        raise FieldError("path", f"{path} is not a trained run's directory (no {CONFIG})")
     return source
 
 

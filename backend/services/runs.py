@@ -34,10 +34,10 @@ from backend.scheduler.base import Scheduler, SchedulerError
 from backend.schemas.ingest import MetricPoint
 from backend.schemas.runs import GroupPatch, RunCreate, RunDeleted, RunPatch
 from backend.services.errors import FieldError
-from backend.services.jobs import TRAINER_OUT
 from backend.services.llm_check import LLMServerState, check_serves, default_mode
 from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
+from oni_core.run_layout import TRAINER_OUT, checkpoint_glob
 from trainer.methods import FEEDBACK, applied_beta, prompt_kind
 from trainer.sf_args import SfArgError, argv_of, validate
 from trainer.task_specs import TASKS
@@ -299,7 +299,7 @@ def last_checkpoint_step(run: Run) -> int | None:
     if run.run_dir is None:
         return None
     steps = []
-    for path in Path(run.run_dir, TRAINER_OUT).glob("*/checkpoint_p*/checkpoint_*_*.pth"):
+    for path in Path(run.run_dir, TRAINER_OUT).glob(f"*/{checkpoint_glob()}"):
         tail = path.stem.rsplit("_", 1)[-1]
         if tail.isdigit():
             steps.append(int(tail))

@@ -18,10 +18,11 @@ from sqlalchemy.orm import Session, sessionmaker
 from backend.db.models import Run
 from backend.db.session import rowcount
 from backend.scheduler.base import JobState, Scheduler, SchedulerError
-from backend.services.jobs import LOG_FILE, prepare_job
+from backend.services.jobs import prepare_job
 from backend.services.run_log import failure_reason
 from backend.services.runs import add_event, transition
 from backend.settings import Settings
+from oni_core.run_layout import LOG_FILE
 
 log = logging.getLogger("oni.supervisor")
 

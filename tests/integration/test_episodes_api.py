@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 from fastapi.testclient import TestClient
 
+from oni_core.run_layout import TRACES_DIR
 from tests.support.api import create_run_row, issue_token
 from trainer.envs.factory import make_env
 from trainer.traces.recorder import EpisodeRecorder
-from trainer.traces.store import TRACES_DIR, append_tagged_rewards
+from trainer.traces.store import append_tagged_rewards
 
 
 def _record(traces: Path, episodes: int) -> None:

@@ -14,8 +14,9 @@ from fastapi.testclient import TestClient
 from backend.app import create_app
 from backend.cli import build_parser
 from backend.db.models import Run
-from backend.services.jobs import LLM_KEY_FILE, prepare_job
+from backend.services.jobs import prepare_job
 from backend.services.llm_check import probe
+from oni_core.run_layout import LLM_KEY_FILE
 from tests.support.api import issue_token
 from tests.support.databases import make_settings
 from tests.support.llm import LLM_READY_TIMEOUT_S

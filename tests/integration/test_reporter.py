@@ -34,14 +34,14 @@ from backend.db.session import make_session_factory
 from backend.services.tokens import create_token
 from backend.settings import Settings
 from oni_core.annotations import LabelRecord
+from oni_core.run_layout import REJECTED_FILE, REPORTER_STATE_FILE
 from tests.doubles.misbehaving_llm_server import MisbehavingLLMServer
 from tests.support.api import create_run_row
 from trainer.annotator.annotator import AnnotatorConfig
 from trainer.annotator.process import AnnotatorLabelSource
 from trainer.annotator.prompts import PromptSpec
 from trainer.reporter.client import BackendClient, BackendLink
-from trainer.reporter.reporter import REJECTED_FILE, Reporter, metric_points
-from trainer.reporter.spool import STATE_FILE
+from trainer.reporter.reporter import Reporter, metric_points
 
 ONI = [sys.executable, "-m", "backend.cli"]
 
@@ -252,7 +252,7 @@ def test_the_reporter_spools_through_an_outage_and_replays_exactly_once(
     assert sum(final["labels"].values()) == 7_021
     assert final["captions"]["It's a wall."] == 15
     assert not (files.path / REJECTED_FILE).exists()
-    state = json.loads((files.path / STATE_FILE).read_text())
+    state = json.loads((files.path / REPORTER_STATE_FILE).read_text())
     assert state["pending"] == {}
     assert state["offsets"]["labels.jsonl"] == (files.path / "labels.jsonl").stat().st_size
 

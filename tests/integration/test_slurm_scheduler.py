@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from backend.scheduler.base import JobSpec, JobState, LLMServerSpec, SchedulerError
-from backend.scheduler.slurm import SCRIPT_FILE, SlurmConfig, SlurmScheduler
+from backend.scheduler.slurm import SlurmConfig, SlurmScheduler
+from oni_core.run_layout import SLURM_SCRIPT_FILE
 from tests.support.ports import free_port
 from tests.support.slurm_cluster import SlurmCluster
 
@@ -107,7 +108,7 @@ def test_a_job_runs_to_success_in_its_run_dir(scheduler: SlurmScheduler, tmp_pat
     assert (run_dir / "env.txt").read_text() == "it's $HOME; `x`"  # exported verbatim
     log = job.log_path.read_text()
     assert "trainer says hi" in log and f"Slurm job {job_id} on" in log
-    assert (run_dir / SCRIPT_FILE).read_text() == scheduler.script(job)
+    assert (run_dir / SLURM_SCRIPT_FILE).read_text() == scheduler.script(job)
 
 
 def test_a_failing_command_fails_with_its_exit_code(

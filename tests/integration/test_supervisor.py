@@ -13,8 +13,8 @@ from sqlalchemy import select
 from backend.db.models import Event, Run
 from backend.scheduler.base import JobSpec, JobState
 from backend.scheduler.local import LocalScheduler
-from backend.services.jobs import LOG_FILE
 from backend.services.supervisor import RunSupervisor
+from oni_core.run_layout import LOG_FILE
 from tests.support.api import create_run_row
 
 TIMEOUT_S = 30

@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from oni_core.run_layout import LABELS_FILE
 from trainer.annotator import EMBEDDED_LLM_MODEL, EMBEDDED_LLM_URL, LLM_API_KEY_ENV
 from trainer.annotator.annotator import AnnotatorConfig
 from trainer.annotator.prompts import CHAT_FORMATS, PromptSpec
@@ -112,4 +113,4 @@ def load_prompt_file(path: Path) -> PromptSpec:
 
 
 def sink_path(cfg: Any) -> Path:
-    return Path(cfg.train_dir) / "labels.jsonl"
+    return Path(cfg.train_dir) / LABELS_FILE

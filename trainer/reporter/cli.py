@@ -11,8 +11,9 @@ from typing import Any
 
 
 def _report(args: argparse.Namespace) -> int:
+    from oni_core.run_layout import REJECTED_FILE
     from trainer.reporter.client import BackendLink, read_token
-    from trainer.reporter.reporter import REJECTED_FILE, Reporter, say
+    from trainer.reporter.reporter import Reporter, say
 
     try:
         read_token(args.token_file)

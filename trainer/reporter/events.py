@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-EVENTS_FILE = "events.jsonl"
+from oni_core.run_layout import EVENTS_FILE
 
 
 def append_event(run_dir: Path, kind: str, message: str = "", **payload: Any) -> None:

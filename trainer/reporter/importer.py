@@ -21,6 +21,7 @@ from typing import Any
 
 import httpx
 
+from oni_core.run_layout import CONFIG_FILE, EVENTS_FILE, EXPERIMENT, LABELS_FILE, import_state_file
 from trainer.annotator.options import load_prompt_file
 from trainer.annotator.prompts import PromptSpec
 from trainer.methods import LAUNCH_OPTIONS, prompt_kind
@@ -28,7 +29,7 @@ from trainer.reporter.client import BackendLink, read_token
 from trainer.reporter.reporter import Reporter
 from trainer.reporter.spool import read_lines
 
-CONFIG = Path("run") / "config.json"
+CONFIG = Path(EXPERIMENT) / CONFIG_FILE
 # RunCreate's fields from Sample Factory's config keys (trainer/config.py, trainer/options.py):
 # the launchable options' follow from their table.
 FIELDS = {
@@ -72,8 +73,8 @@ def ending(out: Path) -> tuple[str, int | None]:
             finished, code = True, event.get("payload", {}).get("exit_code")
         return 1
 
-    if (out / "events.jsonl").exists():
-        read_lines(out / "events.jsonl", 0, take)
+    if (out / EVENTS_FILE).exists():
+        read_lines(out / EVENTS_FILE, 0, take)
     if not finished:
         return "cancelled", None
     return ("succeeded" if code == 0 else "failed"), code
@@ -106,8 +107,8 @@ def _labels_sha(out: Path) -> str | None:
             found.append(record["prompt_sha256"])
         return 1
 
-    if (out / "labels.jsonl").exists():
-        read_lines(out / "labels.jsonl", 0, take)
+    if (out / LABELS_FILE).exists():
+        read_lines(out / LABELS_FILE, 0, take)
     return found[0] if found else None
 
 
@@ -151,7 +152,7 @@ def _ship(out: Path, url: str, run_id: int, secret: str, timeout_s: float) -> in
         with os.fdopen(fd, "w") as f:
             f.write(secret + "\n")
         reporter = Reporter(
-            out, BackendLink(url, run_id, token_file), state_file=f"reporter-import-{run_id}.json"
+            out, BackendLink(url, run_id, token_file), state_file=import_state_file(run_id)
         )  # fmt: skip
         try:
             acknowledged = reporter.replay(timeout_s)

@@ -20,6 +20,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from oni_core.run_layout import (
+    CAPTIONS_FILE,
+    LABELS_FILE,
+    METRICS_FILE,
+    REJECTED_FILE,
+    REPORTER_STATE_FILE,
+    SPOOL_FILES,
+)
 from trainer.reporter.client import (
     BackendClient,
     BackendLink,
@@ -27,9 +35,8 @@ from trainer.reporter.client import (
     BatchRejected,
     ReportingRefused,
 )
-from trainer.reporter.spool import FILES, STATE_FILE, Range, SpoolState, read_lines
+from trainer.reporter.spool import Range, SpoolState, read_lines
 
-REJECTED_FILE = "reporter-rejected.jsonl"
 NOT_STATS = ("kind", "env_step", "wall_time")
 MAX_KEY_CHARS = 128  # metrics.key
 INTERVAL_S = 2.0
@@ -60,14 +67,14 @@ class Batch:
             return 0
 
     def _add(self, record: dict[str, Any]) -> int:
-        if self.file == "metrics.jsonl":
+        if self.file == METRICS_FILE:
             points = metric_points(record)
             self.metrics += points
             return len(points)
-        if self.file == "labels.jsonl":
+        if self.file == LABELS_FILE:
             (self.pair_labels if record["kind"] == "pair" else self.labels).append(record)
             return 1
-        if self.file == "captions.jsonl":
+        if self.file == CAPTIONS_FILE:
             new = 0
             for caption, count in record["counts"].items():
                 new += caption not in self.caption_counts
@@ -112,7 +119,7 @@ class Reporter(threading.Thread):
         link: BackendLink,
         interval_s: float = INTERVAL_S,
         client: BackendClient | None = None,
-        state_file: str = STATE_FILE,
+        state_file: str = REPORTER_STATE_FILE,
     ) -> None:
         """``state_file``: where the acknowledged offsets live in ``run_dir``; another backend
         the same files go to (``oni import``) keeps its own."""
@@ -135,7 +142,7 @@ class Reporter(threading.Thread):
     def flush(self) -> None:
         """Ship every whole line now in the files; raises BackendUnavailable (nothing lost: the
         rest goes next time) or ReportingRefused."""
-        for file in FILES:
+        for file in SPOOL_FILES:
             while self._ship_next(file):
                 pass
         self.acknowledged = True

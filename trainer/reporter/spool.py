@@ -14,9 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-STATE_FILE = "reporter.json"
-# Shipped in this order: events first, so a run's timeline starts with its start.
-FILES = ("events.jsonl", "labels.jsonl", "captions.jsonl", "metrics.jsonl")
+from oni_core.run_layout import REPORTER_STATE_FILE
+
 MAX_ROWS = 5_000  # rows per batch (the API takes up to 10k labels, 50k metric points)
 MAX_BYTES = 4 * 1024 * 1024  # of file per batch: keeps a body well under the API's bound
 
@@ -35,7 +34,7 @@ class Range:
 class SpoolState:
     """Acknowledged offsets per file, and the range in flight; saved atomically (rename)."""
 
-    def __init__(self, run_dir: Path, state_file: str = STATE_FILE) -> None:
+    def __init__(self, run_dir: Path, state_file: str = REPORTER_STATE_FILE) -> None:
         self.path = run_dir / state_file
         self.offsets: dict[str, int] = {}
         self.pending: dict[str, tuple[int, int]] = {}

@@ -17,13 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from trainer.config import EXPERIMENT
+from oni_core.run_layout import CONFIG_FILE, EXPERIMENT, TRACES_DIR, TTYREC_DIR, checkpoint_glob
 from trainer.envs.factory import make_env
 from trainer.rewards.composite import RewardConfig, composite_reward
 from trainer.sf_env import SampleFactoryNetHack
 from trainer.task_specs import TASKS
 from trainer.traces.recorder import EpisodeRecorder
-from trainer.traces.store import TRACES_DIR, append_rewards, trace_id
+from trainer.traces.store import append_rewards, trace_id
 
 EVAL_PREFIX = "eval"
 
@@ -59,8 +59,8 @@ def evaluate(args: argparse.Namespace) -> int:
 def _ttyrec(directory: Path, on: bool) -> dict[str, Any]:
     if not on:
         return {}
-    (directory / "ttyrec").mkdir(parents=True, exist_ok=True)
-    return {"savedir": str(directory / "ttyrec"), "save_ttyrec_every": 1}
+    (directory / TTYREC_DIR).mkdir(parents=True, exist_ok=True)
+    return {"savedir": str(directory / TTYREC_DIR), "save_ttyrec_every": 1}
 
 
 def _check(args: argparse.Namespace) -> str | None:
@@ -68,8 +68,8 @@ def _check(args: argparse.Namespace) -> str | None:
         return f"--episodes must be at least 1, not {args.episodes}"
     if args.task is not None and args.task not in TASKS:
         return f"--task: unknown task {args.task!r} (one of {', '.join(sorted(TASKS))})"
-    if not (args.run / EXPERIMENT / "config.json").is_file():
-        return f"--run: {args.run} holds no trained run (no {EXPERIMENT}/config.json)"
+    if not (args.run / EXPERIMENT / CONFIG_FILE).is_file():
+        return f"--run: {args.run} holds no trained run (no {EXPERIMENT}/{CONFIG_FILE})"
     if args.checkpoint is not None and not args.checkpoint.is_file():
         return f"--checkpoint: no such file: {args.checkpoint}"
     if args.checkpoint is None and not _checkpoints(args.run):
@@ -78,7 +78,7 @@ def _check(args: argparse.Namespace) -> str | None:
 
 
 def _checkpoints(run_dir: Path) -> list[Path]:
-    return sorted((run_dir / EXPERIMENT).glob("checkpoint_p0/checkpoint_*.pth"))
+    return sorted((run_dir / EXPERIMENT).glob(checkpoint_glob(0)))
 
 
 class Player:
@@ -94,7 +94,7 @@ class Player:
         from trainer.train import register_components
 
         register_components()
-        self.cfg = AttrDict(json.loads((run_dir / EXPERIMENT / "config.json").read_text()))
+        self.cfg = AttrDict(json.loads((run_dir / EXPERIMENT / CONFIG_FILE).read_text()))
         self.cfg.train_dir = str(run_dir)  # where the run is now, if it was moved
         self.cfg.device = "cpu"  # evaluation plays on the CPU, its reward model with it
         self.checkpoint = checkpoint or _checkpoints(run_dir)[-1]

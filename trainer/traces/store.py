@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-TRACES_DIR = "traces"
 _ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 
