@@ -28,6 +28,7 @@ from pathlib import Path
 import httpx
 
 from bench.corpus import corpus_captions
+from oni_core.run_layout import LABELS_FILE
 from trainer.annotator.annotator import Annotator, AnnotatorConfig, completion_request
 from trainer.annotator.client import LLMClient
 from trainer.annotator.prompts import PromptSpec, chat_format_for
@@ -72,7 +73,7 @@ async def annotator_run(cfg: AnnotatorConfig, captions: list[str]) -> tuple[floa
 
     with tempfile.TemporaryDirectory() as tmp:
         published: list = []
-        annotator = Annotator(cfg, JsonlLabelSink(Path(tmp) / "labels.jsonl"), published.extend)
+        annotator = Annotator(cfg, JsonlLabelSink(Path(tmp) / LABELS_FILE), published.extend)
         annotator.client.http.event_hooks["request"].append(count_prompts)
         task = asyncio.create_task(annotator.run())
         while not annotator.connected:

@@ -46,6 +46,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from oni_core.run_layout import CONFIG_FILE, EXPERIMENT, METRICS_FILE
 from trainer.methods import METHODS
 
 BEHAVIOURS = ("kills", "gold", "gold_pickups")  # gold: how much; gold_pickups: how often
@@ -72,7 +73,7 @@ class Run:
 
 
 def records(out: Path) -> list[dict]:
-    path = out / "metrics.jsonl"
+    path = out / METRICS_FILE
     if not path.exists():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
@@ -319,7 +320,7 @@ def block_table(args: argparse.Namespace) -> None:
 
 
 def _config(out: Path) -> dict:
-    path = out / "run" / "config.json"  # Sample Factory's, with every oni_* option
+    path = out / EXPERIMENT / CONFIG_FILE  # Sample Factory's, with every oni_* option
     return json.loads(path.read_text()) if path.exists() else {}
 
 

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bench.corpus import corpus_counts
+from oni_core.run_layout import METRICS_FILE
 from trainer.labels import ScriptedLabelSource
 from trainer.methods import METHODS
 from trainer.rewards.thread_priority import PRIORITIES
@@ -94,7 +95,7 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> Measured:
         done = subprocess.run(cmd, env=env, timeout=args.timeout, capture_output=True, text=True)
     if done.returncode != 0:
         sys.exit(f"{cfg} failed ({done.returncode}):\n{done.stderr[-3000:]}")
-    records = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    records = [json.loads(line) for line in (out / METRICS_FILE).read_text().splitlines()]
     trains = [r for r in records if r["kind"] == "train"]
     steady = [r for r in trains if r["env_step"] >= args.warmup * args.steps]
     if len(steady) < 2:

@@ -9,7 +9,7 @@ from pathlib import Path
 import oni_core.run_layout as layout
 
 ROOT = Path(__file__).resolve().parents[2]
-SOURCES = ("backend", "trainer", "oni_core", "oni_client")
+SOURCES = ("backend", "trainer", "oni_core", "oni_client", "bench")
 LAYOUT = Path(layout.__file__).resolve()
 
 
