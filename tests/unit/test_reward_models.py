@@ -438,7 +438,7 @@ def test_the_floor_thread_takes_the_steps_the_feedback_thread_does_not() -> None
         _wait_for(lambda: method.stats()["oni_rm_floor_updates"] >= owed - floor_chunk + 1)
         assert method.stats()["oni_rm_floor_updates"] == method.updates - 1
         # The floor thread was started by the learner's thread and keeps its normal priority.
-        assert os.getpriority(os.PRIO_PROCESS, method._floor_thread.native_id) == 0
+        assert os.getpriority(os.PRIO_PROCESS, method._floor_thread.native_id) == _own_nice()
         time.sleep(0.3)
         assert method.updates <= 1 + owed  # the floor takes what is owed, not more
     finally:
@@ -524,18 +524,25 @@ def test_a_resumed_run_past_continuous_after_trains_by_the_appo_clock() -> None:
         resumed.close()
 
 
+def _own_nice() -> int:
+    """The niceness of the test's (the learner's) thread: 0 unless the suite itself runs under
+    `nice`, which a thread left at normal priority inherits."""
+    return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+
 @pytest.mark.parametrize(
     ("priority", "policy", "nice"),
     [
-        ("idle", os.SCHED_IDLE, 0),
+        ("idle", os.SCHED_IDLE, None),  # None: the learner's own niceness, unchanged
         ("low", os.SCHED_OTHER, 19),
-        ("normal", os.SCHED_OTHER, 0),
-        ("paper", os.SCHED_OTHER, 0),  # before the 25k switch: the arrival sessions at normal
+        ("normal", os.SCHED_OTHER, None),
+        ("paper", os.SCHED_OTHER, None),  # before the 25k switch: the arrival sessions at normal
     ],
 )
 def test_the_feedback_thread_runs_at_its_scheduling_priority(
-    priority: str, policy: int, nice: int
+    priority: str, policy: int, nice: int | None
 ) -> None:
+    nice = _own_nice() if nice is None else nice
     method = ClassificationReward(priority=priority, updates_per_arrival=1, cpu_share=0.001)
     try:
         method.add_labels(_labels("You kill the newt", 1.0))
@@ -549,7 +556,7 @@ def test_the_feedback_thread_runs_at_its_scheduling_priority(
         # The floor thread and the learner's own thread are never lowered.
         for other in (method._floor_thread.native_id, threading.get_native_id()):
             assert os.sched_getscheduler(other) == os.SCHED_OTHER
-            assert os.getpriority(os.PRIO_PROCESS, other) == 0
+            assert os.getpriority(os.PRIO_PROCESS, other) == _own_nice()
     finally:
         method.close()
     with pytest.raises(ValueError, match="priority"):
@@ -564,7 +571,7 @@ def test_the_paper_schedule_lowers_the_continuous_phase_to_nice_19() -> None:
         method.add_labels(_labels("You kill the newt", 1.0))
         _wait_for(lambda: method.inference_model is not None)
         tid = method._thread.native_id
-        assert os.getpriority(os.PRIO_PROCESS, tid) == 0
+        assert os.getpriority(os.PRIO_PROCESS, tid) == _own_nice()
         method.add_labels(_labels("It's a wall", 0.0))  # 20: continuous
         _wait_for(lambda: os.getpriority(os.PRIO_PROCESS, tid) == 19)
     finally:
