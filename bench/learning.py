@@ -76,7 +76,10 @@ def records(out: Path) -> list[dict]:
     path = out / METRICS_FILE
     if not path.exists():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    run = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    # An episode recorded before a behaviour was measured reads as nan for it.
+    missing = dict.fromkeys(BEHAVIOURS, math.nan)
+    return [missing | r if r["kind"] == "episode" else r for r in run]
 
 
 def finished(out: Path, steps: int) -> bool:
@@ -104,9 +107,7 @@ def tail_episodes(out: Path, steps: int, tail: float) -> list[dict]:
     run = records(out)
     last = max((r["env_step"] for r in run), default=steps)
     start = (1 - tail) * max(last, steps)
-    # Runs recorded before a behaviour was measured read as nan for it.
-    missing = dict.fromkeys(BEHAVIOURS, math.nan)
-    return [missing | r for r in run if r["kind"] == "episode" and r["env_step"] >= start]
+    return [r for r in run if r["kind"] == "episode" and r["env_step"] >= start]
 
 
 def last_train(out: Path) -> dict:
@@ -137,7 +138,7 @@ def rate(episodes: list[dict], key: str) -> float:
     """``key`` per 1,000 env steps over the episodes: a ratio of sums, so long episodes weigh
     as much as the steps they took."""
     steps = sum(e["episode_length"] for e in episodes)
-    return 1000 * sum(e.get(key, math.nan) for e in episodes) / steps if steps else math.nan
+    return 1000 * sum(e[key] for e in episodes) / steps if steps else math.nan
 
 
 def rate_diff(a: list[dict], b: list[dict], key: str, draws: int = 2000) -> tuple[float, float]:
