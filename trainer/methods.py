@@ -125,6 +125,7 @@ METHOD_SPECS = {
     )
 }  # fmt: skip
 # Views of the registry by fact, for the code that needs one.
+LAUNCHABLE_METHODS = tuple(name for name, spec in METHOD_SPECS.items() if spec.launchable)
 METHODS: dict[str, Callable[[Any], IntrinsicReward]] = {
     name: spec.factory for name, spec in METHOD_SPECS.items()
 }

@@ -11,7 +11,7 @@ from backend.schemas.defaults import Defaults, LaunchOption, MethodOut
 from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
 from backend.services.llm_check import default_mode, probe_own_server
 from backend.services.runs import llm_engine_of
-from trainer.methods import LAUNCH_OPTIONS, METHOD_SPECS, paper_beta
+from trainer.methods import LAUNCH_OPTIONS, LAUNCHABLE_METHODS, METHOD_SPECS, paper_beta
 from trainer.options import Option
 from trainer.policy.presets import PRESETS
 from trainer.task_specs import TASKS
@@ -21,9 +21,6 @@ router = APIRouter(tags=["runs"])
 
 def _default(field: str) -> Any:
     return RunCreate.model_fields[field].default
-
-
-LAUNCHABLE = [name for name, spec in METHOD_SPECS.items() if spec.launchable]
 
 
 def _option(option: Option) -> LaunchOption:
@@ -38,7 +35,7 @@ def _option(option: Option) -> LaunchOption:
         gt=option.gt,
         le=option.le,
         lt=option.lt,
-        methods=[m for m in LAUNCHABLE if option.name in METHOD_SPECS[m].reads],
+        methods=[m for m in LAUNCHABLE_METHODS if option.name in METHOD_SPECS[m].reads],
     )
 
 
@@ -57,16 +54,18 @@ def defaults(settings: SettingsDep) -> Defaults:
     mode, why = default_mode(engine or llm_engine_of(RunCreate(), settings.llm_url, settings))
     return Defaults(
         tasks=list(TASKS),
-        methods=LAUNCHABLE,
-        method_specs={m: _method(m) for m in LAUNCHABLE},
+        methods=list(LAUNCHABLE_METHODS),
+        method_specs={m: _method(m) for m in LAUNCHABLE_METHODS},
         options=[_option(o) for o in LAUNCH_OPTIONS],
         presets=list(PRESETS),
         schedulers=list(get_args(SchedulerName)),
         llm_modes=list(get_args(LLMMode)),
         llm_mode=mode,
         llm_mode_why=why,
-        paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in LAUNCHABLE},
-        paper_beta_reward_free={m: paper_beta(m, "score", ext_coeff=0.0) for m in LAUNCHABLE},
+        paper_beta={m: {t: paper_beta(m, t) for t in TASKS} for m in LAUNCHABLE_METHODS},
+        paper_beta_reward_free={
+            m: paper_beta(m, "score", ext_coeff=0.0) for m in LAUNCHABLE_METHODS
+        },
         ext_coeff={t: spec.ext_coeff for t, spec in TASKS.items()},
         steps=_default("steps"),
         seeds=_default("seeds"),

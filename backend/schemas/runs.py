@@ -17,7 +17,7 @@ from pydantic import (
 )
 
 from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel, Schema
-from trainer.methods import LAUNCH_OPTIONS, METHOD_SPECS, is_reward_free
+from trainer.methods import LAUNCH_OPTIONS, LAUNCHABLE_METHODS, METHOD_SPECS, is_reward_free
 from trainer.options import Option
 from trainer.policy.presets import PRESETS
 from trainer.task_specs import TASKS
@@ -28,7 +28,7 @@ if TYPE_CHECKING:  # a Literal built at run time is no type to mypy: there, plai
     PresetName = str
 else:
     TaskName = Literal[tuple(sorted(TASKS))]
-    MethodName = Literal[tuple(sorted(n for n, spec in METHOD_SPECS.items() if spec.launchable))]
+    MethodName = Literal[tuple(sorted(LAUNCHABLE_METHODS))]
     PresetName = Literal[tuple(sorted(PRESETS))]
 LLMMode = Literal["generate", "score"]  # the annotator's two ways to ask (docs/annotator.md)
 RunStatus = Literal["queued", "starting", "running", "succeeded", "failed", "cancelled"]
