@@ -46,7 +46,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from oni_core.run_layout import CONFIG_FILE, EXPERIMENT, METRICS_FILE
+from oni_core.run_layout import METRICS_FILE, RUN_CONFIG
 from trainer.methods import METHODS
 
 BEHAVIOURS = ("kills", "gold", "gold_pickups")  # gold: how much; gold_pickups: how often
@@ -321,7 +321,7 @@ def block_table(args: argparse.Namespace) -> None:
 
 
 def _config(out: Path) -> dict:
-    path = out / EXPERIMENT / CONFIG_FILE  # Sample Factory's, with every oni_* option
+    path = out / RUN_CONFIG  # Sample Factory's, with every oni_* option
     return json.loads(path.read_text()) if path.exists() else {}
 
 

@@ -61,6 +61,7 @@ SLURM_SCRIPT_FILE = "slurm.sbatch"
 # The trainer's --out.
 EXPERIMENT = "run"
 CONFIG_FILE = "config.json"
+RUN_CONFIG = f"{EXPERIMENT}/{CONFIG_FILE}"  # Sample Factory's config, under --out
 METRICS_FILE = "metrics.jsonl"
 LABELS_FILE = "labels.jsonl"
 CAPTIONS_FILE = "captions.jsonl"

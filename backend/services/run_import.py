@@ -19,18 +19,16 @@ from backend.services.runs import add_event
 from backend.services.tokens import create_token
 from backend.settings import Settings
 from oni_core.prompts import prompt_sha256
-from oni_core.run_layout import CONFIG_FILE, EXPERIMENT, TRAINER_OUT
+from oni_core.run_layout import RUN_CONFIG, TRAINER_OUT
 from trainer.methods import prompt_kind
-
-CONFIG = f"{EXPERIMENT}/{CONFIG_FILE}"  # Sample Factory's, under the trainer's --out
 
 
 def _source(path: str | None) -> Path | None:
     if path is None:
         return None
     source = Path(path)
-    if not (source / CONFIG).is_file():
-        raise FieldError("path", f"{path} is not a trained run's directory (no {CONFIG})")
+    if not (source / RUN_CONFIG).is_file():
+        raise FieldError("path", f"{path} is not a trained run's directory (no {RUN_CONFIG})")
     return source
 
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import httpx
 
-from oni_core.run_layout import CONFIG_FILE, EVENTS_FILE, EXPERIMENT, LABELS_FILE, import_state_file
+from oni_core.run_layout import EVENTS_FILE, LABELS_FILE, RUN_CONFIG, import_state_file
 from trainer.annotator.options import load_prompt_file
 from trainer.annotator.prompts import PromptSpec
 from trainer.methods import LAUNCH_OPTIONS, prompt_kind
@@ -29,7 +29,6 @@ from trainer.reporter.client import BackendLink, read_token
 from trainer.reporter.reporter import Reporter
 from trainer.reporter.spool import read_lines
 
-CONFIG = Path(EXPERIMENT) / CONFIG_FILE
 # RunCreate's fields from Sample Factory's config keys (trainer/config.py, trainer/options.py):
 # the launchable options' follow from their table.
 FIELDS = {
@@ -50,9 +49,9 @@ class NotImportable(ValueError):
 def run_spec(out: Path, name: str | None) -> dict[str, Any]:
     """The RunCreate of the run in ``out``, from its config.json."""
     try:
-        cfg = json.loads((out / CONFIG).read_text())
+        cfg = json.loads((out / RUN_CONFIG).read_text())
     except (OSError, ValueError) as error:
-        raise NotImportable(f"{out} holds no trained run ({CONFIG}: {error})") from None
+        raise NotImportable(f"{out} holds no trained run ({RUN_CONFIG}: {error})") from None
     run = {field: cfg.get(key) for field, key in FIELDS.items()}
     run = {k: v for k, v in run.items() if v not in (None, "")}
     run["seeds"] = [int(cfg.get("seed") or 0)]
@@ -116,7 +115,7 @@ def import_dir(args: argparse.Namespace) -> int:
     out: Path = args.dir.resolve()
     try:
         run = run_spec(out, args.name)
-        cfg = json.loads((out / CONFIG).read_text())
+        cfg = json.loads((out / RUN_CONFIG).read_text())
         prompt = prompt_text(out, run, cfg.get("oni_prompt_file") or "")
         token = read_token(args.token_file)
     except (NotImportable, ValueError, OSError) as error:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from oni_core.run_layout import CONFIG_FILE, EXPERIMENT, TRACES_DIR, TTYREC_DIR, checkpoint_glob
+from oni_core.run_layout import EXPERIMENT, RUN_CONFIG, TRACES_DIR, TTYREC_DIR, checkpoint_glob
 from trainer.envs.factory import make_env
 from trainer.rewards.composite import RewardConfig, composite_reward
 from trainer.sf_env import SampleFactoryNetHack
@@ -68,8 +68,8 @@ def _check(args: argparse.Namespace) -> str | None:
         return f"--episodes must be at least 1, not {args.episodes}"
     if args.task is not None and args.task not in TASKS:
         return f"--task: unknown task {args.task!r} (one of {', '.join(sorted(TASKS))})"
-    if not (args.run / EXPERIMENT / CONFIG_FILE).is_file():
-        return f"--run: {args.run} holds no trained run (no {EXPERIMENT}/{CONFIG_FILE})"
+    if not (args.run / RUN_CONFIG).is_file():
+        return f"--run: {args.run} holds no trained run (no {RUN_CONFIG})"
     if args.checkpoint is not None and not args.checkpoint.is_file():
         return f"--checkpoint: no such file: {args.checkpoint}"
     if args.checkpoint is None and not _checkpoints(args.run):
@@ -94,7 +94,7 @@ class Player:
         from trainer.train import register_components
 
         register_components()
-        self.cfg = AttrDict(json.loads((run_dir / EXPERIMENT / CONFIG_FILE).read_text()))
+        self.cfg = AttrDict(json.loads((run_dir / RUN_CONFIG).read_text()))
         self.cfg.train_dir = str(run_dir)  # where the run is now, if it was moved
         self.cfg.device = "cpu"  # evaluation plays on the CPU, its reward model with it
         self.checkpoint = checkpoint or _checkpoints(run_dir)[-1]
