@@ -25,7 +25,8 @@ import numpy as np
 from bench.corpus import corpus_counts
 from trainer.labels import ScriptedLabelSource
 from trainer.rewards.char_cnn import encode_captions
-from trainer.rewards.ranking import RankingReward, RunningMeanStd, ranking_reward
+from trainer.rewards.normalisation import RunningMeanStd, ranking_reward
+from trainer.rewards.ranking import RankingReward
 from trainer.rewards.reward_model import score_captions
 
 LEARNER_BATCH = 256  # the small preset's

@@ -12,6 +12,7 @@ from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
 from trainer.options import Option
 from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
+from trainer.rewards.normalisation import NORMALISATIONS as RANKING_NORMALISATIONS
 from trainer.rewards.retrieval import RetrievalReward
 from trainer.rewards.thread_priority import PRIORITIES
 from trainer.task_specs import TASKS
@@ -61,7 +62,7 @@ def _ranking(cfg: Any) -> IntrinsicReward:
 
     return RankingReward(
         nu_quantile=cfg.oni_nu_quantile,
-        norm_window=cfg.oni_ranking_norm_window,
+        norm=cfg.oni_ranking_norm,
         **_reward_model_kwargs(cfg),
     )
 
@@ -116,7 +117,7 @@ METHOD_SPECS = {
                    knobs=("eta", "threshold", "label_subsample", *_REWARD_MODEL)),
         # Ranking learns from preferences between two captions, which only generate answers.
         MethodSpec("ranking", _ranking, "pairs", (0.05, 0.05), prompt="pair",
-                   knobs=("nu_quantile", "ranking_norm_window", *_REWARD_MODEL),
+                   knobs=("nu_quantile", "ranking_norm", *_REWARD_MODEL),
                    llm_modes=("generate",)),
         # Motif's pairs were labelled before RL (`oni motif train`); its β is not given in the
         # paper: ranking's, whose reward equation and scale it shares.
@@ -200,9 +201,10 @@ REWARD_OPTIONS = (
            "(0.5: nu = 0); motif: above this quantile of z over the model's unique training "
            "captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)",
            launchable=True, title="ν quantile (reward threshold)", gt=0, lt=1),
-    Option("ranking_norm_window", float, 0.0, "ranking: normalise r(c) by the mean and std of "
-           "about the last this many caption occurrences (0: of all the experience, the paper's)",
-           launchable=True, title="Normalisation window (occurrences)", ge=0, le=1e9),
+    Option("ranking_norm", str, "experience", "ranking: whose scores mu and sigma are taken of: "
+           "experience (the paying model's, over every caption occurrence scored so far) or "
+           "running (every score paid so far, the authors' code)", RANKING_NORMALISATIONS,
+           launchable=True, title="Normalisation statistics"),
     Option("motif_model", Path, None, "motif: the reward model written by `oni motif train` "
            "(required for --method motif)", metavar="MODEL.pt"),
     Option("continuous_after", int, 25_000, "labels after which the reward model trains "

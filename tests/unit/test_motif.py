@@ -29,7 +29,7 @@ from trainer.rewards.motif import (
     split_pairs,
     train_motif_model,
 )
-from trainer.rewards.ranking import RunningMeanStd
+from trainer.rewards.normalisation import RunningMeanStd
 
 
 def write_sink(path: Path, lines: list[str], cut_tail: str = "") -> Path:

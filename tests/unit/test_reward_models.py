@@ -17,13 +17,9 @@ from bench.corpus import corpus_captions
 from trainer.rewards import reward_model
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.classification import ClassificationReward, classification_reward
+from trainer.rewards.normalisation import RunningMeanStd, ranking_reward
 from trainer.rewards.pace import Pace
-from trainer.rewards.ranking import (
-    RankingReward,
-    RunningMeanStd,
-    bradley_terry_logits,
-    ranking_reward,
-)
+from trainer.rewards.ranking import RankingReward, bradley_terry_logits
 from trainer.rewards.retrieval import RetrievalReward
 from trainer.rewards.reward_model import ScoreCache, is_held_out, score_captions
 
@@ -158,35 +154,94 @@ def test_running_statistics_weigh_each_caption_by_its_occurrences() -> None:
     assert weighted.mean == pytest.approx(experience.mean())
     assert weighted.std == pytest.approx(experience.std(), rel=1e-6)
 
-    method = RankingReward(background=False)
-    method.add_pairs([("", "You kill the newt!", 2), ("It's a wall.", "", 0)] * 10)
-    method.update(1)
     captions = ["", "You kill the newt!", "It's a wall."]
-    method.rewards(captions, counts)
-    with torch.inference_mode():
-        r = method.inference_model(encode_captions(captions)).double().numpy()
-    assert method.running.count == 44
-    assert method.running.mean == pytest.approx(np.repeat(r, counts).mean())
+    for norm in ("running", "experience"):
+        method = RankingReward(background=False, norm=norm)
+        method.add_pairs([("", "You kill the newt!", 2), ("It's a wall.", "", 0)] * 10)
+        method.update(1)
+        method.rewards(captions, counts)
+        method.rewards(captions[:1], np.array([6]))
+        method.update(1)  # publishes: "experience" takes the new model's statistics
+        method.rewards(captions[:1])
+        with torch.inference_mode():
+            r = method.inference_model(encode_captions(captions)).double().numpy()
+        paid_by = method.stats()
+        if norm == "running":  # every score paid, under the model of its time
+            assert method.running.count == 51
+        else:  # the paying model's scores of all 50 occurrences before it was published
+            assert paid_by["oni_rm_norm_mean"] == pytest.approx(np.repeat(r, [46, 3, 1]).mean())
+            variance = np.repeat(r, [46, 3, 1]).var() + 1e-8  # RunningMeanStd.std's epsilon
+            assert paid_by["oni_rm_norm_std"] == pytest.approx(np.sqrt(variance), rel=1e-4)
+        method.close()
+
+
+def _learned_ranking(norm: str) -> RankingReward:
+    """A ranking model whose held-out pairs show it prefers kills to distant noises."""
+    kills = [f"You kill the {m}!" for m in ("newt", "jackal", "rat", "lichen", "gnome", "kobold")]
+    walls = [f"You hear {s} in the distance." for s in ("noises", "a door", "bubbling", "digging")]
+    base = [(k, w, 1) for k in kills for w in walls] + [(w, k, 2) for k in kills for w in walls]
+    method = RankingReward(lr=1e-3, background=False, val_every=1, batch_size=32, norm=norm)
+    method.add_pairs([(f"{a} {i}", f"{b} {i}", p) for i in range(48) for a, b, p in base])
+    method.update(60)
+    assert method.stats()["oni_rm_learned"] == 1.0
+    return method
+
+
+def _shift_every_score(method: RankingReward, by: float) -> None:
+    """What Bradley-Terry cannot see: every score moved by one constant (the last layer's bias),
+    as a learning model's scores drift; then publish."""
+    with torch.no_grad():
+        method.train_model.head[-1].bias += by
+    method.updates += 1  # as a gradient step that moved only the offset
+    method._publish()
+
+
+def test_experience_statistics_follow_a_drift_of_every_score_and_running_ones_do_not() -> None:
+    """--ranking-norm experience: mu and sigma are the paying model's own, so a shift of every
+    score, which leaves every preference as it was, leaves every reward as it was. The running
+    statistics mix the old scores in: after the shift they pay every caption."""
+    stream = ["", "You kill the newt! 7", "You hear noises in the distance. 7", "It's a wall."]
+    counts = np.array([40, 1, 5, 4])
+    paid = {}
+    for norm in ("experience", "running"):
+        method = _learned_ranking(norm)
+        method.rewards(stream, counts)
+        method.update(1)  # publishes: "experience" takes its statistics over what was scored
+        for _ in range(20):
+            before = method.rewards(stream, counts)
+        _shift_every_score(method, by=10 * method.stats()["oni_rm_norm_std"])
+        for _ in range(3):  # the learner scores on under the shifted model
+            after = method.rewards(stream, counts)
+        paid[norm] = (before, after)
+        method.close()
+    before, after = paid["experience"]
+    assert 0 < (before > 0).sum() < len(stream)
+    np.testing.assert_allclose(after, before, rtol=1e-3, atol=1e-4)
+    before, after = paid["running"]
+    assert 0 < (before > 0).sum() < len(stream) and (after > 0).all()
+
+
+def test_experience_statistics_come_with_the_model_and_survive_a_resume() -> None:
+    method = _learned_ranking("experience")
+    method.rewards(["", "You kill the newt! 7"], np.array([30, 2]))
+    method.update(1)
+    resumed = RankingReward(background=False, seed=1)
+    resumed.load_state_dict(method.state_dict())
+    captions = ["", "You kill the newt! 7", "You hear a door in the distance. 3"]
+    resumed.rewards(captions)
+    method.rewards(captions)
+    statistics = {key: method.stats()[key] for key in ("oni_rm_norm_mean", "oni_rm_norm_std")}
+    assert statistics["oni_rm_norm_std"] > 10 * RunningMeanStd().std  # taken of 32 occurrences
+    assert {key: resumed.stats()[key] for key in statistics} == pytest.approx(statistics)
     method.close()
+    resumed.close()
 
-
-def test_running_statistics_over_a_window_follow_a_drifting_score() -> None:
-    """--ranking-norm-window: Bradley-Terry fits only score differences, so the scores of a
-    learning model drift as a whole; statistics over all the experience lag the drift, a window
-    follows it (and weighs what it keeps as the window allows)."""
-    everything, windowed = RunningMeanStd(), RunningMeanStd()
-    for level in np.linspace(0.0, -1.0, 100):  # every caption's score falls by 1 over the run
-        batch = level + np.array([-0.1, 0.0, 0.1])
-        everything.update(batch, np.array([10, 10, 10]))
-        windowed.update(batch, np.array([10, 10, 10]), window=300)
-    assert windowed.count == 300 and everything.count == 3000
-    assert everything.mean == pytest.approx(-0.5, abs=1e-9)  # halfway back
-    assert -1.0 < windowed.mean < -0.9  # within the last tenth of the drift
-    assert windowed.std < everything.std
-
-    fresh = RunningMeanStd()
-    fresh.update(np.array([1.0, 3.0]), window=1)  # a first batch bigger than the window
-    assert (fresh.count, fresh.mean, fresh.std) == (2, 2.0, pytest.approx(1.0))
+    fresh = RankingReward(background=False)  # published before the learner scored anything
+    fresh.add_pairs([("a", "b", 1)] * 20)
+    fresh.update(1)
+    fresh._metrics["oni_rm_learned"] = 1.0
+    assert fresh.rewards(["a", "b"]).tolist() == [0.0, 0.0]
+    fresh.close()
 
 
 def test_ranking_pays_nothing_until_it_beats_chance_on_held_out_pairs() -> None:
@@ -604,7 +659,8 @@ def test_ranking_counts_pairs_and_offers_every_caption() -> None:
     method.close()
     assert method.dataset_size() == 3 and method.updates == 1
     assert method.wants_annotation("a")
-    assert method.rewards(["a", "b", "c"]).shape == (3,) and method.running.count == 3
+    assert method.rewards(["a", "b", "c"], np.array([2, 1, 1])).shape == (3,)
+    assert method._experience == {"a": 2, "b": 1, "c": 1}
 
 
 # -- the weight swap under concurrency ------------------------------------------------------------
@@ -727,6 +783,7 @@ def test_ranking_state_dict_round_trip() -> None:
     resumed = RankingReward(background=False, batch_size=8, seed=1)
     resumed.load_state_dict(method.state_dict())
     assert resumed.dataset_size() == 30 and resumed.running == method.running
+    assert resumed._experience == method._experience == {"c1": 1, "c2": 1, "c3": 1}
     np.testing.assert_array_equal(resumed.rewards(["c4", "c9"]), method.rewards(["c4", "c9"]))
     method.update(1)
     resumed.update(1)

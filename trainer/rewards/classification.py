@@ -86,5 +86,7 @@ class ClassificationReward(OnlineRewardModel):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         return model(inputs[0])
 
-    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray | None) -> np.ndarray:
+    def _reward(
+        self, model: CharCNN, scores: torch.Tensor, occurrences: np.ndarray | None
+    ) -> np.ndarray:
         return classification_reward(scores, self.eta, self.threshold)

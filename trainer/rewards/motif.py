@@ -37,12 +37,8 @@ from pydantic import ValidationError
 
 from oni_core.annotations import PairLabelRecord
 from trainer.rewards.char_cnn import CharCNN, encode_captions
-from trainer.rewards.ranking import (
-    PREFERENCE_TARGET,
-    RunningMeanStd,
-    bradley_terry_logits,
-    ranking_reward,
-)
+from trainer.rewards.normalisation import RunningMeanStd, ranking_reward
+from trainer.rewards.ranking import PREFERENCE_TARGET, bradley_terry_logits
 from trainer.rewards.reward_model import ScoreCache, held_out_metrics, score_captions
 from trainer.rewards.table import LabelTable
 

@@ -2,15 +2,26 @@
 
     P(a > b) = sigmoid(r(a) - r(b))            r: the char-CNN of char_cnn.py
     L = BCE(r(a) - r(b), t)                    t = 1 (a preferred), 0 (b preferred), 1/2 (tie)
-    z(c) = (r(c) - mu) / sigma                 mu, sigma: running mean and std of r over experience
+    z(c) = (r(c) - mu) / sigma                 mu, sigma: mean and std of r over the experience
     r_int(c) = 1[z(c) > nu] * z(c)             nu = Phi^-1(quantile); quantile 0.5 gives nu = 0
 
 Adam, lr 1e-5, batch 256 pairs. With a tie the loss is the average of both log-likelihoods, the
-paper's uniform target. mu and sigma are "computed over the experience" (paper §3.2): every
-rewards() call updates them with its captions' scores, each weighted by how often the caption
-occurs in the learner's batch, so the blank message weighs as much as the agent sees it. They are
-the paper's replacement for Motif's statistics of a fixed dataset; the reference code computes
-them but then rewards the raw r(c) (the paper, and this module, apply them).
+paper's uniform target. mu and sigma are "computed over the experience" (paper §3.2), the paper's
+replacement for Motif's statistics of a fixed dataset; the reference code computes them but then
+rewards the raw r(c) (the paper, and this module, apply them). Which scores they are taken of is
+our choice (``norm``, docs/rewards.md):
+
+- "experience" (default): the scores of the model that pays, over every caption occurrence the
+  learner has scored (a histogram of the experience, each caption weighted by its occurrences, so
+  the blank message weighs as much as the agent sees it). They are computed when a model is
+  published, from the scores the cache warms for it anyway. Bradley-Terry fits only score
+  differences, so a learning model's scores drift as a whole; statistics of the paying model's
+  own scores follow that drift exactly, and z has mean 0 and std 1 over the experience.
+- "running": the authors' reading, a running mean and std of every score paid so far, each
+  rewards() call's scores weighted by their occurrences. Its count only grows (the reference
+  notes list that as a defect), so it mixes every earlier model's scores and lags the drift: a
+  500k-step run paid 24-100% of all captions from 200k steps, the current scores having drifted
+  above the mean of the old ones (docs/benchmarks.md).
 
 What a model at chance pays (our choice, docs/rewards.md): nothing. z divides by sigma, so a model
 whose scores differ only by initialisation noise would pay a quarter of all captions in full (seen
@@ -26,7 +37,9 @@ occurrence count, so the annotator's pair sampler keeps the captions' natural fr
 paper's ablation shows ranking needs (the deduplicated caption list fails to learn).
 """
 
-from dataclasses import asdict, dataclass
+import threading
+import weakref
+from dataclasses import asdict
 from statistics import NormalDist
 from typing import Any
 
@@ -35,50 +48,16 @@ import torch
 
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.composite import MESSAGE_BYTES
-from trainer.rewards.reward_model import GrowingTensor, OnlineRewardModel, is_held_out
+from trainer.rewards.normalisation import NORMALISATIONS, RunningMeanStd, ranking_reward
+from trainer.rewards.reward_model import (
+    GrowingTensor,
+    OnlineRewardModel,
+    is_held_out,
+    score_captions,
+)
 
 # P(a > b) for the add_pairs preference codes: 0 tie, 1 a preferred, 2 b preferred.
 PREFERENCE_TARGET = {0: 0.5, 1: 1.0, 2: 0.0}
-
-
-@dataclass
-class RunningMeanStd:
-    """Mean and (population) std of all values seen, by the parallel form of Welford's update."""
-
-    count: float = 0.0
-    mean: float = 0.0
-    m2: float = 0.0
-
-    def update(
-        self, values: np.ndarray, weights: np.ndarray | None = None, window: float = 0.0
-    ) -> None:
-        """Take in ``values``, each counted ``weights`` times (default once). ``window`` > 0: the
-        statistics forget, so that they describe about the last ``window`` values (what came
-        before keeps its mean and variance but is weighed as ``window - n`` values, at least 0)."""
-        w = np.ones_like(values, dtype=np.float64) if weights is None else weights.astype(float)
-        n = float(w.sum())
-        if n == 0:
-            return
-        if window > 0 and self.count > 0 and self.count + n > window:
-            kept = max(window - n, 0.0)
-            self.m2 *= kept / self.count
-            self.count = kept
-        batch_mean = float((w * values).sum() / n)
-        total = self.count + n
-        delta = batch_mean - self.mean
-        self.m2 += float((w * (values - batch_mean) ** 2).sum()) + delta**2 * self.count * n / total
-        self.mean += delta * n / total
-        self.count = total
-
-    @property
-    def std(self) -> float:
-        # The epsilon keeps z finite while every score seen is the same.
-        return float(np.sqrt(self.m2 / max(self.count, 1.0) + 1e-8))
-
-
-def ranking_reward(scores: np.ndarray, running: RunningMeanStd, nu: float) -> np.ndarray:
-    z = (scores - running.mean) / running.std
-    return np.where(z > nu, z, 0.0).astype(np.float32)
 
 
 def bradley_terry_logits(model: CharCNN, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -139,14 +118,24 @@ class RankingReward(OnlineRewardModel):
     chance = 0.5
 
     def __init__(
-        self, nu_quantile: float = 0.5, lr: float = 1e-5, norm_window: float = 0.0, **kwargs: Any
+        self, nu_quantile: float = 0.5, lr: float = 1e-5, norm: str = "experience", **kwargs: Any
     ) -> None:
-        """norm_window: RunningMeanStd.update's window, in caption occurrences (0: all of the
-        experience). kwargs go to OnlineRewardModel; its continuous_after counts pairs here."""
+        """norm: one of NORMALISATIONS. kwargs go to OnlineRewardModel; its continuous_after
+        counts pairs here."""
+        if norm not in NORMALISATIONS:
+            raise ValueError(f"norm must be one of {NORMALISATIONS}, not {norm!r}")
         super().__init__(lr=lr, **kwargs)
         self.nu = NormalDist().inv_cdf(nu_quantile)
-        self.norm_window = norm_window
-        self.running = RunningMeanStd()
+        self.norm = norm
+        self.running = RunningMeanStd()  # "running": every score paid so far
+        # "experience": occurrences per caption the learner has scored (its lock is held for
+        # dict writes and one copy only), and each published model's statistics over them.
+        self._experience: dict[str, float] = {}
+        self._experience_lock = threading.Lock()
+        self._statistics: weakref.WeakKeyDictionary[CharCNN, RunningMeanStd] = (
+            weakref.WeakKeyDictionary()
+        )
+        self._paid_by = RunningMeanStd()  # the statistics the last rewards() call used
         self._rows: dict[str, int] = {}  # caption -> row of _x; insertion order is row order
         self._x = GrowingTensor((MESSAGE_BYTES,), torch.uint8)
         self._splits = (_Pairs(), _Pairs())  # (train, held out)
@@ -154,6 +143,33 @@ class RankingReward(OnlineRewardModel):
 
     def wants_annotation(self, caption: str) -> bool:
         return True
+
+    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
+        if self.norm == "experience":
+            counts = [1] * len(captions) if occurrences is None else occurrences.tolist()
+            with self._experience_lock:
+                for caption, n in zip(captions, counts, strict=True):
+                    self._experience[caption] = self._experience.get(caption, 0.0) + n
+        return super().rewards(captions, occurrences)
+
+    def _prepare(self, model: CharCNN, warmed: dict[str, float]) -> None:
+        if self.norm != "experience":
+            return
+        with self._experience_lock:
+            experience = dict(self._experience)
+        if not experience:
+            return  # nothing scored yet: this model pays nothing (_reward)
+        missing = [c for c in experience if c not in warmed]  # seen before the cache's window
+        scored = dict(warmed)
+        if missing:
+            scores = score_captions(model, encode_captions(missing)).tolist()
+            scored.update(zip(missing, scores, strict=True))
+        statistics = RunningMeanStd()
+        statistics.update(
+            np.array([scored[c] for c in experience], dtype=np.float64),
+            np.fromiter(experience.values(), dtype=np.float64, count=len(experience)),
+        )
+        self._statistics[model] = statistics
 
     def add_pairs(self, pairs: list[tuple[str, str, int]]) -> None:
         with self._data_lock:
@@ -182,8 +198,8 @@ class RankingReward(OnlineRewardModel):
         return {
             **super().stats(),
             "oni_pairs": float(self.dataset_size()),
-            "oni_rm_running_mean": self.running.mean,
-            "oni_rm_running_std": self.running.std,
+            "oni_rm_norm_mean": self._paid_by.mean,
+            "oni_rm_norm_std": self._paid_by.std,
         }
 
     def state_dict(self) -> dict[str, Any]:
@@ -192,7 +208,9 @@ class RankingReward(OnlineRewardModel):
             state["captions"] = list(self._rows)
             state["pairs"] = [split.pairs.data.clone() for split in self._splits]
             state["targets"] = [split.targets.data.clone() for split in self._splits]
-        return {**state, "running": asdict(self.running)}
+        with self._experience_lock:
+            experience = dict(self._experience)
+        return {**state, "running": asdict(self.running), "experience": experience}
 
     def _load_examples(self, state: dict[str, Any]) -> None:
         self._rows, self._x = {}, GrowingTensor((MESSAGE_BYTES,), torch.uint8)
@@ -205,6 +223,7 @@ class RankingReward(OnlineRewardModel):
         self._validation = _DecidedPairs()
         self._validation.add(state["pairs"][1].tolist(), state["targets"][1].tolist())
         self.running = RunningMeanStd(**state["running"])
+        self._experience = dict(state.get("experience", {}))  # absent before "experience" was
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
         split = self._validation if held_out else self._splits[0]
@@ -217,9 +236,19 @@ class RankingReward(OnlineRewardModel):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         return bradley_terry_logits(model, *inputs)
 
-    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray | None) -> np.ndarray:
+    def _reward(
+        self, model: CharCNN, scores: torch.Tensor, occurrences: np.ndarray | None
+    ) -> np.ndarray:
         values = scores.double().numpy()
-        self.running.update(values, occurrences, self.norm_window)
+        if self.norm == "running":
+            self.running.update(values, occurrences)
+            statistics: RunningMeanStd | None = self.running
+        else:
+            # None only for a model published before the learner had scored any caption.
+            statistics = self._statistics.get(model)
+        if statistics is None:
+            return np.zeros(len(values), dtype=np.float32)
+        self._paid_by = statistics
         if not self._metrics.get("oni_rm_learned"):
             return np.zeros(len(values), dtype=np.float32)
-        return ranking_reward(values, self.running, self.nu)
+        return ranking_reward(values, statistics, self.nu)

@@ -96,13 +96,17 @@ class ScoreCache:
         self._warmed: tuple[CharCNN, dict[str, float]] | None = None
         self._lock = threading.Lock()
 
-    def warm(self, model: CharCNN) -> None:
+    def warm(self, model: CharCNN) -> dict[str, float]:
+        """Score the most recent captions under ``model`` for when it is published; returns
+        those scores (the caller must not modify them)."""
         with self._lock:
             # The most recently added captions (dicts keep insertion order), without copying all.
             recent = list(islice(reversed(self.scores), self.warm_size))
         scores = score_captions(model, encode_captions(recent)).tolist()
+        warmed = dict(zip(recent, scores, strict=True))
         with self._lock:
-            self._warmed = (model, dict(zip(recent, scores, strict=True)))
+            self._warmed = (model, warmed)
+        return warmed
 
     def get(self, model: CharCNN, captions: list[str]) -> torch.Tensor:
         with self._lock:
@@ -297,10 +301,16 @@ class OnlineRewardModel(LabelTable):
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         raise NotImplementedError
 
-    def _reward(self, scores: torch.Tensor, occurrences: np.ndarray | None) -> np.ndarray:
-        """r_int from the model's scores f(c) of the captions of one rewards() call, each of
+    def _reward(
+        self, model: CharCNN, scores: torch.Tensor, occurrences: np.ndarray | None
+    ) -> np.ndarray:
+        """r_int from ``model``'s scores f(c) of the captions of one rewards() call, each of
         which occurs ``occurrences`` times in the learner's batch (None: once each)."""
         raise NotImplementedError
+
+    def _prepare(self, model: CharCNN, warmed: dict[str, float]) -> None:
+        """Called in the publishing thread just before ``model`` becomes the one rewards()
+        uses, with the scores the cache warmed for it (ranking takes its statistics here)."""
 
     def _load_examples(self, state: dict[str, Any]) -> None:
         """Rebuild the dataset from a checkpoint (both locks held; ``table`` already loaded)."""
@@ -314,7 +324,7 @@ class OnlineRewardModel(LabelTable):
         if model is None or not captions:
             r = np.zeros(len(captions), dtype=np.float32)
         else:
-            r = self._reward(self._scores.get(model, captions), occurrences)
+            r = self._reward(model, self._scores.get(model, captions), occurrences)
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r
 
@@ -429,7 +439,7 @@ class OnlineRewardModel(LabelTable):
         with self._model_lock:
             model = copy.deepcopy(self.train_model).eval()
             version = self.updates
-        self._scores.warm(model)
+        self._prepare(model, self._scores.warm(model))
         with self._publish_lock:
             if version > self._published_version:
                 self._published_version = version

@@ -1787,11 +1787,12 @@ export interface components {
             /** Prompt Version Id */
             prompt_version_id?: number | null;
             /**
-             * Normalisation window (occurrences)
-             * @description ranking: normalise r(c) by the mean and std of about the last this many caption occurrences (0: of all the experience, the paper's)
-             * @default 0
+             * Normalisation statistics
+             * @description ranking: whose scores mu and sigma are taken of: experience (the paying model's, over every caption occurrence scored so far) or running (every score paid so far, the authors' code)
+             * @default experience
+             * @enum {string}
              */
-            ranking_norm_window?: number;
+            ranking_norm?: "experience" | "running";
             /**
              * Reward Free
              * @description The paper's reward-free agent: the Score task with ext_coeff 0 (ext_coeff 0 on Score sets it too). Its β defaults to the sparse tasks' (classification 0.4, retrieval 0.5).
