@@ -16,7 +16,7 @@ from backend.scheduler.base import JobSpec, JobState, LLMServerSpec, SchedulerEr
 from backend.scheduler.slurm import SlurmConfig, SlurmScheduler
 from oni_core.run_layout import SLURM_SCRIPT_FILE
 from tests.support.ports import free_port
-from tests.support.slurm_cluster import SlurmCluster
+from tests.support.slurm_cluster import REQUEUE_HOLD_S, SlurmCluster
 
 pytestmark = pytest.mark.slurm
 
@@ -182,21 +182,27 @@ def test_a_requeued_job_runs_again_in_the_same_run_dir(
     slurm_cluster: SlurmCluster,
     tmp_path: Path,
 ) -> None:
-    job = _job(tmp_path / "run", ["sh", "-c", "echo start >> starts; exec sleep 300"])
+    job = _job(tmp_path / "run", ["sh", "-c", "echo $$ >> starts; exec sleep 300"])
     job_id = scheduler.submit(job)
     starts = job.run_dir / "starts"
     _wait(scheduler, job_id, job.run_dir, lambda s: s.status == "running")
-    _wait_for_file(starts)
+    first = int(_wait_for_file(starts).split()[0])
 
     slurm_cluster.run("scontrol", "requeue", job_id)  # what preemption with requeue does
     state, _ = _wait(scheduler, job_id, job.run_dir, lambda s: s.status == "pending")
     assert state.restarts == 1
-    # Slurm holds a requeued job for two minutes before it may start again; skip the wait.
+    assert _gone(first), "the requeued job's first attempt did not end"
+    # Slurm holds a requeued job until the first attempt's revoked credential has expired (the
+    # test cluster's cred_expire, REQUEUE_HOLD_S). Starting it before then (`scontrol update
+    # StartTime=now` at once) made the second launch fail now and then: "Job credential
+    # revoked", the job FAILED with exit code 1. After the hold, StartTime=now only saves
+    # waiting for the controller's next periodic scheduling pass.
+    time.sleep(REQUEUE_HOLD_S + 1)
     slurm_cluster.run("scontrol", "update", f"JobId={job_id}", "StartTime=now")
     state, _ = _wait(scheduler, job_id, job.run_dir, lambda s: s.status == "running")
     assert state.restarts == 1
     deadline = time.monotonic() + WAIT_S
-    while starts.read_text().count("start") < 2:
+    while len(starts.read_text().split()) < 2:
         assert time.monotonic() < deadline, "the requeued job did not run its command again"
         time.sleep(POLL_S)
     scheduler.cancel(job_id)

@@ -27,6 +27,10 @@ NODES = ("node1", "node2")
 START_TIMEOUT_S = 60
 COMMAND_TIMEOUT_S = 20
 STOP_TIMEOUT_S = 10
+# AuthInfo's cred_expire: how long a step credential lives, and so how long Slurm holds a
+# requeued job before it may start again (its default 120 s would make the requeue test wait
+# two minutes). Long enough for a step to launch on a loaded machine.
+REQUEUE_HOLD_S = 15
 # squeue lists recently finished jobs too; teardown waits for these only.
 LIVE_STATES = "PENDING,CONFIGURING,REQUEUED,RUNNING,COMPLETING,SUSPENDED,STOPPED,SIGNALING"
 CLIENTS = ("sbatch", "squeue", "scontrol", "scancel", "sinfo", "srun")
@@ -76,7 +80,7 @@ SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
 CredType=cred/munge
-AuthInfo=socket={root}/run/munge.sock
+AuthInfo=socket={root}/run/munge.sock,cred_expire={REQUEUE_HOLD_S}
 StateSaveLocation={root}/state
 SlurmdSpoolDir={root}/spool/%n
 SlurmctldPidFile={root}/run/slurmctld.pid
