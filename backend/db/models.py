@@ -132,6 +132,9 @@ class RunGroup(Base):
     # The researcher's own words about the sweep (migration 0006), edited with PATCH.
     tags: Mapped[list[str]] = mapped_column(SearchedJSON, default=list, server_default="[]")
     note: Mapped[str] = mapped_column(Text, default="", server_default="")
+    # Stamped by every edit (None until the first): the live run list sends the group's runs
+    # again, since their rows show its tags (migration 0010).
+    updated_at: Mapped[datetime | None] = mapped_column(Timestamp, onupdate=utcnow)
 
     runs: Mapped[list[Run]] = relationship(back_populates="group", order_by="Run.seed")
 

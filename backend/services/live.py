@@ -9,7 +9,7 @@ from typing import Any
 from sqlalchemy import Row, func, select, true
 from sqlalchemy.orm import Session
 
-from backend.db.models import Event, Label, Metric, MetricRollup, Run
+from backend.db.models import Event, Label, Metric, MetricRollup, Run, RunGroup
 from backend.services.rollups import LEVELS
 
 
@@ -82,9 +82,17 @@ def utc(moment: datetime) -> datetime:
 
 
 def run_list_state(session: Session) -> dict[int, tuple[str, int, datetime]]:
-    """Every run's (status, env steps, updated at): what the run list stream compares."""
-    rows = session.execute(select(Run.id, Run.status, Run.env_steps, Run.updated_at)).all()
-    return {r.id: (r.status, r.env_steps, utc(r.updated_at)) for r in rows}
+    """Every run's (status, env steps, updated at): what the run list stream compares. A run
+    shows its seed group's tags, so its stamp is the later of its own and its group's."""
+    rows = session.execute(
+        select(Run.id, Run.status, Run.env_steps, Run.updated_at, RunGroup.updated_at)
+        .outerjoin(RunGroup, Run.group_id == RunGroup.id)
+    ).all()  # fmt: skip
+    state = {}
+    for run_id, status, env_steps, run_stamp, group_stamp in rows:
+        stamp = utc(run_stamp) if group_stamp is None else max(utc(run_stamp), utc(group_stamp))
+        state[run_id] = (status, env_steps, stamp)
+    return state
 
 
 def runs_by_id(session: Session, ids: list[int]) -> list[Run]:

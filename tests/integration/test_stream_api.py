@@ -10,10 +10,10 @@ from fastapi.testclient import TestClient
 from sqlalchemy import func, select, update
 
 from backend.api import stream
-from backend.db.models import Event, Metric, Run
+from backend.db.models import Event, Metric, Run, RunGroup
 from backend.db.session import make_session_factory
 from backend.services import live
-from tests.support.api import create_run_row
+from tests.support.api import create_run_row, issue_token
 from tests.support.ingest_records import label, post
 
 
@@ -132,3 +132,27 @@ def test_run_list_stream_resumes_with_the_runs_changed_since(client: TestClient)
     # A client resuming from that id already has b as sent; a is older than it.
     resumed = stream._baseline(factory, since)
     assert a in resumed and b not in resumed  # b's own update is at ``since``: sent again
+
+
+def test_run_list_stream_sends_the_runs_of_an_edited_group(client: TestClient) -> None:
+    """A run's row shows its seed group's tags: a group edit reaches an open run list."""
+    factory = client.app.state.session_factory
+    with factory() as session:
+        group = RunGroup(name="sweep")
+        session.add(group)
+        session.commit()
+        group_id = group.id
+    seeds = [create_run_row(client, status="running", group_id=group_id, seed=s)[0] for s in (1, 2)]
+    loner, _ = create_run_row(client, status="running")
+    seen = stream._baseline(factory, None)
+    newest: list[datetime | None] = [None]
+    headers = issue_token(client, "automation")
+    patched = client.patch(f"/api/groups/{group_id}", json={"tags": ["ablation"]}, headers=headers)
+    assert patched.status_code == 200, patched.text
+    with factory() as session:
+        sent, _, _ = stream._run_list_updates(session, seen, newest)
+    assert [(r["id"], r["group_tags"]) for r in sent[0].data] == [(s, ["ablation"]) for s in seeds]
+    # A client resuming from that message's id has the edit; one from before it gets it again.
+    assert set(seeds).isdisjoint(stream._baseline(factory, datetime.fromisoformat(sent[0].id)))
+    with factory() as session:
+        assert stream._run_list_updates(session, seen, newest)[0] == []
