@@ -88,7 +88,7 @@ def run_list_state(session: Session) -> dict[int, tuple[str, int, datetime]]:
         select(Run.id, Run.status, Run.env_steps, Run.updated_at, RunGroup.updated_at)
         .outerjoin(RunGroup, Run.group_id == RunGroup.id)
     ).all()  # fmt: skip
-    state = {}
+    state: dict[int, tuple[str, int, datetime]] = {}
     for run_id, status, env_steps, run_stamp, group_stamp in rows:
         stamp = utc(run_stamp) if group_stamp is None else max(utc(run_stamp), utc(group_stamp))
         state[run_id] = (status, env_steps, stamp)
