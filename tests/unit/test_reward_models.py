@@ -696,6 +696,41 @@ def test_a_warmed_cache_serves_the_new_model_without_a_forward_pass(monkeypatch)
     assert cache.get(first, captions) is not None and scored == [1, 2]  # warmed for second only
 
 
+def test_scores_added_to_a_warmed_cache_are_served_up_to_its_size() -> None:
+    cache = ScoreCache(max_size=3, warm_size=1)
+    old, new, newer = CharCNN().eval(), CharCNN().eval(), CharCNN().eval()
+    cache.get(old, ["a", "b"])
+    cache.warm(new)  # the window holds "b" only
+    cache.extend_warmed(new, {"b": 0.0, "x": 1.0, "y": 2.0, "z": 3.0})  # room for two more
+    assert cache.get(new, ["b", "x", "y"]).tolist()[1:] == [1.0, 2.0]
+    assert "z" not in cache.scores  # over max_size, the cache would be dropped on the next get
+    cache.warm(newer)
+    cache.extend_warmed(new, {"w": 4.0})  # a model no longer warmed gains nothing
+    assert cache.get(newer, ["w"]).item() != 4.0
+
+
+def test_ranking_hands_the_cache_its_experience_scores_from_before_the_warm_window(
+    monkeypatch,
+) -> None:
+    """A publish scores every caption of the experience for its statistics; the ones the cache's
+    window did not hold are not scored a second time by the learner."""
+    method = RankingReward(background=False)
+    method._scores.warm_size = 2
+    method.add_pairs([("a", "b", 1)] * 20)
+    method.update(1)
+    stream = [f"You kill the newt! {i}" for i in range(6)]
+    method.rewards(stream, np.arange(1, 7))
+    method.update(1)  # publishes: the window warms 2 captions, the statistics need all 6
+    scored: list[int] = []
+    real = reward_model.score_captions
+    monkeypatch.setattr(
+        reward_model, "score_captions", lambda m, x: scored.append(len(x)) or real(m, x)
+    )
+    paid = method.rewards(stream, np.arange(1, 7))
+    assert scored == [] and paid.shape == (6,)
+    method.close()
+
+
 def test_rewards_never_see_a_mix_of_weights() -> None:
     method = ClassificationReward(threshold=False, lr=1e-3, background=False)
     method.add_labels({f"You kill the newt {i}!": float(i % 2) for i in range(16)})

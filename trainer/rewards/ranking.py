@@ -164,6 +164,9 @@ class RankingReward(OnlineRewardModel):
         if missing:
             scores = score_captions(model, encode_captions(missing)).tolist()
             scored.update(zip(missing, scores, strict=True))
+            # The learner would score them again on a miss: hand the cache the most frequent.
+            missing.sort(key=experience.__getitem__, reverse=True)
+            self._scores.extend_warmed(model, {c: scored[c] for c in missing})
         statistics = RunningMeanStd()
         statistics.update(
             np.array([scored[c] for c in experience], dtype=np.float64),

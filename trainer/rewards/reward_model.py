@@ -108,6 +108,18 @@ class ScoreCache:
             self._warmed = (model, warmed)
         return warmed
 
+    def extend_warmed(self, model: CharCNN, scores: dict[str, float]) -> None:
+        """Add scores that a caller computed under ``model`` (not yet published) to what ``warm``
+        gave it, in the order given, up to ``max_size``; beyond it ``get`` would drop the cache
+        on its next call. Nothing is added if another model has been warmed since."""
+        with self._lock:
+            if self._warmed is None or self._warmed[0] is not model:
+                return
+            warmed = self._warmed[1]
+            room = self.max_size - len(warmed)
+            for caption in islice((c for c in scores if c not in warmed), max(room, 0)):
+                warmed[caption] = scores[caption]
+
     def get(self, model: CharCNN, captions: list[str]) -> torch.Tensor:
         with self._lock:
             if model is not self.model or len(self.scores) > self.max_size:
