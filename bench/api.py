@@ -174,6 +174,11 @@ def fill(client: TestClient, labels: int, captions: int, metric_points: int) -> 
          "parse_status", "latency_ms", "run_id", "created_at"),
         label_rows(),
     )  # fmt: skip
+    with engine.begin() as conn:  # ingest keeps the flag; the bulk fill sets it as 0011 does
+        conn.execute(text(
+            "UPDATE captions SET labelled = true WHERE EXISTS (SELECT 1 FROM labels WHERE "
+            "labels.caption_id = captions.id AND labels.parse_status = 'ok')"
+        ))  # fmt: skip
     overrides = max(1, labels // 1000)
     writer.write(
         "label_overrides",

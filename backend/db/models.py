@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from sqlalchemy import (
     JSON,
     BigInteger,
+    Boolean,
     CheckConstraint,
     DateTime,
     Float,
@@ -19,6 +20,8 @@ from sqlalchemy import (
     Text,
     UniqueConstraint,
     event,
+    false,
+    not_,
 )
 from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -247,6 +250,28 @@ class Caption(Base):
     # How often agents saw it, over all runs (the sum of caption_stats): sorting the browser by
     # frequency over a million captions must not aggregate caption_stats per request.
     seen: Mapped[int] = mapped_column(BigInteger, default=0)
+    # Whether it has an ``ok`` label under any prompt version and model, kept by ingest (labels
+    # are never deleted): the browser's "unlabelled" filter reads it from the indexes below.
+    labelled: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+
+
+# The browser's "unlabelled" filter in each sort order (0011): only captions without an ``ok``
+# label, few once the annotator has caught up, so a page that has none is proved empty from a
+# handful of entries instead of a probe of every caption's labels. Text included as in the full
+# indexes, so a search walking them tests LIKE on index entries.
+_UNLABELLED = not_(Caption.labelled)
+Index(
+    "ix_captions_unlabelled_seen",
+    *(Caption.seen, Caption.id, Caption.text),
+    sqlite_where=_UNLABELLED,
+    postgresql_where=_UNLABELLED,
+)
+Index(
+    "ix_captions_unlabelled_text",
+    *(Caption.text, Caption.id),
+    sqlite_where=_UNLABELLED,
+    postgresql_where=_UNLABELLED,
+)
 
 
 class Label(Base):

@@ -3,7 +3,9 @@ and the captions whose labels flipped between two prompt versions.
 
 Every filter is an EXISTS on an index (labels (caption_id, prompt_version_id, model), label
 overrides (caption_id, prompt_version_id), caption_stats (run_id, caption_id)), so a page walks
-captions in sort order and stops after ``limit`` matches; nothing aggregates per request.
+captions in sort order and stops after ``limit`` matches; nothing aggregates per request. The
+exception is "unlabelled" with no prompt version or model: the caption's own ``labelled`` flag,
+whose partial indexes hold only the captions without an ``ok`` label (migration 0011).
 
 Text search (a literal, case-insensitive substring) picks one of two plans per page. Both sort
 indexes hold the text, so a walk tests LIKE on index entries. If the next ``DENSE_WINDOW``
@@ -29,6 +31,7 @@ from sqlalchemy import (
     case,
     exists,
     func,
+    not_,
     or_,
     select,
     tuple_,
@@ -194,7 +197,8 @@ def _label_scope(prompt_version_id: int | None, model: str | None) -> list[Colum
 
 def same_model(column: SQLColumnExpression[str], model: str) -> ColumnElement[bool]:
     """The model filter ignores case: a user types smollm2-135m-instruct for SmolLM2-135M-Instruct
-    (a label filter probes a caption's few label rows, so lower() costs no index)."""
+    (a label filter probes a caption's few label rows, so lower() costs no index; PostgreSQL has
+    statistics on the expression, migration 0011, to know how selective it is)."""
     return func.lower(column) == model.lower()
 
 
@@ -222,10 +226,13 @@ def _label_filter(
         override.prompt_version_id == Label.prompt_version_id,
     )
     if wanted == "unlabelled":
-        return and_(
-            ~exists().where(of_caption, *scope, Label.parse_status == "ok"),
-            ~exists().where(*overrides),
+        # Unscoped, the caption's own flag (kept by ingest), which its partial indexes serve.
+        no_label = (
+            ~exists().where(of_caption, *scope, Label.parse_status == "ok")
+            if scope
+            else not_(Caption.labelled)
         )
+        return and_(no_label, ~exists().where(*overrides))
     newer = aliased(LabelOverride)
     newest = ~exists().where(
         newer.caption_id == override.caption_id,

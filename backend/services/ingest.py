@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from itertools import repeat
 from typing import Any
 
-from sqlalchemy import Table, bindparam, func, select
+from sqlalchemy import Table, and_, bindparam, func, not_, or_, select
 from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.dialects.postgresql import ARRAY
 from sqlalchemy.orm import Session
@@ -87,7 +87,8 @@ def ingest(session: Session, run: Run, batch: IngestBatchIn) -> IngestResult:
 
     texts = {r.caption for r in labels} | set(batch.caption_counts)
     texts.update(c for r in pairs for c in (r.caption_a, r.caption_b))
-    caption_ids = _caption_ids(session, texts, batch.caption_counts)
+    labelled = {r.caption for r in labels if r.status == "ok"}
+    caption_ids = _caption_ids(session, texts, batch.caption_counts, labelled)
     # A resumed run trains the steps after its checkpoint again: those points are the stopped
     # attempt's already (services/runs.py resume_run).
     floor = run.config.get(RESUME_FLOOR)
@@ -213,24 +214,39 @@ def _chunks(items: Sequence[Any]) -> Iterator[Sequence[Any]]:
         yield items[start : start + _CHUNK]
 
 
-def _caption_ids(session: Session, texts: Iterable[str], seen: dict[str, int]) -> dict[str, int]:
-    """Ids of the captions (inserted if new), their ``seen`` totals raised by ``seen``: one
-    upsert, which also takes the row locks in hash order."""
+def _caption_ids(
+    session: Session, texts: Iterable[str], seen: dict[str, int], labelled: set[str]
+) -> dict[str, int]:
+    """Ids of the captions (inserted if new), their ``seen`` totals raised by ``seen`` and
+    ``labelled`` set for those with an ``ok`` label in the batch (which _upsert_labels is sure to
+    store: it replaces only parse failures): one upsert, which also takes the row locks in hash
+    order."""
     by_hash = {caption_hash(t): t for t in texts}
     if not by_hash:
         return {}
     hashes = sorted(by_hash)
     texts = [by_hash[h] for h in hashes]
     table = Caption.__table__
+
+    def upsert(insert: Any) -> Any:
+        new, old = insert.excluded, table.c
+        return insert.on_conflict_do_update(
+            index_elements=["hash"],
+            set_={"seen": old.seen + new.seen, "labelled": or_(old.labelled, new.labelled)},
+            # A caption already labelled and only labelled again: no row rewritten.
+            where=or_(new.seen > 0, and_(new.labelled, not_(old.labelled))),
+        )
+
     written = _insert_rows(
         session,
         table,
-        {"text": texts, "hash": hashes, "seen": [seen.get(t, 0) for t in texts]},
-        lambda insert: insert.on_conflict_do_update(
-            index_elements=["hash"],
-            set_={"seen": table.c.seen + insert.excluded.seen},
-            where=insert.excluded.seen > 0,  # a caption only labelled: no row rewritten
-        ),
+        {
+            "text": texts,
+            "hash": hashes,
+            "seen": [seen.get(t, 0) for t in texts],
+            "labelled": [t in labelled for t in texts],
+        },
+        upsert,
         returning=("id", "hash"),
     )
     # New and re-counted captions came back from the upsert; the others (already stored, only

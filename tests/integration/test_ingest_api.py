@@ -161,6 +161,29 @@ def test_an_ok_answer_upgrades_a_parse_failure_and_nothing_else_replaces_a_label
     assert counts(client)["labels"] == 3
 
 
+def test_a_caption_counts_as_labelled_from_its_first_ok_answer(client: TestClient) -> None:
+    """captions.labelled, which the browser's "unlabelled" filter reads: set by the batch that
+    stores a caption's first ok label, whatever came before (counts, parse failures)."""
+    run_id, headers = create_run_row(client)
+    blank = "You hear nothing."
+
+    def unlabelled() -> list[str]:
+        response = client.get("/api/captions", params={"label": "unlabelled", "sort": "text"})
+        assert response.status_code == 200, response.text
+        return [item["text"] for item in response.json()["items"]]
+
+    post(client, run_id, headers, "c:0-1", caption_counts={GOLD: 2, WALL: 1, blank: 4})
+    post(client, run_id, headers, "l:0-1", labels=[label(GOLD, None), label(WALL, None)])
+    assert unlabelled() == [WALL, GOLD, blank]
+    post(client, run_id, headers, "l:1-2", labels=[label(GOLD, 1.0)], caption_counts={WALL: 1})
+    post(client, run_id, headers, "l:2-3", labels=[label(WALL, 0.0), label("You see a newt.", 1.0)])
+    assert unlabelled() == [blank]
+    post(client, run_id, headers, "c:1-2", caption_counts={GOLD: 1, WALL: 1})  # counts keep it
+    assert unlabelled() == [blank]
+    flags = dict(rows(client, select(Caption.text, Caption.labelled)))
+    assert flags == {GOLD: True, WALL: True, blank: False, "You see a newt.": True}
+
+
 def test_tokens_are_scoped_to_their_run(client: TestClient) -> None:
     run_id, headers = create_run_row(client)
     other_id, other_headers = create_run_row(client)

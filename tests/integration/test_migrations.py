@@ -78,3 +78,36 @@ def test_sqlite_runs_in_wal_mode_with_foreign_keys(sqlite_url: str) -> None:
             assert conn.execute(text("PRAGMA foreign_keys")).scalar() == 1
     finally:
         engine.dispose()
+
+
+def test_0011_marks_the_captions_that_have_an_ok_label(database_url: str) -> None:
+    migrate.upgrade(database_url, "0010")
+    engine = make_engine(database_url)
+    try:
+        with engine.begin() as conn:
+            now = "2026-12-01 00:00:00+00:00"
+            conn.execute(text(f"INSERT INTO goals VALUES (1, 'g', '', '{now}')"))
+            conn.execute(text(
+                f"INSERT INTO prompt_versions VALUES (1, 1, 'label', 1, '', '', 'p', NULL, '', "
+                f"'', '{now}')"
+            ))  # fmt: skip
+            for caption_id, text_ in enumerate(("ok", "failed", "both", "none"), start=1):
+                conn.execute(text(
+                    "INSERT INTO captions (id, text, hash, seen) VALUES (:id, :t, :h, 0)"
+                ), {"id": caption_id, "t": text_, "h": text_})  # fmt: skip
+            for caption_id, model, status in (
+                (1, "m", "ok"), (2, "m", "parse_failure"), (3, "m", "parse_failure"),
+                (3, "other", "ok"),
+            ):  # fmt: skip
+                conn.execute(text(
+                    "INSERT INTO labels (caption_id, prompt_version_id, model, raw_response, "
+                    f"parse_status, created_at) VALUES (:c, 1, :m, '', :s, '{now}')"
+                ), {"c": caption_id, "m": model, "s": status})  # fmt: skip
+        migrate.upgrade(database_url)
+        with engine.connect() as conn:
+            flags = dict(conn.execute(text("SELECT text, labelled FROM captions")).all())
+    finally:
+        engine.dispose()
+    assert {text_: bool(flag) for text_, flag in flags.items()} == {
+        "ok": True, "failed": False, "both": True, "none": False
+    }  # fmt: skip

@@ -44,6 +44,8 @@ def add_label(
             run_id=run_id,
         )
         session.add(label)
+        if value is not None:  # as ingest keeps it
+            session.get_one(Caption, caption_id).labelled = True
         session.commit()
         return label.id
 
