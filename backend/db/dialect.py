@@ -3,6 +3,7 @@ purpose (settings for a page query, a literal substring test, the text index's c
 membership test on many ids) and do not test the dialect themselves."""
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, cast
 
 from sqlalchemy import (
     ColumnElement,
@@ -21,6 +22,9 @@ from sqlalchemy.dialects.postgresql import ARRAY
 from sqlalchemy.orm import Session
 
 from backend.db.models import Caption
+
+if TYPE_CHECKING:
+    import psycopg
 
 # SQLite's FTS5 trigram index of captions.text (migration 0005); rowid is the caption id.
 _caption_search = table("caption_search", column("rowid"))
@@ -98,3 +102,20 @@ def candidate_cap(dialect: str, cap: int) -> int:
     (q=You kill&sort=text: 4,396 candidates took 260 ms, the walk to a page 32 ms, under the same
     load); FTS5 hands SQLite its candidates from the index alone."""
     return cap if dialect == "sqlite" else cap // 5
+
+
+def number_rows(session: Session, query: Select[Any]) -> Sequence[Sequence[Any]]:
+    """The rows of a Core query whose columns are plain numbers (the curves' bucket aggregates),
+    without the ORM's or the Result's per-row processing. PostgreSQL sends them in binary
+    format: parsing the text of 2,000 x 5 floats a series was a quarter of ten series' time, and
+    ten 40k-point series took 0.82 of the time this way (docs/benchmarks.md, 2026-12-22)."""
+    connection = session.connection()
+    if connection.dialect.name != "postgresql":
+        return connection.execute(query).all()
+    compiled = query.compile(
+        dialect=connection.dialect, compile_kwargs={"render_postcompile": True}
+    )
+    raw = cast("psycopg.Connection[Any]", connection.connection.dbapi_connection)
+    with raw.cursor(binary=True) as cursor:
+        cursor.execute(compiled.string, compiled.params)
+        return cursor.fetchall()

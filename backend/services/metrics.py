@@ -13,9 +13,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import BigInteger, ColumnElement, Float, Row, Select, cast, func, select
+from sqlalchemy import BigInteger, ColumnElement, Float, cast, func, select
 from sqlalchemy.orm import Session
 
+from backend.db import dialect
 from backend.db.models import Metric, MetricRollup
 from backend.services.rollups import LEVELS, rollup_level
 
@@ -96,7 +97,9 @@ def downsample(
     if with_wall_time:
         aggregates += [func.sum(rows.c.wall_sum) / count, func.min(rows.c.wall_min)]
     query = select(*aggregates).group_by(rows.c.bucket).order_by(rows.c.bucket)
-    return _series(key, int(stored), _rows(session, query), len(aggregates), with_wall_time)
+    return _series(
+        key, int(stored), dialect.number_rows(session, query), len(aggregates), with_wall_time
+    )
 
 
 def _from_points(
@@ -125,21 +128,15 @@ def _from_points(
     # Grouping on the subquery's column, not on the expression: PostgreSQL would not see two
     # renderings of the expression (with separate bound parameters) as the same group key.
     query = select(*aggregates).group_by(rows.c.bucket).order_by(rows.c.bucket)
-    buckets = _rows(session, query)
+    buckets = dialect.number_rows(session, query)
     stored = sum(row[0] for row in buckets)
     if len(buckets) < stored <= max_points:
         return _raw(session, run_id, key, stored, with_wall_time)
     return _series(key, stored, buckets, len(aggregates), with_wall_time)
 
 
-def _rows(session: Session, query: Select[Any]) -> Sequence[Row[Any]]:
-    """The rows of a Core query, without the ORM's per-row processing (a tenth of a 10-series
-    request's time on PostgreSQL, for rows that are plain numbers)."""
-    return session.connection().execute(query).all()
-
-
 def _series(
-    key: str, stored: int, buckets: Sequence[Row[Any]], width: int, with_wall_time: bool
+    key: str, stored: int, buckets: Sequence[Sequence[Any]], width: int, with_wall_time: bool
 ) -> Series:
     """A Series from bucket rows (count, mean step, mean, min, max[, mean wall, first wall])."""
     columns_out = list(zip(*buckets, strict=True)) if buckets else [()] * width

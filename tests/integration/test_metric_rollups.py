@@ -8,7 +8,7 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import MetaData, Table, func, insert, select
 
-from backend.db import migrate
+from backend.db import dialect, migrate
 from backend.db.models import Metric, MetricRollup
 from backend.db.session import make_engine, make_session_factory
 from backend.services.rollups import LEVELS, rollup_level, rollup_rows
@@ -141,6 +141,28 @@ def test_overlapping_batches_add_up_and_a_replay_adds_nothing(client: TestClient
                 )
             )
             assert n == session.scalar(select(func.count()).where(Metric.run_id == run_id))
+
+
+def test_number_rows_are_the_rows_sqlalchemy_returns(client: TestClient) -> None:
+    """The curves' rows, read past SQLAlchemy's Result (in binary format on PostgreSQL): the same
+    values and Python types as through it, for bigint, float and aggregate columns."""
+    run_id, headers = create_run_row(client)
+    steps = np.arange(0, 5000, 7)
+    _ingest(client, run_id, headers, "b0", _points("reward", steps, np.sin(steps) * 1e3 / 7))
+    level = LEVELS[0]
+    rollup = MetricRollup
+    query = (
+        select(rollup.bucket, func.sum(rollup.n), func.min(rollup.value_min),
+               func.sum(rollup.value_sum) / 3.0, rollup.key)
+        .where(rollup.run_id == run_id, rollup.level == level, rollup.bucket.in_([0, 2, 4]))
+        .group_by(rollup.bucket, rollup.key)
+        .order_by(rollup.bucket)
+    )  # fmt: skip
+    with make_session_factory(client.app.state.engine)() as session:
+        through_result = [tuple(row) for row in session.execute(query)]
+        fast = [tuple(row) for row in dialect.number_rows(session, query)]
+    assert len(through_result) == 3 and fast == through_result
+    assert [type(v) for v in fast[0]] == [type(v) for v in through_result[0]]
 
 
 def test_rollup_rows_of_a_batch_are_the_sums_of_its_points() -> None:
