@@ -1,4 +1,4 @@
-"""The run directory's file names live in oni_core/run_layout.py only (issue 18): a name written
+"""The run directory's file names live in oni_core/run_layout.py only: a name written
 as a literal anywhere else in the code fails here, and so does a renamed file, which would
 orphan the files of every run already on disk."""
 
