@@ -696,6 +696,19 @@ def test_a_warmed_cache_serves_the_new_model_without_a_forward_pass(monkeypatch)
     assert cache.get(first, captions) is not None and scored == [1, 2]  # warmed for second only
 
 
+def test_the_blank_message_always_trains_and_is_not_paid_once_learned() -> None:
+    """crc32 of nothing is 0: by the hash alone the blank message, the caption the agent sees
+    most, would always be held out, never taught, and scored by extrapolation."""
+    assert not is_held_out("") and not is_held_out("", "")
+    kills = {f"You kill the newt {i}!": 1.0 for i in range(24)}
+    method = ClassificationReward(lr=1e-3, background=False, batch_size=32)
+    method.add_labels({**kills, "": 0.0, **{f"It's a wall {i}.": 0.0 for i in range(24)}})
+    assert "" in method._splits[0].rows
+    method.update(150)
+    assert method.rewards([""]).tolist() == [0.0]
+    method.close()
+
+
 def test_scores_added_to_a_warmed_cache_are_served_up_to_its_size() -> None:
     cache = ScoreCache(max_size=3, warm_size=1)
     old, new, newer = CharCNN().eval(), CharCNN().eval(), CharCNN().eval()
