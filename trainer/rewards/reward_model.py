@@ -66,7 +66,7 @@ def is_held_out(*captions: str) -> bool:
 
     The blank message always trains: crc32 of nothing is 0, so the hash alone would hold out the
     caption the agent sees most, and a classifier never taught it scored the all-padding input
-    helpful and paid it at 30% of a 1.5M-step run's steps (docs/rewards.md)."""
+    helpful and paid it on up to 29% of a 1.5M-step run's steps (docs/rewards.md)."""
     if not any(captions):
         return False
     return zlib.crc32("\n".join(sorted(captions)).encode()) % HELD_OUT_EVERY == 0
