@@ -262,13 +262,16 @@ class Caption(Base):
 _UNLABELLED = not_(Caption.labelled)
 Index(
     "ix_captions_unlabelled_seen",
-    *(Caption.seen, Caption.id, Caption.text),
+    Caption.seen,
+    Caption.id,
+    Caption.text,
     sqlite_where=_UNLABELLED,
     postgresql_where=_UNLABELLED,
 )
 Index(
     "ix_captions_unlabelled_text",
-    *(Caption.text, Caption.id),
+    Caption.text,
+    Caption.id,
     sqlite_where=_UNLABELLED,
     postgresql_where=_UNLABELLED,
 )
