@@ -4,10 +4,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from oni_core.presets import PRESETS
 from trainer.annotator.options import ANNOTATOR_OPTIONS, REPORTING_OPTIONS
 from trainer.methods import REWARD_OPTIONS, TASK_OPTIONS
 from trainer.options import DefaultsHelpFormatter, add_cli_options
-from trainer.policy.presets import PRESETS
 from trainer.traces.options import TRACE_OPTIONS
 
 

@@ -6,7 +6,9 @@ from typing import Any
 
 from sample_factory.cfg.arguments import parse_full_cfg, parse_sf_args
 
+from oni_core.presets import PRESETS, RNN_SIZES
 from oni_core.run_layout import EXPERIMENT
+from oni_core.tasks import TASKS
 from trainer.annotator.options import (
     ANNOTATOR_OPTIONS,
     REPORTING_OPTIONS,
@@ -15,10 +17,8 @@ from trainer.annotator.options import (
 )
 from trainer.methods import FEEDBACK, REWARD_OPTIONS, TASK_OPTIONS, applied_beta, prompt_kind
 from trainer.options import add_sf_options, sf_values
-from trainer.policy.presets import PRESETS, RNN_SIZES
 from trainer.reporter.client import read_token
 from trainer.sf_args import SfArgError, check_names, raise_instead_of_exit
-from trainer.task_specs import TASKS
 from trainer.traces.options import TRACE_OPTIONS
 
 ENV_NAME = "oni_nethack"

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
+from oni_core.tasks import TASKS
 from trainer.annotator.options import ANNOTATOR_OPTIONS, annotator_config, sink_path
 from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
 from trainer.options import Option
@@ -15,7 +16,6 @@ from trainer.rewards.none import NoIntrinsicReward
 from trainer.rewards.normalisation import NORMALISATIONS as RANKING_NORMALISATIONS
 from trainer.rewards.retrieval import RetrievalReward
 from trainer.rewards.thread_priority import PRIORITIES
-from trainer.task_specs import TASKS
 
 if TYPE_CHECKING:
     import torch

@@ -11,10 +11,10 @@ from backend.schemas.defaults import Defaults, LaunchOption, MethodOut
 from backend.schemas.runs import LLMMode, RunCreate, SchedulerName
 from backend.services.llm_check import default_mode, probe_own_server
 from backend.services.runs import llm_engine_of
+from oni_core.presets import PRESETS
+from oni_core.tasks import TASKS
 from trainer.methods import LAUNCH_OPTIONS, LAUNCHABLE_METHODS, METHOD_SPECS, paper_beta
 from trainer.options import Option
-from trainer.policy.presets import PRESETS
-from trainer.task_specs import TASKS
 
 router = APIRouter(tags=["runs"])
 

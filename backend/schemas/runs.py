@@ -17,10 +17,10 @@ from pydantic import (
 )
 
 from backend.schemas.common import NAME_PATTERN, SQL_INT_MAX, InputModel, Schema
+from oni_core.presets import PRESETS
+from oni_core.tasks import TASKS
 from trainer.methods import LAUNCH_OPTIONS, LAUNCHABLE_METHODS, METHOD_SPECS, is_reward_free
 from trainer.options import Option
-from trainer.policy.presets import PRESETS
-from trainer.task_specs import TASKS
 
 if TYPE_CHECKING:  # a Literal built at run time is no type to mypy: there, plain strings
     TaskName = str

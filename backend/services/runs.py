@@ -38,9 +38,9 @@ from backend.services.llm_check import LLMServerState, check_serves, default_mod
 from backend.services.prompts import production_version
 from backend.settings import Settings, llm_key
 from oni_core.run_layout import TRAINER_OUT, checkpoint_glob
+from oni_core.tasks import TASKS
 from trainer.methods import FEEDBACK, applied_beta, prompt_kind
 from trainer.sf_args import SfArgError, argv_of, validate
-from trainer.task_specs import TASKS
 
 NEXT_STATUSES = {
     "queued": {"starting", "cancelled", "failed"},

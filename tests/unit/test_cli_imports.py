@@ -1,6 +1,6 @@
 """`oni --help`, `oni --version`, `oni token ...` and the backend's start load none of torch,
 Sample Factory and NLE: the command line is built from ONI's light option tables, names are
-validated against light tables (trainer/task_specs.py, trainer/methods.py), and the heavy
+validated against light tables (oni_core/tasks.py, trainer/methods.py), and the heavy
 libraries load only in the code that runs them (`oni token create` took ~15 s when they did)."""
 
 import subprocess

@@ -11,12 +11,12 @@ import pytest
 from nle import nethack
 from nle.env.base import NLE
 
+from oni_core.tasks import TASKS, get_task
 from trainer.envs import (
     EXTENDED_ACTIONS,
     ORACLE_GLYPH,
     POLICY_KEYS,
     STAT_FIELDS,
-    TASKS,
     EpisodeCaptionCounter,
     EpisodeStats,
     KeyNLE,
@@ -25,7 +25,6 @@ from trainer.envs import (
     count_gold_pickups,
     count_kills,
     decode_caption,
-    get_task,
     make_env,
     messages_before_prompt,
     oracle_adjacent,

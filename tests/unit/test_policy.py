@@ -8,8 +8,8 @@ import torch
 from gymnasium import spaces
 from nle import nethack
 
+from oni_core.presets import PRESETS
 from trainer.policy.cdgpt5 import BLSTATS_SCALES, NetHackEncoder, crop_around_cursor
-from trainer.policy.presets import PRESETS
 from trainer.policy.tiles import COLORS, TILE, glyph_tiles
 
 ROWS, COLS = nethack.nethack.TERMINAL_SHAPE

@@ -1,4 +1,5 @@
-"""NetHack environments for ONI: tasks, extended actions and macros, captions, progress stats.
+"""NetHack environments for ONI: task rewards, extended actions and macros, captions, progress
+stats. The tasks themselves are data in oni_core.tasks.
 
 Pure gymnasium + nle code; Sample Factory registration lives elsewhere (``trainer.sf_env``).
 """
@@ -26,7 +27,6 @@ from trainer.envs.tasks import (
     oracle_adjacent,
     staircase_success,
 )
-from trainer.task_specs import TASKS, RewardKind, TaskSpec, get_task
 
 __all__ = [
     "ACTION_NAMES",
@@ -35,21 +35,17 @@ __all__ = [
     "ORACLE_GLYPH",
     "POLICY_KEYS",
     "STAT_FIELDS",
-    "TASKS",
     "CaptionCountWrapper",
     "EpisodeCaptionCounter",
     "EpisodeStats",
     "EpisodeStatsWrapper",
     "KeyNLE",
     "MacroWrapper",
-    "RewardKind",
     "TaskRewardWrapper",
-    "TaskSpec",
     "answer_prompt",
     "count_gold_pickups",
     "count_kills",
     "decode_caption",
-    "get_task",
     "make_env",
     "messages_before_prompt",
     "oracle_adjacent",

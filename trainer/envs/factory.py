@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from oni_core.tasks import TaskSpec, get_task
 from trainer.envs.base import KeyNLE
 from trainer.envs.captions import CaptionCountWrapper
 from trainer.envs.macros import MacroWrapper
 from trainer.envs.stats import EpisodeStatsWrapper
 from trainer.envs.tasks import TaskRewardWrapper
-from trainer.task_specs import TaskSpec, get_task
 
 # NLE's default episode cap, which the paper's runs kept; counted in agent steps here.
 DEFAULT_MAX_EPISODE_STEPS = 5000

@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 from nle import nethack
 
-from trainer.task_specs import RewardKind, TaskSpec
+from oni_core.tasks import RewardKind, TaskSpec
 
 
 def _find_oracle_glyph() -> int:

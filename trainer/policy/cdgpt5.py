@@ -21,8 +21,8 @@ from sample_factory.model.encoder import Encoder
 from sample_factory.utils.typing import Config, ObsSpace
 from torch import Tensor, nn
 
+from oni_core.presets import PRESETS
 from trainer.lifetime import die_with_parent_if_worker
-from trainer.policy.presets import PRESETS
 from trainer.policy.tiles import NUM_COLORS, TILE, glyph_tiles
 
 # The Chaos-Dwarf baseline's hand-set blstats scales; the fields left out (strength percentage,

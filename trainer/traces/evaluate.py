@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from oni_core.run_layout import EXPERIMENT, RUN_CONFIG, TRACES_DIR, TTYREC_DIR, checkpoint_glob
+from oni_core.tasks import TASKS
 from trainer.envs.factory import make_env
 from trainer.rewards.composite import RewardConfig, composite_reward
 from trainer.sf_env import SampleFactoryNetHack
-from trainer.task_specs import TASKS
 from trainer.traces.recorder import EpisodeRecorder
 from trainer.traces.store import append_rewards, trace_id
 

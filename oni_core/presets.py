@@ -1,4 +1,5 @@
-"""Network sizes per preset; kept free of torch so the CLI can list them cheaply."""
+"""Network sizes per preset, as data: the CLI lists them and the backend validates a launch's
+preset without loading torch; the encoder (trainer/policy/cdgpt5.py) builds from them."""
 
 from dataclasses import dataclass
 
