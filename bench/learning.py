@@ -26,8 +26,10 @@ at equal episode length (bins of agent steps): per episode favours agents that l
 penalises them where a level's supply is finite (gold), so a method that teaches beats `none` within
 each bin. A fifth follows each run through blocks of ``--block`` env steps (kills, gold and gold
 pickups per 1k, the mean r_int and the share of captions paid), where teaching starts or fades. A
-sixth shows what each reward model had learned by the end (``oni_rm_*``: updates, held-out accuracy,
-balanced accuracy, recall, whether it beats chance) and the intrinsic reward it paid.
+sixth reads each run's last traced episodes for what r_int paid: the scripted rule's captions, the
+blank message, or other captions. A seventh shows what each reward model had learned by the
+end (``oni_rm_*``: updates, held-out accuracy, balanced accuracy, recall, whether it beats
+chance) and the intrinsic reward it paid.
 
 Runs live under ``--out`` (one directory per method and seed); a run already finished there is
 not trained again, so the bench resumes after an interruption and ``--report-only`` reprints the
@@ -39,6 +41,7 @@ import json
 import math
 import os
 import random
+import re
 import statistics
 import subprocess
 import sys
@@ -46,8 +49,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from oni_core.run_layout import METRICS_FILE, RUN_CONFIG
+from oni_core.run_layout import METRICS_FILE, RUN_CONFIG, TRACES_DIR
+from trainer.labels import SCRIPTED_HELPFUL
 from trainer.methods import METHODS
+from trainer.traces.store import list_episodes, read_episode
 
 BEHAVIOURS = ("kills", "gold", "gold_pickups")  # gold: how much; gold_pickups: how often
 RM_METHODS = ("classification", "ranking")  # the methods with a reward model
@@ -216,6 +221,7 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
     seed_table(args.methods, tails)
     length_table(args.methods, episodes)
     block_table(args)
+    paid_table(args)
     print("\nat the end of each run (seeds separated by /)")
     head = ("| method | " + " | ".join(k for k, _ in RM_KEYS) +
             " | r_int mean | labels | steps/s | wall |")  # fmt: skip
@@ -318,6 +324,51 @@ def block_table(args: argparse.Namespace) -> None:
                     cell += f", {statistics.fmean(paid):.0%})" if paid else ")"
                 cells.append(cell)
             print(f"| {method}-s{seed} | {' | '.join(cells)} |")
+
+
+def paid_by_caption(traces: Path) -> tuple[int, int, int, dict[str, float]]:
+    """Over a run's kept traces: (traces, steps with an r_int, steps paid, r_int by caption).
+    Each step's caption is its final message, the one the reward reads."""
+    episodes = [read_episode(traces, e["id"]) for e in list_episodes(traces)]
+    paid: dict[str, float] = {}
+    steps = paid_steps = 0
+    for episode in episodes:
+        for pages, r_int in zip(episode["captions"][1:], episode["r_int"][1:], strict=True):
+            if r_int is None:
+                continue  # not yet in a learner batch
+            steps += 1
+            if r_int > 0:
+                paid_steps += 1
+                caption = pages[-1] if pages else ""
+                paid[caption] = paid.get(caption, 0.0) + r_int
+    return len(episodes), steps, paid_steps, paid
+
+
+def paid_table(args: argparse.Namespace) -> None:
+    """What each run's reward paid at its end, read from its traces (the trainer keeps each
+    worker's latest episodes): a reward that teaches the rule's behaviours pays their captions,
+    and one that pays the blank message (a step without a caption) pays the agent for nothing."""
+    rule = re.compile(SCRIPTED_HELPFUL)
+    print("\nwhat r_int paid at the end of each run (its kept traces): steps, share of steps "
+          "paid, r_int a step, and the share of r_int on the blank message, on the scripted "
+          "rule's captions and on the rest (the rest's most paid caption)")  # fmt: skip
+    print("| run | traces | steps | paid | r_int / step | blank | rule | rest | rest's top |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for method in (m for m in args.methods if m != "none"):
+        for seed in args.seeds:
+            traces = args.out / f"{method}-s{seed}" / TRACES_DIR
+            if not traces.is_dir():
+                continue
+            n, steps, paid_steps, paid = paid_by_caption(traces)
+            total = sum(paid.values())
+            blank = paid.get("", 0.0)
+            on_rule = sum(r for c, r in paid.items() if rule.search(c))
+            rest = {c: r for c, r in paid.items() if c and not rule.search(c)}
+            top = max(rest, key=rest.__getitem__) if rest else "–"
+            shares = " | ".join(f"{x / total:.0%}" if total else "–"
+                                for x in (blank, on_rule, total - blank - on_rule))  # fmt: skip
+            print(f"| {method}-s{seed} | {n} | {steps:,} | {paid_steps / max(steps, 1):.1%} | "
+                  f"{total / max(steps, 1):.3f} | {shares} | {top[:40]} |")  # fmt: skip
 
 
 def _config(out: Path) -> dict:
