@@ -12,7 +12,8 @@ held-out split of ``is_held_out``), in two ways of drawing a training batch:
   shuffled DataLoader over their classifier dataset): the blank is 1 row in ~3,000;
 * ``occurrence``: each row with the probability of its caption's occurrences in the corpus (the
   natural distribution that the paper's ranking ablation keeps): the blank, 21% of the corpus's
-  occurrences, is about a quarter of a batch (the held-out tenth is drawn from neither).
+  occurrences, is about a quarter of a batch (the held-out tenth is drawn from neither);
+* ``mixed``: half of each batch by occurrence, half uniformly over captions.
 
 Printed every ``--report-every`` updates: P(y=1 | blank), the share of helpful captions paid
 (recall), the share of the unhelpful non-blank occurrences paid, and the blank's share of all
@@ -34,11 +35,13 @@ from trainer.rewards.reward_model import score_captions
 
 
 class OccurrenceSampled(ClassificationReward):
-    """Training batches drawn by each caption's occurrences; validation as the run's."""
+    """Training batches drawn by each caption's occurrences (``share`` of each batch; the rest
+    uniformly over captions, as the run's); validation as the run's."""
 
-    def __init__(self, counts: dict[str, int], **kwargs: Any) -> None:
+    def __init__(self, counts: dict[str, int], share: float, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.counts = counts
+        self.share = share
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
         if held_out:
@@ -47,8 +50,16 @@ class OccurrenceSampled(ClassificationReward):
         weights = torch.zeros(split.x.size, dtype=torch.float64)
         for caption, row in split.rows.items():
             weights[row] = self.counts[caption]
-        rows = torch.multinomial(weights, n, replacement=True, generator=self._rng)
+        by_occurrence = round(n * self.share)
+        rows = torch.cat([
+            torch.multinomial(weights, by_occurrence, replacement=True, generator=self._rng),
+            self._draw(split.x.size, n - by_occurrence),
+        ])  # fmt: skip
         return split.x.data[rows], split.y.data[rows]
+
+
+# Each sampling's share of a training batch drawn by occurrence (0: the run's own).
+OCCURRENCE_SHARE = {"unique": 0.0, "occurrence": 1.0, "mixed": 0.5}
 
 
 def what_it_pays(
@@ -73,8 +84,8 @@ def what_it_pays(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--sampling", nargs="+", default=["unique", "occurrence"],
-                        choices=["unique", "occurrence"])  # fmt: skip
+    parser.add_argument("--sampling", nargs="+", default=list(OCCURRENCE_SHARE),
+                        choices=list(OCCURRENCE_SHARE))  # fmt: skip
     parser.add_argument("--updates", type=int, default=3000)
     parser.add_argument("--report-every", type=int, default=500)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
@@ -97,7 +108,8 @@ def main() -> None:
     for sampling in args.sampling:
         for seed in args.seeds:
             kwargs: dict[str, Any] = {"background": False, "seed": seed}
-            method = (OccurrenceSampled(by_caption, **kwargs) if sampling == "occurrence"
+            share = OCCURRENCE_SHARE[sampling]
+            method = (OccurrenceSampled(by_caption, share, **kwargs) if share
                       else ClassificationReward(**kwargs))  # fmt: skip
             method.add_labels(labels)
             start, done = time.perf_counter(), 0
