@@ -1,12 +1,12 @@
 """What ONI-classification's model learns of the blank message from scripted labels, offline.
 
-    OMP_NUM_THREADS=1 .venv/bin/python bench/classification_fit.py --updates 1500 --report-every 250
+    OMP_NUM_THREADS=1 .venv/bin/python bench/classification_fit.py --updates 1000 --report-every 250
 
 Reward-free classification runs (bench/learning.py, 1.5M steps) paid the blank message on ~23%
 of their steps, though their training sets held it labelled 0. This bench separates the model
 from the run. Every caption of data/nethack_captions.tsv is labelled by ``ScriptedLabelSource``'s
 rule and ``ClassificationReward`` trains on them as the feedback thread would (batch 256, the
-held-out split of ``is_held_out``), in two ways of drawing a training batch:
+held-out split of ``is_held_out``), in three ways of drawing a training batch:
 
 * ``unique``: uniformly over the labelled captions, one row each (the run's, and the authors'
   shuffled DataLoader over their classifier dataset): the blank is 1 row in ~3,000;

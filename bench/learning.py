@@ -41,7 +41,6 @@ import json
 import math
 import os
 import random
-import re
 import statistics
 import subprocess
 import sys
@@ -50,7 +49,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from oni_core.run_layout import METRICS_FILE, RUN_CONFIG, TRACES_DIR
-from trainer.labels import SCRIPTED_HELPFUL
+from trainer.labels import ScriptedLabelSource
 from trainer.methods import METHODS
 from trainer.traces.store import list_episodes, read_episode
 
@@ -348,7 +347,7 @@ def paid_table(args: argparse.Namespace) -> None:
     """What each run's reward paid at its end, read from its traces (the trainer keeps each
     worker's latest episodes): a reward that teaches the rule's behaviours pays their captions,
     and one that pays the blank message (a step without a caption) pays the agent for nothing."""
-    rule = re.compile(SCRIPTED_HELPFUL)
+    helpful = ScriptedLabelSource().label  # the rule the run's labels came from
     print("\nwhat r_int paid at the end of each run (its kept traces): steps, share of steps "
           "paid, r_int a step, and the share of r_int on the blank message, on the scripted "
           "rule's captions and on the rest (the rest's most paid caption)")  # fmt: skip
@@ -362,11 +361,12 @@ def paid_table(args: argparse.Namespace) -> None:
             n, steps, paid_steps, paid = paid_by_caption(traces)
             total = sum(paid.values())
             blank = paid.get("", 0.0)
-            on_rule = sum(r for c, r in paid.items() if rule.search(c))
-            rest = {c: r for c, r in paid.items() if c and not rule.search(c)}
+            on_rule = {c for c in paid if helpful(c)}
+            rest = {c: r for c, r in paid.items() if c and c not in on_rule}
             top = max(rest, key=rest.__getitem__) if rest else "–"
+            paid_on_rule = sum(paid[c] for c in on_rule)
             shares = " | ".join(f"{x / total:.0%}" if total else "–"
-                                for x in (blank, on_rule, total - blank - on_rule))  # fmt: skip
+                                for x in (blank, paid_on_rule, sum(rest.values())))  # fmt: skip
             print(f"| {method}-s{seed} | {n} | {steps:,} | {paid_steps / max(steps, 1):.1%} | "
                   f"{total / max(steps, 1):.3f} | {shares} | {top[:40]} |")  # fmt: skip
 
