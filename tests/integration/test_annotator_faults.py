@@ -115,23 +115,33 @@ def test_garbage_answers_are_recorded_as_failures_never_as_labels(
         assert stats.follow_ups == 0 and len(server.prompts) == 3
 
 
+def faults_that_fail_a_batch(cfg: AnnotatorConfig) -> int:
+    """Failed requests in a row that leave at least one batch without an answer whatever the
+    timing: with c batches in flight and k attempts each, c(k - 1) + 1. Fewer may all be absorbed
+    by retries (a loaded machine can stall the client past the breaker's cool-down)."""
+    return cfg.concurrency * cfg.retries + 1
+
+
 @pytest.mark.parametrize("fault", ["http500", "truncated", "timeout"])
 def test_server_faults_requeue_then_recover(
     server: MisbehavingLLMServer, tmp_path: Path, fault: str
 ) -> None:
-    server.mode = fault
-    harness = Harness(config(server), tmp_path / "labels.jsonl")
+    cfg = config(server)
+    faults = faults_that_fail_a_batch(cfg)
+    server.fail_next(faults, fault)
+    harness = Harness(cfg, tmp_path / "labels.jsonl")
+    breaker = harness.annotator.client.breaker
+    breaker.base_cooldown_s = breaker.cooldown_s = 0.2  # the probes after it opens come sooner
 
     def broken_then_fixed(h: Harness) -> bool:
-        if h.annotator.client.breaker.times_opened and server.mode == fault:
-            assert h.published == [] and h.records() == []  # nothing recorded from a fault
-            server.mode = "ok"
+        if server.failing_left:  # no answer has arrived yet: nothing may be recorded
+            assert h.published == [] and h.records() == []
         return len(h.published) >= 2
 
     assert run(harness, broken_then_fixed, {GOLD: 1, WALL: 1})
     stats = harness.annotator.snapshot()
     assert stats["failed_batches"] >= 1 and stats["queue_requeued"] >= 1
-    assert stats["server_failed_attempts"] >= 3 and stats["breaker_times_opened"] >= 1
+    assert stats["server_failed_attempts"] == faults and stats["breaker_times_opened"] >= 1
     assert stats["labelled"] == 2 and stats["duplicate_sends"] == 0
     assert [r["status"] for r in harness.records()] == ["ok", "ok"]
 
@@ -241,10 +251,8 @@ def test_annotator_process_labels_without_blocking_the_caller(
 def test_training_goes_on_while_the_server_fails_and_uses_labels_once_it_recovers(
     server: MisbehavingLLMServer, tmp_path: Path
 ) -> None:
-    # With c batches in flight and k attempts each, c(k - 1) + 1 failed requests in a row leave
-    # at least one batch without an answer whatever the timing; fewer may all be retried well.
-    in_flight, retries = 2, AnnotatorConfig(url="", model="").retries
-    server.fail_next(in_flight * retries + 1)
+    in_flight = 2
+    server.fail_next(faults_that_fail_a_batch(config(server, concurrency=in_flight)))
     command = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(tmp_path), "--steps", "10000",
         "--method", "retrieval", "--beta", "0.5", "--preset", "small", "--workers", "1",
