@@ -6,12 +6,13 @@ Reward-free classification runs (bench/learning.py, 1.5M steps) paid the blank m
 of their steps, though their training sets held it labelled 0. This bench separates the model
 from the run. Every caption of data/nethack_captions.tsv is labelled by ``ScriptedLabelSource``'s
 rule and ``ClassificationReward`` trains on them as the feedback thread would (batch 256, the
-held-out split of ``is_held_out``), in three ways of drawing a training batch:
+held-out split of ``is_held_out``), in each of its ways of drawing a training batch
+(the trainer's ``--class-sampling``; the corpus's frequencies stand in for the experience's):
 
-* ``unique``: uniformly over the labelled captions, one row each (the run's, and the authors'
-  shuffled DataLoader over their classifier dataset): the blank is 1 row in ~3,000;
-* ``occurrence``: each row with the probability of its caption's occurrences in the corpus (the
-  natural distribution that the paper's ranking ablation keeps): the blank, 21% of the corpus's
+* ``captions``: uniformly over the labelled captions, one row each (the authors' shuffled
+  DataLoader over their classifier dataset, and the default): the blank is 1 row in ~3,000;
+* ``occurrences``: each row with the probability of its caption's occurrences (the natural
+  distribution that the paper's ranking ablation keeps): the blank, 21% of the corpus's
   occurrences, is about a quarter of a batch (the held-out tenth is drawn from neither);
 * ``mixed``: half of each batch by occurrence, half uniformly over captions.
 
@@ -22,7 +23,6 @@ paid occurrences (what a run's r_int would mostly be).
 
 import argparse
 import time
-from typing import Any
 
 import numpy as np
 import torch
@@ -32,34 +32,7 @@ from trainer.labels import ScriptedLabelSource
 from trainer.rewards.char_cnn import encode_captions
 from trainer.rewards.classification import ClassificationReward
 from trainer.rewards.reward_model import score_captions
-
-
-class OccurrenceSampled(ClassificationReward):
-    """Training batches drawn by each caption's occurrences (``share`` of each batch; the rest
-    uniformly over captions, as the run's); validation as the run's."""
-
-    def __init__(self, counts: dict[str, int], share: float, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.counts = counts
-        self.share = share
-
-    def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
-        if held_out:
-            return super()._sample(held_out, n)
-        split = self._splits[0]
-        weights = torch.zeros(split.x.size, dtype=torch.float64)
-        for caption, row in split.rows.items():
-            weights[row] = self.counts[caption]
-        by_occurrence = round(n * self.share)
-        rows = torch.cat([
-            torch.multinomial(weights, by_occurrence, replacement=True, generator=self._rng),
-            self._draw(split.x.size, n - by_occurrence),
-        ])  # fmt: skip
-        return split.x.data[rows], split.y.data[rows]
-
-
-# Each sampling's share of a training batch drawn by occurrence (0: the run's own).
-OCCURRENCE_SHARE = {"unique": 0.0, "occurrence": 1.0, "mixed": 0.5}
+from trainer.rewards.sampling import SAMPLINGS
 
 
 def what_it_pays(
@@ -84,8 +57,7 @@ def what_it_pays(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--sampling", nargs="+", default=list(OCCURRENCE_SHARE),
-                        choices=list(OCCURRENCE_SHARE))  # fmt: skip
+    parser.add_argument("--sampling", nargs="+", default=list(SAMPLINGS), choices=list(SAMPLINGS))
     parser.add_argument("--updates", type=int, default=3000)
     parser.add_argument("--report-every", type=int, default=500)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
@@ -107,10 +79,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for sampling in args.sampling:
         for seed in args.seeds:
-            kwargs: dict[str, Any] = {"background": False, "seed": seed}
-            share = OCCURRENCE_SHARE[sampling]
-            method = (OccurrenceSampled(by_caption, share, **kwargs) if share
-                      else ClassificationReward(**kwargs))  # fmt: skip
+            method = ClassificationReward(background=False, seed=seed, sampling=sampling)
+            method.rewards(captions, counts)  # the experience, as the learner's batches tell it
             method.add_labels(labels)
             start, done = time.perf_counter(), 0
             while done < args.updates:

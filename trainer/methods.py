@@ -15,6 +15,7 @@ from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
 from trainer.rewards.normalisation import NORMALISATIONS as RANKING_NORMALISATIONS
 from trainer.rewards.retrieval import RetrievalReward
+from trainer.rewards.sampling import SAMPLINGS as CLASSIFICATION_SAMPLINGS
 from trainer.rewards.thread_priority import PRIORITIES
 
 if TYPE_CHECKING:
@@ -53,7 +54,10 @@ def _classification(cfg: Any) -> IntrinsicReward:
     from trainer.rewards.classification import ClassificationReward
 
     return ClassificationReward(
-        eta=cfg.oni_eta, threshold=cfg.oni_threshold, **_reward_model_kwargs(cfg)
+        eta=cfg.oni_eta,
+        threshold=cfg.oni_threshold,
+        sampling=cfg.oni_class_sampling,
+        **_reward_model_kwargs(cfg),
     )
 
 
@@ -114,7 +118,8 @@ METHOD_SPECS = {
         MethodSpec("retrieval", lambda cfg: RetrievalReward(), "labels", (0.1, 0.5),
                    knobs=("label_subsample",)),
         MethodSpec("classification", _classification, "labels", (0.1, 0.4),
-                   knobs=("eta", "threshold", "label_subsample", *_REWARD_MODEL)),
+                   knobs=("eta", "threshold", "class_sampling", "label_subsample",
+                          *_REWARD_MODEL)),
         # Ranking learns from preferences between two captions, which only generate answers.
         MethodSpec("ranking", _ranking, "pairs", (0.05, 0.05), prompt="pair",
                    knobs=("nu_quantile", "ranking_norm", *_REWARD_MODEL),
@@ -197,6 +202,10 @@ REWARD_OPTIONS = (
            title="η (classification threshold)", gt=0, lt=1),
     Option("threshold", bool, True, "classification: reward P(y=1|c) itself instead of "
            "1[P > eta]", launchable=True, title="Threshold at η (off: reward P(y=1|c))"),
+    Option("class_sampling", str, "captions", "classification: how a training batch is drawn: "
+           "captions (uniformly over the labelled captions, the authors'), mixed (half of it by "
+           "each caption's occurrences in the experience), occurrences (all of it so)",
+           tuple(CLASSIFICATION_SAMPLINGS), launchable=True, title="Training batches drawn over"),
     Option("nu_quantile", float, 0.5, "ranking: reward z above this standard-normal quantile "
            "(0.5: nu = 0); motif: above this quantile of z over the model's unique training "
            "captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)",

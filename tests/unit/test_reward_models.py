@@ -709,6 +709,70 @@ def test_the_blank_message_always_trains_and_is_not_paid_once_learned() -> None:
     method.close()
 
 
+def _blank_shares(sampling: str, seen_before_labels: bool) -> tuple[float, float, float]:
+    """(the blank message's share of a training batch, its share of the training captions, its
+    share of their occurrences), the blank being 40% of the experience and one caption of 100
+    (about 90 of which train; the rest are held out)."""
+    captions = ["", *(f"You see here {i} gold pieces." for i in range(99))]
+    occurrences = np.array([66] + [1] * 99)  # 66 of 165 occurrences: 40%
+    method = ClassificationReward(background=False, sampling=sampling)
+    if seen_before_labels:  # the learner scores captions before their labels arrive
+        method.rewards(captions, occurrences)
+    method.add_labels(dict.fromkeys(captions, 0.0))
+    if not seen_before_labels:
+        method.rewards(captions, occurrences)
+    train = method._splits[0]
+    # A batch is at most one row per training caption: pool 100 of them.
+    x = torch.cat([method._sample(held_out=False, n=256)[0] for _ in range(100)])
+    method.close()
+    drawn = float((x == train.x.data[train.rows[""]]).all(dim=1).float().mean())
+    return drawn, 1 / train.x.size, 66 / (66 + train.x.size - 1)
+
+
+@pytest.mark.parametrize("seen_before_labels", [True, False])
+def test_classification_batches_keep_the_experience_share_of_a_frequent_caption(
+    seen_before_labels: bool,
+) -> None:
+    """Uniform over captions (the authors' loader), the blank is one training row in ~90
+    whatever its frequency; by occurrence it keeps its share of the experience; mixed, half of
+    each."""
+    for sampling, by_occurrence in {"captions": 0.0, "occurrences": 1.0, "mixed": 0.5}.items():
+        drawn, of_captions, of_occurrences = _blank_shares(sampling, seen_before_labels)
+        expected = by_occurrence * of_occurrences + (1 - by_occurrence) * of_captions
+        assert drawn == pytest.approx(expected, abs=0.02), sampling
+
+
+def test_classification_occurrences_survive_a_resume_and_validation_stays_uniform() -> None:
+    method = ClassificationReward(background=False, batch_size=32, sampling="mixed")
+    labels = {f"You kill the newt {i}!": float(i % 3 == 0) for i in range(40)}
+    method.add_labels(labels)
+    method.rewards(list(labels), np.arange(1, 41))
+    method.update(2)
+    resumed = ClassificationReward(background=False, batch_size=32, sampling="mixed", seed=1)
+    resumed.load_state_dict(method.state_dict())
+    for a, b in zip(method._splits, resumed._splits, strict=True):
+        assert torch.equal(a.seen.data, b.seen.data)
+    method.update(1)
+    resumed.update(1)
+    _assert_same_models(method.train_model, resumed.train_model)
+    held_out = method._splits[1]
+    if held_out.x.size:  # validation draws distinct captions, never by occurrence
+        x, _ = method._sample(held_out=True, n=512)
+        assert len({bytes(row.tolist()) for row in x}) == len(x) == held_out.x.size
+    method.close()
+    resumed.close()
+
+
+def test_the_authors_sampling_keeps_no_experience() -> None:
+    method = ClassificationReward(background=False)
+    method.add_labels({"It's a wall.": 0.0})
+    method.rewards(["It's a wall."], np.array([5]))
+    assert method._experience == {} and not method._splits[0].seen.data.any()
+    with pytest.raises(ValueError, match="sampling"):
+        ClassificationReward(background=False, sampling="unique")
+    method.close()
+
+
 def test_scores_added_to_a_warmed_cache_are_served_up_to_its_size() -> None:
     cache = ScoreCache(max_size=3, warm_size=1)
     old, new, newer = CharCNN().eval(), CharCNN().eval(), CharCNN().eval()

@@ -5,11 +5,18 @@
     r_int(c) = 1[P(y = 1 | c) > eta]           eta = 0.5 in the paper
     r_int(c) = P(y = 1 | c)                    threshold=False (the appendix's "no eta" ablation)
 
-Adam, lr 1e-4, batch 256. Every caption, labelled or not, is rewarded by the model (as in the
-reference code); the hash table says what still needs annotating and keeps the labels in the
-checkpoint, from which the training set is rebuilt on load. A later label for a caption (a human
-correction) replaces the earlier one in the table and in the training set alike. r_int = 0 until
-the first update has finished (reward_model.py says why).
+Adam, lr 1e-4, batch 256, drawn uniformly over the labelled captions (the authors' shuffled
+loader over one row per caption; ``sampling="captions"``). Drawn so, the blank message (the
+caption the agent sees most) is one row in thousands, and a model that learns "short is helpful"
+from the rule's short positives pays it (docs/rewards.md); ``sampling="mixed"`` draws half of
+each batch by the caption's occurrences in the learner's batches (the experience), as ranking's
+pairs keep the captions' natural frequency.
+
+Every caption, labelled or not, is rewarded by the model (as in the reference code); the hash
+table says what still needs annotating and keeps the labels in the checkpoint, from which the
+training set is rebuilt on load. A later label for a caption (a human correction) replaces the
+earlier one in the table and in the training set alike. r_int = 0 until the first update has
+finished (reward_model.py says why).
 """
 
 from typing import Any
@@ -20,6 +27,7 @@ import torch
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.composite import MESSAGE_BYTES
 from trainer.rewards.reward_model import GrowingTensor, OnlineRewardModel, is_held_out
+from trainer.rewards.sampling import SAMPLINGS
 
 
 def classification_reward(logits: torch.Tensor, eta: float, threshold: bool) -> np.ndarray:
@@ -28,14 +36,16 @@ def classification_reward(logits: torch.Tensor, eta: float, threshold: bool) -> 
 
 
 class _LabelledCaptions:
-    """One split of the training set: encoded captions and their labels, one row per caption."""
+    """One split of the training set: encoded captions, their labels and their occurrences in
+    the experience, one row per caption."""
 
     def __init__(self) -> None:
         self.rows: dict[str, int] = {}
         self.x = GrowingTensor((MESSAGE_BYTES,), torch.uint8)
         self.y = GrowingTensor((), torch.float32)
+        self.seen = GrowingTensor((), torch.float64)
 
-    def put(self, labels: dict[str, float]) -> None:
+    def put(self, labels: dict[str, float], experience: dict[str, float]) -> None:
         new = [c for c in labels if c not in self.rows]
         for caption, label in labels.items():
             if caption in self.rows:
@@ -43,19 +53,36 @@ class _LabelledCaptions:
         self.rows.update((c, self.x.size + i) for i, c in enumerate(new))
         self.x.append(encode_captions(new))
         self.y.append(torch.tensor([labels[c] for c in new], dtype=torch.float32))
+        self.seen.append(torch.tensor([experience.get(c, 0.0) for c in new], dtype=torch.float64))
+
+    def saw(self, captions: list[str], counts: list[int]) -> None:
+        known = [(self.rows[c], n) for c, n in zip(captions, counts, strict=True) if c in self.rows]
+        if known:
+            rows, ns = zip(*known, strict=True)
+            self.seen.data.index_add_(0, torch.tensor(rows), torch.tensor(ns, dtype=torch.float64))
 
 
 class ClassificationReward(OnlineRewardModel):
     name = "classification"
 
     def __init__(
-        self, eta: float = 0.5, threshold: bool = True, lr: float = 1e-4, **kwargs: Any
+        self,
+        eta: float = 0.5,
+        threshold: bool = True,
+        lr: float = 1e-4,
+        sampling: str = "captions",
+        **kwargs: Any,
     ) -> None:
-        """kwargs: continuous_after, updates_per_arrival, batch_size, ... (OnlineRewardModel)."""
+        """sampling: one of SAMPLINGS. kwargs: continuous_after, updates_per_arrival,
+        batch_size, ... (OnlineRewardModel)."""
+        if sampling not in SAMPLINGS:
+            raise ValueError(f"sampling must be one of {tuple(SAMPLINGS)}, not {sampling!r}")
         super().__init__(lr=lr, **kwargs)
         self.eta = eta
         self.threshold = threshold
         self.decision_prob = eta
+        self.by_occurrence = SAMPLINGS[sampling]
+        self.counts_experience = self.by_occurrence > 0
         self._splits = (_LabelledCaptions(), _LabelledCaptions())  # (train, held out)
 
     def add_labels(self, labels: dict[str, float]) -> None:
@@ -66,8 +93,15 @@ class ClassificationReward(OnlineRewardModel):
 
     def _put(self, labels: dict[str, float]) -> None:
         train = {c: y for c, y in labels.items() if not is_held_out(c)}
-        self._splits[0].put(train)
-        self._splits[1].put({c: y for c, y in labels.items() if c not in train})
+        with self._experience_lock:
+            experience = {c: self._experience[c] for c in train if c in self._experience}
+        self._splits[0].put(train, experience)
+        self._splits[1].put({c: y for c, y in labels.items() if c not in train}, {})
+
+    def _experienced(self, captions: list[str], counts: list[int]) -> None:
+        with self._data_lock:  # the rows' occurrences and the experience move together
+            super()._experienced(captions, counts)
+            self._splits[0].saw(captions, counts)
 
     def dataset_size(self) -> int:
         return len(self.table)
@@ -78,9 +112,18 @@ class ClassificationReward(OnlineRewardModel):
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
         split = self._splits[held_out]
-        if split.x.size == 0:
+        size = split.x.size
+        if size == 0:
             return None
-        rows = self._draw(split.x.size, n, replace=not held_out)
+        if held_out:  # distinct captions, whatever the training batches' sampling
+            rows = self._draw(size, n, replace=False)
+        else:
+            weights = split.seen.data
+            k = round(min(n, size) * self.by_occurrence) if weights.any() else 0
+            rows = torch.cat([
+                torch.multinomial(weights, k, replacement=True, generator=self._rng),
+                self._draw(size, min(n, size) - k),
+            ]) if k else self._draw(size, n)  # fmt: skip
         return split.x.data[rows], split.y.data[rows]
 
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:

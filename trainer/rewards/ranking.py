@@ -37,7 +37,6 @@ occurrence count, so the annotator's pair sampler keeps the captions' natural fr
 paper's ablation shows ranking needs (the deduplicated caption list fails to learn).
 """
 
-import threading
 import weakref
 from dataclasses import asdict
 from statistics import NormalDist
@@ -128,10 +127,8 @@ class RankingReward(OnlineRewardModel):
         self.nu = NormalDist().inv_cdf(nu_quantile)
         self.norm = norm
         self.running = RunningMeanStd()  # "running": every score paid so far
-        # "experience": occurrences per caption the learner has scored (its lock is held for
-        # dict writes and one copy only), and each published model's statistics over them.
-        self._experience: dict[str, float] = {}
-        self._experience_lock = threading.Lock()
+        # "experience": each published model's statistics over the experience's occurrences.
+        self.counts_experience = norm == "experience"
         self._statistics: weakref.WeakKeyDictionary[CharCNN, RunningMeanStd] = (
             weakref.WeakKeyDictionary()
         )
@@ -143,14 +140,6 @@ class RankingReward(OnlineRewardModel):
 
     def wants_annotation(self, caption: str) -> bool:
         return True
-
-    def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
-        if self.norm == "experience":
-            counts = [1] * len(captions) if occurrences is None else occurrences.tolist()
-            with self._experience_lock:
-                for caption, n in zip(captions, counts, strict=True):
-                    self._experience[caption] = self._experience.get(caption, 0.0) + n
-        return super().rewards(captions, occurrences)
 
     def _prepare(self, model: CharCNN, warmed: dict[str, float]) -> None:
         if self.norm != "experience":
@@ -211,9 +200,7 @@ class RankingReward(OnlineRewardModel):
             state["captions"] = list(self._rows)
             state["pairs"] = [split.pairs.data.clone() for split in self._splits]
             state["targets"] = [split.targets.data.clone() for split in self._splits]
-        with self._experience_lock:
-            experience = dict(self._experience)
-        return {**state, "running": asdict(self.running), "experience": experience}
+        return {**state, "running": asdict(self.running)}
 
     def _load_examples(self, state: dict[str, Any]) -> None:
         self._rows, self._x = {}, GrowingTensor((MESSAGE_BYTES,), torch.uint8)
@@ -226,7 +213,6 @@ class RankingReward(OnlineRewardModel):
         self._validation = _DecidedPairs()
         self._validation.add(state["pairs"][1].tolist(), state["targets"][1].tolist())
         self.running = RunningMeanStd(**state["running"])
-        self._experience = dict(state.get("experience", {}))  # absent before "experience" was
 
     def _sample(self, held_out: bool, n: int) -> tuple[torch.Tensor, ...] | None:
         split = self._validation if held_out else self._splits[0]

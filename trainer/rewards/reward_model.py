@@ -303,6 +303,12 @@ class OnlineRewardModel(LabelTable):
         self._last_sparsity = 0.0
         self._scores = ScoreCache()
         self._trained_state = self._training_state()
+        # The experience: occurrences of each caption in the learner's batches, counted when a
+        # subclass reads them (counts_experience: ranking's normalisation, classification's
+        # batches by occurrence). Its lock is held for dict writes and one copy only.
+        self.counts_experience = False
+        self._experience: dict[str, float] = {}
+        self._experience_lock = threading.Lock()
 
     # -- subclass interface ---------------------------------------------------------------------
 
@@ -338,6 +344,9 @@ class OnlineRewardModel(LabelTable):
 
     def rewards(self, captions: list[str], occurrences: np.ndarray | None = None) -> np.ndarray:
         self._raise_feedback_error()
+        if self.counts_experience:
+            self._experienced(captions, [1] * len(captions) if occurrences is None
+                              else occurrences.tolist())  # fmt: skip
         model = self.inference_model  # read once: a concurrent publish cannot mix weights
         if model is None or not captions:
             r = np.zeros(len(captions), dtype=np.float32)
@@ -345,6 +354,12 @@ class OnlineRewardModel(LabelTable):
             r = self._reward(model, self._scores.get(model, captions), occurrences)
         self._last_sparsity = float((r > 0).mean()) if len(r) else 0.0
         return r
+
+    def _experienced(self, captions: list[str], counts: list[int]) -> None:
+        """The learner scored ``captions``, each occurring ``counts`` times in its batch."""
+        with self._experience_lock:
+            for caption, n in zip(captions, counts, strict=True):
+                self._experience[caption] = self._experience.get(caption, 0.0) + n
 
     def stats(self) -> dict[str, float]:
         self._raise_feedback_error()
@@ -383,11 +398,14 @@ class OnlineRewardModel(LabelTable):
         # runs only on spare cycles. The examples are always the current ones.
         with self._data_lock:
             table = super().state_dict()
-        return {**table, **self._trained_state}
+        with self._experience_lock:
+            experience = dict(self._experience)
+        return {**table, **self._trained_state, "experience": experience}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         with self._model_lock, self._data_lock:
             super().load_state_dict(state)
+            self._experience = dict(state.get("experience", {}))  # absent before it was kept
             self._load_examples(state)
             self.train_model.load_state_dict(state["model"])
             self.optimizer.load_state_dict(state["optimizer"])

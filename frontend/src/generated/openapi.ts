@@ -1691,6 +1691,13 @@ export interface components {
             /** Beta */
             beta?: number | null;
             /**
+             * Training batches drawn over
+             * @description classification: how a training batch is drawn: captions (uniformly over the labelled captions, the authors'), mixed (half of it by each caption's occurrences in the experience), occurrences (all of it so)
+             * @default captions
+             * @enum {string}
+             */
+            class_sampling?: "captions" | "mixed" | "occurrences";
+            /**
              * Continuous training after (labels)
              * @description labels after which the reward model trains continuously rather than on arrivals (paper §3.1)
              * @default 25000
