@@ -9,8 +9,14 @@ from pathlib import Path
 
 import httpx
 
+from backend.services.llm_check import QUICK_PROBE_S
+
 ONI = [sys.executable, "-m", "backend.cli"]
 START_TIMEOUT_S = 60
+# /api/health asks the LLM server too, for up to QUICK_PROBE_S: a busy one (a trainer's annotator
+# keeps it so after a restart) answers no sooner, so a client that gives up at the same bound
+# never hears the backend that is up.
+HEALTH_TIMEOUT_S = QUICK_PROBE_S + 5
 
 
 class BackendProcess:
@@ -39,7 +45,7 @@ class BackendProcess:
         deadline = time.monotonic() + START_TIMEOUT_S
         while True:
             try:
-                httpx.get(f"{self.url}/api/health", timeout=2).raise_for_status()
+                httpx.get(f"{self.url}/api/health", timeout=HEALTH_TIMEOUT_S).raise_for_status()
                 return self
             except httpx.TransportError:
                 if self.process.poll() is not None:
