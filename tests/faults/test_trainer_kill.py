@@ -10,10 +10,9 @@ from pathlib import Path
 
 import httpx
 
-from tests.support.backend_process import BackendProcess
+from tests.support.backend_process import BackendProcess, kill_group
 from tests.support.ports import free_port
 from tests.support.run_harness import (
-    kill_group,
     launch,
     metric_max,
     records,

@@ -1,5 +1,6 @@
 """`oni serve` as a real process for end-to-end tests: started on a port, waited for, stopped."""
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -21,6 +22,7 @@ HEALTH_TIMEOUT_S = QUICK_PROBE_S + 5
 
 class BackendProcess:
     def __init__(self, data_dir: Path, port: int, *args: str, **env: str) -> None:
+        self.data_dir = data_dir
         self.port = port
         self.url = f"http://127.0.0.1:{port}"
         self.args = ["serve", "--port", str(port), *args]
@@ -74,3 +76,14 @@ class BackendProcess:
     def __exit__(self, *_exc: object) -> None:
         if self.process is not None and self.process.poll() is None:
             self.stop()
+        # A trainer outlives its backend by design (the next one adopts it); a test's must not,
+        # also when the test failed before its runs ended.
+        for job_pid in (self.data_dir / "runs").glob("*/job.pid"):
+            kill_group(job_pid.parent)
+
+
+def kill_group(job_dir: Path) -> None:
+    """SIGKILL whatever is left of a run's process group (a killed trainer's workers)."""
+    group = int((job_dir / "job.pid").read_text().split(":")[0])
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(group, signal.SIGKILL)

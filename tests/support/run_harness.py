@@ -1,10 +1,7 @@
 """What the fault, end-to-end and security tests share: a run launched through a real `oni serve`,
 waited on under a deadline, and what its run dir and SQL hold afterwards."""
 
-import contextlib
 import json
-import os
-import signal
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -87,13 +84,6 @@ def trainer_pid(job_dir: Path) -> int:
             children.append(int(stat.parent.name))
     assert len(children) == 1, f"the wrapper {group} has children {children}"
     return children[0]
-
-
-def kill_group(job_dir: Path) -> None:
-    """SIGKILL whatever is left of a run's process group (a killed trainer's workers)."""
-    group = int((job_dir / "job.pid").read_text().split(":")[0])
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(group, signal.SIGKILL)
 
 
 def sqlite_engine(data_dir: Path):  # noqa: ANN201 (an Engine; closed by the caller)
