@@ -119,7 +119,9 @@ class ClassificationReward(OnlineRewardModel):
             rows = self._draw(size, n, replace=False)
         else:
             weights = split.seen.data
-            k = round(min(n, size) * self.by_occurrence) if weights.any() else 0
+            # The authors' sampling never scans the weights (a step's one pass over every row).
+            by_occurrence = self.by_occurrence and bool(weights.any())
+            k = round(min(n, size) * self.by_occurrence) if by_occurrence else 0
             rows = torch.cat([
                 torch.multinomial(weights, k, replacement=True, generator=self._rng),
                 self._draw(size, min(n, size) - k),
