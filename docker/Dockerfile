@@ -26,6 +26,11 @@ ENV PYTHONUNBUFFERED=1 \
     TRANSFORMERS_OFFLINE=1 \
     PATH=/opt/oni/.venv/bin:$PATH \
     ONI_DATA_DIR=/data
+# A C compiler: a trainer builds NetHack's fixed clock into a copy of NLE's library on its first
+# game (trainer/envs/clock.py).
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends gcc libc6-dev \
+    && rm -rf /var/lib/apt/lists/*
 RUN useradd --create-home --uid 1000 oni \
     && mkdir -p /data \
     && chown oni:oni /data

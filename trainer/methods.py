@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
+from oni_core.clocks import CLOCKS, DEFAULT_CLOCK
 from oni_core.tasks import TASKS
 from trainer.annotator.options import ANNOTATOR_OPTIONS, annotator_config, sink_path
 from trainer.labels import Feedback, LabelSource, ScriptedLabelSource
@@ -185,6 +186,9 @@ LABEL_SOURCES: dict[str, Callable[[Any, Feedback], LabelSource]] = {
 TASK_OPTIONS = (
     Option("task", str, "score", "NetHack task", tuple(sorted(TASKS))),
     Option("max_episode_steps", int, None, "end episodes after this many steps (task default)"),
+    Option("nethack_clock", str, DEFAULT_CLOCK, "the day NetHack's clock shows (moon phase, "
+           "Friday the 13th): a fixed day of each kind, or host (the real date, as the authors "
+           "ran; a seed then plays differently on different days)", CLOCKS),
 )  # fmt: skip
 
 REWARD_OPTIONS = (

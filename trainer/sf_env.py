@@ -54,7 +54,10 @@ def make_sf_env(full_env_name: str, cfg: Any, env_config: Any, render_mode: str 
     if cfg.seed is not None and env_config is not None:
         # Distinct, reproducible seeds per env instance.
         seed = cfg.seed * 10_000 + env_config.worker_index * 100 + env_config.env_id
-    env = make_env(cfg.oni_task, seed=seed, max_episode_steps=cfg.oni_max_episode_steps)
+    env = make_env(
+        cfg.oni_task, seed=seed, max_episode_steps=cfg.oni_max_episode_steps,
+        clock=cfg.oni_nethack_clock,
+    )  # fmt: skip
     # The first env of each rollout worker records episodes for the run page's viewer.
     if env_config is not None and env_config.vector_index == 0 and cfg.oni_trace_every > 0:
         worker = env_config.worker_index

@@ -91,14 +91,6 @@ def test_messages_before_prompt() -> None:
     assert messages_before_prompt("What do you want to eat? [fg or ?*]") == ""
 
 
-OPENING_LAST_PAGES = (
-    "Hello Agent, welcome to NetHack!",
-    "You are lucky!  Full moon tonight.",
-    "Be careful!  New moon tonight.",
-    "Watch out!  Bad things can happen on Friday the 13th.",
-)
-
-
 def test_reset_caption_is_the_welcome_message(envs: list[gym.Env]) -> None:
     env = new_env(envs)
     obs, info = env.reset()
@@ -107,24 +99,24 @@ def test_reset_caption_is_the_welcome_message(envs: list[gym.Env]) -> None:
     assert obs in env.observation_space
     assert env.action_space.n == 28
     caption = decode_caption(obs["message"])
-    # NLE's reset pages through the opening to its last page: the welcome, or the line NetHack
-    # adds after it on a full or new moon or a Friday the 13th (it reads the real date).
-    assert caption.startswith(OPENING_LAST_PAGES), caption
+    # NLE's reset pages through the opening to its last page, the welcome on the default clock's
+    # plain day (tests/unit/test_nethack_clock.py: the other days).
+    assert caption.startswith("Hello Agent, welcome to NetHack!"), caption
     assert info["captions"] == [caption]
     assert info["caption"] == caption and info["caption_count"] == 1
 
 
 def test_more_chain_gives_one_caption_per_page(envs: list[gym.Env]) -> None:
     # Praying on turn 1 angers the god: "You begin praying ... You finish your prayer.--More--"
-    # then the god's answer on one page or more, all within one agent step (the "yes"). How many
-    # depends on Luck, which NetHack raises on a full moon (it reads the real date).
+    # then the god's answer on further pages, all within one agent step (the "yes"). How many
+    # depends on Luck, which is 0 on the default clock's plain day (a full moon's +1 shortens it).
     env = new_env(envs)
     _, reset_info = env.reset()
     env.step(PRAY)
     obs, _, terminated, _, info = env.step(YES)
     captions = info["captions"]
     assert not terminated
-    assert len(captions) >= 2, captions
+    assert len(captions) >= 3, captions
     assert captions[0].startswith("You begin praying to")
     assert captions[-1] == decode_caption(obs["message"]) != ""
     assert not any("--More--" in c or "Are you sure you want to pray?" in c for c in captions)

@@ -21,7 +21,9 @@ import numpy as np
 from nle import nethack
 from nle.env.base import NLE
 
+from oni_core.clocks import DEFAULT_CLOCK
 from trainer.envs.captions import decode_caption
+from trainer.envs.clock import use_clock
 
 # The policy sees the terminal as the authors' policy did (tty_*, blstats, message); glyphs feed
 # the episode stats. The base env also needs misc = (in_yn_function, in_getlin, xwaitforspace),
@@ -53,11 +55,15 @@ class KeyNLE(NLE):
     other. NLE's own ``set_initial_seeds`` only lasts one reset, hence the per-reset draw. The
     seeds used are returned in the reset info as ``nethack_seeds``.
 
+    ``clock`` is the date NetHack reads (trainer/envs/clock.py): a fixed day by default, so a seed
+    is the same game on every day; it is the process's, so the last env made sets it for all.
+
     ``kwargs`` go to ``NLE`` (character, wizard, ttyrec options); the observation keys, actions,
     answer modes and raw step limit are fixed because the macro wrapper relies on them.
     """
 
-    def __init__(self, seed: int | None = None, **kwargs: Any) -> None:
+    def __init__(self, seed: int | None = None, clock: str = DEFAULT_CLOCK, **kwargs: Any) -> None:
+        use_clock(clock)  # before NLE starts its NetHack
         super().__init__(
             observation_keys=POLICY_KEYS + CONTROL_KEYS,
             actions=ALL_KEYS,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from oni_core.clocks import DEFAULT_CLOCK
 from oni_core.tasks import TaskSpec, get_task
 from trainer.envs.base import KeyNLE
 from trainer.envs.captions import CaptionCountWrapper
@@ -19,6 +20,7 @@ def make_env(
     task: str | TaskSpec,
     seed: int | None = None,
     max_episode_steps: int | None = None,
+    clock: str = DEFAULT_CLOCK,
     **nle_kwargs: object,
 ) -> gym.Env:
     """The wrapped env for ``task`` (a name of ``TASKS`` or a ``TaskSpec``).
@@ -26,6 +28,7 @@ def make_env(
     ``seed`` seeds the sequence of games of all later resets that get no seed of their own;
     ``None`` draws fresh entropy (see ``KeyNLE``: each game's NetHack seeds are in the reset
     info either way). ``max_episode_steps`` (default 5000) truncates episodes in agent steps.
+    ``clock`` is the date NetHack reads (``trainer.envs.clock.CLOCKS``; ``host``: the real one).
     ``nle_kwargs`` go to ``nle.env.base.NLE`` (e.g. ``character``, ``wizard``,
     ``savedir``/``save_ttyrec_every``).
 
@@ -33,7 +36,7 @@ def make_env(
     CaptionCountWrapper (N(c)) -> TaskRewardWrapper -> TimeLimit -> EpisodeStatsWrapper.
     """
     spec = get_task(task) if isinstance(task, str) else task
-    env: gym.Env = KeyNLE(seed=seed, **nle_kwargs)
+    env: gym.Env = KeyNLE(seed=seed, clock=clock, **nle_kwargs)
     env = MacroWrapper(env)
     env = CaptionCountWrapper(env)
     env = TaskRewardWrapper(env, spec)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from oni_core.clocks import HOST
 from oni_core.run_layout import EXPERIMENT, RUN_CONFIG, TRACES_DIR, TTYREC_DIR, checkpoint_glob
 from oni_core.tasks import TASKS
 from trainer.envs.factory import make_env
@@ -39,7 +40,8 @@ def evaluate(args: argparse.Namespace) -> int:
     print(f"oni eval: {player.checkpoint.name} on {task}, {args.episodes} episode(s)", flush=True)
     env = EpisodeRecorder(
         make_env(task, seed=args.seed, max_episode_steps=args.max_episode_steps
-                 or player.cfg.oni_max_episode_steps, **_ttyrec(directory, args.ttyrec)),
+                 or player.cfg.oni_max_episode_steps, clock=player.clock,
+                 **_ttyrec(directory, args.ttyrec)),
         directory, EVAL_PREFIX, every=1, keep=sys.maxsize, source="eval",
     )  # fmt: skip
     try:
@@ -98,8 +100,10 @@ class Player:
         self.cfg.train_dir = str(run_dir)  # where the run is now, if it was moved
         self.cfg.device = "cpu"  # evaluation plays on the CPU, its reward model with it
         self.checkpoint = checkpoint or _checkpoints(run_dir)[-1]
+        # The run's own: a run made before --nethack-clock existed played on the host's.
+        self.clock: str = self.cfg.get("oni_nethack_clock", HOST)
         state = torch.load(self.checkpoint, map_location="cpu", weights_only=False)
-        spaces = SampleFactoryNetHack(make_env(self.cfg.oni_task))
+        spaces = SampleFactoryNetHack(make_env(self.cfg.oni_task, clock=self.clock))
         self.model = create_actor_critic(self.cfg, spaces.observation_space, spaces.action_space)
         spaces.close()
         self.model.load_state_dict(state["model"])
