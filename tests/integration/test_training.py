@@ -54,8 +54,15 @@ def latest_checkpoint(out: Path) -> dict:
 
 @pytest.mark.parametrize("task", ["score", "oracle", "staircase_lvl3", "staircase_lvl4"])
 def test_short_run_of_every_task(tmp_path: Path, task: str) -> None:
-    result = train(tmp_path, "--task", task, "--method", "retrieval", "--beta", "0.5")
+    # On a Friday the 13th's clock (the host's date is one on 0.5% of days), which the rollout
+    # workers' NetHack must read: the reset's caption says so.
+    result = train(
+        tmp_path, "--task", task, "--method", "retrieval", "--beta", "0.5",
+        "--nethack-clock", "friday_13th",
+    )  # fmt: skip
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    captions = (tmp_path / "captions.jsonl").read_text()
+    assert "Watch out!  Bad things can happen on Friday the 13th." in captions
     (summary,) = records(tmp_path, "summary")
     assert summary["env_step"] >= 1500
     episodes = records(tmp_path, "episode")
