@@ -48,6 +48,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from oni_core.clocks import HOST
 from oni_core.run_layout import METRICS_FILE, RUN_CONFIG, TRACES_DIR
 from trainer.labels import ScriptedLabelSource
 from trainer.methods import METHODS
@@ -182,6 +183,7 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
     }
     episodes = {m: [e for eps in seeds for e in eps] for m, seeds in tails.items()}
     keys = (*BEHAVIOURS, *PROGRESS)
+    clock_line(args)
     print(f"\nlast {args.tail:.0%} of each run's env steps; mean ± 95% t interval over episodes of"
           f" seeds {args.seeds}; Δ: difference to none ± 95% Welch interval")  # fmt: skip
     head = (
@@ -236,6 +238,23 @@ def report(args: argparse.Namespace, wall: dict[str, float]) -> None:
         walls = [wall.get(f"{method}-s{s}") for s in args.seeds]
         cols.append("/".join(_fmt(w / 60 if w else None, 0) + "m" for w in walls))
         print(f"| {method} | {' | '.join(cols)} |")
+
+
+def clock_line(args: argparse.Namespace) -> None:
+    """The day NetHack's clock showed in each run: runs on different days are different
+    experiments (docs/trainer.md, "NetHack's clock")."""
+    runs = [f"{m}-s{s}" for s in args.seeds for m in args.methods]
+    # A run made before --nethack-clock existed read the host's.
+    clocks = {r: _config(args.out / r).get("oni_nethack_clock", HOST) for r in runs
+              if (args.out / r / RUN_CONFIG).exists()}  # fmt: skip
+    if len(set(clocks.values())) > 1:
+        given = ", ".join(f"{run} {clock}" for run, clock in clocks.items())
+        print(f"\nNetHack's clock differs between these runs, which then compare two experiments: "
+              f"{given}")  # fmt: skip
+    elif clocks:
+        print(f"\nNetHack's clock: {next(iter(clocks.values()))} in every run")
+    if HOST in clocks.values():
+        print("(host: the date each run ran on, which the rows cannot say)")
 
 
 def seed_means(seeds: list[list[dict]]) -> dict[str, list[float]]:
