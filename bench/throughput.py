@@ -7,7 +7,12 @@ Configurations run interleaved, ``--repeats`` times, each repeat in an order rot
 the table gives medians, so that a drift of the machine's load hits every row alike. env steps/s
 is the steady-state rate: env steps per second between the trainer's train records after the
 first ``--warmup`` fraction of the run (start-up and the first batches are not what a long run
-sees).
+sees). Beside the ratio of the medians, the table gives two views that a noisy machine moves
+less: the median of each repeat's own ratio (its runs ran next to each other), and the CPU
+seconds the trainer's processes spent per env step over the whole run, which a busy neighbour
+does not inflate as it inflates wall time (the hypervisor's steal is shown too). The CPU view
+counts the feedback thread's work even where it used cycles that would have gone idle, so it
+bounds a method's cost from above.
 
 Labels are scripted (``trainer.labels.ScriptedLabelSource``: a caption matching its rule is 1;
 pairs prefer the matching caption), so new labels arrive with every batch: the reward
@@ -35,6 +40,7 @@ import argparse
 import contextlib
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -68,6 +74,11 @@ class Measured:
     rm_steps_per_update: float
     floor_steps_per_1k: float
     reward_ms: float  # per learner batch
+    # CPU seconds of the trainer and every process it ran, per 1,000 env steps of the whole run:
+    # what a method costs in work, which another tenant of the machine does not move as it
+    # moves wall time.
+    cpu_s_per_1k: float
+    steal: float  # the share of the machine's CPU time its hypervisor took during the run
 
 
 @dataclass
@@ -92,7 +103,10 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> Measured:
         cmd += ["--continuous-after", str(args.continuous_after)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     with spinning(args.busy):
+        # Measured before the spinners are reaped: only the trainer's processes count.
+        cpu_before, stat_before = _children_cpu_s(), _cpu_stat()
         done = subprocess.run(cmd, env=env, timeout=args.timeout, capture_output=True, text=True)
+        cpu_s, stat_after = _children_cpu_s() - cpu_before, _cpu_stat()
     if done.returncode != 0:
         sys.exit(f"{cfg} failed ({done.returncode}):\n{done.stderr[-3000:]}")
     records = [json.loads(line) for line in (out / METRICS_FILE).read_text().splitlines()]
@@ -101,13 +115,32 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> Measured:
     if len(steady) < 2:
         sys.exit(f"{cfg}: fewer than two train records after the warm-up; raise --steps")
     first, last = steady[0], steady[-1]
+    spent = [after - before for before, after in zip(stat_before, stat_after, strict=True)]
     return Measured(
         fps=(last["env_step"] - first["env_step"]) / (last["wall_time"] - first["wall_time"]),
         rm_steps_per_1k=last.get("oni_rm_updates", 0.0) / last["env_step"] * 1000,
         rm_steps_per_update=statistics.mean(r.get("oni_rm_steps_per_update", 0.0) for r in steady),
         floor_steps_per_1k=last.get("oni_rm_floor_updates", 0.0) / last["env_step"] * 1000,
         reward_ms=statistics.mean(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000,
+        cpu_s_per_1k=cpu_s / last["env_step"] * 1000,
+        steal=spent[_STEAL] / max(sum(spent), 1),
     )
+
+
+def _children_cpu_s() -> float:
+    """User and system CPU seconds of every child process reaped so far (the trainer's rollout
+    workers and annotator are reaped by it, and so counted in it)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+_STEAL = 7  # the 8th of the aggregate "cpu" line's fields (proc(5))
+
+
+def _cpu_stat() -> list[int]:
+    """The machine's CPU time so far by kind (user, nice, system, idle, ..., steal), in ticks."""
+    line = Path("/proc/stat").read_text().splitlines()[0]
+    return [int(field) for field in line.split()[1:9]]
 
 
 @contextlib.contextmanager
@@ -196,26 +229,39 @@ def main() -> None:
                 results.setdefault(cfg, Result()).runs.append(measured)
                 print(f"    {measured.fps:,.0f} steps/s", file=sys.stderr, flush=True)
 
-    base = results[rows[0]].median("fps")
+    base = results[rows[0]]
     print(f"\n{cpu_model()}, {os.cpu_count()} cores; beta {args.beta}; {args.busy} spinning")
     print(f"{args.repeats} run(s) each, medians; {args.steps:,} steps, {args.workers} workers")
-    columns = ["preset", "method", "rm priority", "env steps/s", f"ratio to {_name(rows[0])}",
-               "rm steps / 1k", "rm steps / update", "floor steps / 1k"]  # fmt: skip
+    print(
+        f"ratios to {_name(rows[0])}: of the medians; paired: the median of each repeat's own "
+        f"(the runs next to each other in time); CPU: of CPU seconds per env step (>1: less)"
+    )
+    columns = ["preset", "method", "rm priority", "env steps/s", "ratio", "paired ratio",
+               "CPU s / 1k", "CPU ratio", "steal", "rm steps / 1k", "rm steps / update",
+               "floor steps / 1k"]  # fmt: skip
     print(f"\n| {' | '.join(columns)} | reward ms |\n|{'---|' * (len(columns) + 1)}")
     for cfg in rows:
         result = results[cfg]
         fps = result.median("fps")
         priority = cfg.priority if cfg.method in RM_METHODS else ""
+        paired = statistics.median(
+            run.fps / alone.fps for run, alone in zip(result.runs, base.runs, strict=True)
+        )
+        cpu = result.median("cpu_s_per_1k")
         print(
-            f"| {cfg.preset} | {_name(cfg)} | {priority} | {fps:,.0f} | {fps / base:.2f} "
+            f"| {cfg.preset} | {_name(cfg)} | {priority} | {fps:,.0f} "
+            f"| {fps / base.median('fps'):.2f} | {paired:.2f} "
+            f"| {cpu:.2f} | {base.median('cpu_s_per_1k') / cpu:.2f} "
+            f"| {result.median('steal'):.1%} "
             f"| {result.median('rm_steps_per_1k'):.2f} "
             f"| {result.median('rm_steps_per_update'):.2f} "
             f"| {result.median('floor_steps_per_1k'):.2f} "
             f"| {result.median('reward_ms'):.1f} |"
         )
-    print("\nSingle runs (env steps/s, in repeat order):")
+    print("\nSingle runs (env steps/s, CPU s / 1k in brackets, in repeat order):")
     for cfg in rows:
-        print(f"- {_name(cfg)}: {' / '.join(f'{run.fps:,.0f}' for run in results[cfg].runs)}")
+        runs = (f"{run.fps:,.0f} ({run.cpu_s_per_1k:.2f})" for run in results[cfg].runs)
+        print(f"- {_name(cfg)}: {' / '.join(runs)}")
 
 
 def _beta(value: str) -> str:
