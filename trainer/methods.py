@@ -104,10 +104,11 @@ class MethodSpec:
 
     @property
     def reads(self) -> tuple[str, ...]:
-        """The options a run of it reads: its knobs, and the launchable LLM ones if it asks the
-        LLM (the launch form shows these)."""
+        """The options a run of it reads: the launchable env ones, its knobs, and the launchable
+        LLM ones if it asks the LLM (the launch form shows these)."""
+        env = tuple(o.name for o in TASK_OPTIONS if o.launchable)
         llm = tuple(o.name for o in ANNOTATOR_OPTIONS if o.launchable) if self.feedback else ()
-        return (*self.knobs, *llm)
+        return (*env, *self.knobs, *llm)
 
 
 # The reward model's schedule (trainer/rewards/pace.py), read by both online reward models.
@@ -188,7 +189,8 @@ TASK_OPTIONS = (
     Option("max_episode_steps", int, None, "end episodes after this many steps (task default)"),
     Option("nethack_clock", str, DEFAULT_CLOCK, "the day NetHack's clock shows (moon phase, "
            "Friday the 13th): a fixed day of each kind, or host (the real date, as the authors "
-           "ran; a seed then plays differently on different days)", CLOCKS),
+           "ran; a seed then plays differently on different days)", CLOCKS, launchable=True,
+           title="NetHack's clock"),
 )  # fmt: skip
 
 REWARD_OPTIONS = (
@@ -240,7 +242,9 @@ REWARD_OPTIONS = (
 )  # fmt: skip
 
 # The options a launch may set per run (POST /api/runs, the launch form), in the form's order.
-LAUNCH_OPTIONS = tuple(o for o in (*REWARD_OPTIONS, *ANNOTATOR_OPTIONS) if o.launchable)
+LAUNCH_OPTIONS = tuple(
+    o for o in (*TASK_OPTIONS, *REWARD_OPTIONS, *ANNOTATOR_OPTIONS) if o.launchable
+)
 
 
 def make_method(cfg: Any) -> IntrinsicReward:

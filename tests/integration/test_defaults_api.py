@@ -54,7 +54,9 @@ def test_defaults_list_each_launchable_option_as_the_trainer_declares_it(
     assert listed["rm_priority"]["methods"] == ["classification", "ranking"]
     assert listed["label_subsample"]["methods"] == ["retrieval", "classification"]
     assert "llm_concurrency" in d["method_specs"]["ranking"]["options"]
-    assert d["method_specs"]["none"]["options"] == []
+    # The env's options are every method's: `none` reads nothing else.
+    assert d["method_specs"]["none"]["options"] == ["nethack_clock"]
+    assert listed["nethack_clock"]["methods"] == d["methods"]
     ranking = d["method_specs"]["ranking"]
     assert (ranking["prompt_kind"], ranking["llm_modes"]) == ("pair", ["generate"])
 

@@ -1780,6 +1780,13 @@ export interface components {
              */
             name?: string;
             /**
+             * NetHack's clock
+             * @description the day NetHack's clock shows (moon phase, Friday the 13th): a fixed day of each kind, or host (the real date, as the authors ran; a seed then plays differently on different days)
+             * @default plain
+             * @enum {string}
+             */
+            nethack_clock?: "plain" | "full_moon" | "new_moon" | "friday_13th" | "host";
+            /**
              * ν quantile (reward threshold)
              * @description ranking: reward z above this standard-normal quantile (0.5: nu = 0); motif: above this quantile of z over the model's unique training captions (Motif's --eps_threshold_quantile; 0.01 ... 0.99, 0: no threshold)
              * @default 0.5
