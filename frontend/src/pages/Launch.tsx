@@ -8,7 +8,8 @@ import { href, navigate, runHref } from "../components/route";
 import type { Defaults, LaunchOption } from "../types";
 import { useApi } from "../useApi";
 import {
-  allowsRewardFree, defaultName, extCoeff, initialForm, optionsFor, paperBeta, promptKindFor, toRequest, updateForm,
+  allowsRewardFree, defaultName, extCoeff, initialForm, isEnvOption, optionsFor, paperBeta, promptKindFor, toRequest,
+  updateForm,
   type LaunchForm,
 } from "./launchForm";
 
@@ -85,6 +86,16 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
     />
   );
 
+  const optionFields = (env: boolean) =>
+    optionsFor(defaults, form.method)
+      .filter((option) => isEnvOption(defaults, option) === env)
+      .map((option) => (
+        <OptionField
+          key={option.name} option={option} value={form.options[option.name]} error={errors[option.name]}
+          onChange={(value) => set({ options: { ...form.options, [option.name]: value } })}
+        />
+      ));
+
   return (
     <form className="form" onSubmit={(e) => void submit(e)} noValidate>
       {!token && <p className="notice small">Launching needs an admin token: enter it at the top right.</p>}
@@ -136,6 +147,7 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
               {defaults.presets.map((p) => <option key={p}>{p}</option>)}
             </select>
           </Field>
+          {optionFields(true)}
         </div>
       </fieldset>
       <fieldset>
@@ -158,12 +170,7 @@ function LaunchFormView({ defaults }: { defaults: Defaults }) {
           >
             {input("beta", "beta", { inputMode: "decimal" })}
           </Field>
-          {optionsFor(defaults, form.method).map((option) => (
-            <OptionField
-              key={option.name} option={option} value={form.options[option.name]} error={errors[option.name]}
-              onChange={(value) => set({ options: { ...form.options, [option.name]: value } })}
-            />
-          ))}
+          {optionFields(false)}
           <Field id="goal" label="Goal" error={errors.goal}>
             <select id="goal" value={form.goal} onChange={(e) => set({ goal: e.target.value })}>
               {!goals.data?.some((g) => g.name === form.goal) && <option>{form.goal}</option>}

@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import type { Defaults, LaunchOption } from "../types";
-import { defaultName, extCoeff, initialForm, optionsFor, parseSeeds, parseSfFlags, promptKindFor, toRequest, updateForm } from "./launchForm";
+import { defaultName, extCoeff, initialForm, isEnvOption, optionsFor, parseSeeds, parseSfFlags, promptKindFor, toRequest, updateForm } from "./launchForm";
 
 function option(name: string, type: LaunchOption["type"], fields: Partial<LaunchOption>): LaunchOption {
   return { name, type, default: null, title: name, help: "", choices: null, ge: null, gt: null, le: null, lt: null, methods: [], ...fields };
@@ -13,6 +13,7 @@ const options = [
   option("rm_priority", "str", { default: "idle", choices: ["paper", "idle", "low", "normal"], methods: ["classification", "ranking"] }),
   option("label_subsample", "float", { default: 1, gt: 0, le: 1, methods: ["retrieval", "classification"] }),
   option("llm_concurrency", "int", { default: 2, ge: 1, le: 256, methods: ["retrieval", "classification", "ranking"] }),
+  option("nethack_clock", "str", { default: "plain", choices: ["plain", "host"], methods: ["none", "retrieval", "classification", "ranking"] }),
 ];
 const spec = (prompt_kind: "label" | "pair", llm_modes = ["generate", "score"]) => ({ name: "", feedback: null, prompt_kind, llm_modes, options: [] });
 
@@ -38,7 +39,7 @@ describe("the launch form's paper defaults", () => {
     const form = initialForm(defaults);
     expect([form.method, form.task, form.beta]).toEqual(["retrieval", "score", "0.1"]);
     // Text knobs start blank (the trainer's default), a checkbox and a select at their defaults.
-    expect(form.options).toEqual({ eta: "", threshold: true, nu_quantile: "", rm_priority: "idle", label_subsample: "", llm_concurrency: "" });
+    expect(form.options).toEqual({ eta: "", threshold: true, nu_quantile: "", rm_priority: "idle", label_subsample: "", llm_concurrency: "", nethack_clock: "plain" });
   });
 
   it("follows task and method until β is edited, then keeps the edit", () => {
@@ -81,7 +82,7 @@ describe("toRequest", () => {
     expect(errors).toEqual({});
     expect(body).toEqual({
       task: "score", method: "retrieval", goal: "default", preset: "small", scheduler: "local",
-      llm_mode: "score", warm_start: false, seeds: [0, 1, 2], steps: 20000, beta: 0.1,
+      llm_mode: "score", warm_start: false, seeds: [0, 1, 2], steps: 20000, beta: 0.1, nethack_clock: "plain",
     });
     const ranking = updateForm(defaults, initialForm(defaults), { method: "ranking" });
     const sent = toRequest(defaults, { ...ranking, options: { ...ranking.options, nu_quantile: "0.7", eta: "0.2" } }).body;
@@ -107,8 +108,10 @@ describe("toRequest", () => {
   });
 
   it("renders each method's knobs from the registry and checks them against their bounds", () => {
-    expect(optionsFor(defaults, "classification").map((o) => o.name)).toEqual(["eta", "threshold", "rm_priority", "label_subsample", "llm_concurrency"]);
-    expect(optionsFor(defaults, "none")).toEqual([]);
+    expect(optionsFor(defaults, "classification").map((o) => o.name)).toEqual(["eta", "threshold", "rm_priority", "label_subsample", "llm_concurrency", "nethack_clock"]);
+    // The env's options are every method's (`none` too) and go with the experiment, not the knobs.
+    expect(optionsFor(defaults, "none").map((o) => o.name)).toEqual(["nethack_clock"]);
+    expect(options.filter((o) => isEnvOption(defaults, o)).map((o) => o.name)).toEqual(["nethack_clock"]);
     expect([promptKindFor(defaults, "ranking"), promptKindFor(defaults, "motif"), promptKindFor(defaults, "retrieval")]).toEqual(["pair", "pair", "label"]);
     const form = updateForm(defaults, initialForm(defaults), { method: "classification" });
     const knobs = { ...form.options, threshold: false, rm_priority: "paper", llm_concurrency: "8", eta: "0.3" };

@@ -97,6 +97,10 @@ export function updateForm(defaults: Defaults, form: LaunchForm, patch: Partial<
 export function optionsFor(defaults: Defaults, method: string): LaunchOption[] {
   return defaults.options.filter((o) => o.methods.includes(method));
 }
+/** An option every method reads is the env's (NetHack's clock), shown with the experiment. */
+export function isEnvOption(defaults: Defaults, option: LaunchOption): boolean {
+  return defaults.methods.every((m) => option.methods.includes(m));
+}
 export function promptKindFor(defaults: Defaults, method: string): "label" | "pair" {
   return defaults.method_specs[method]?.prompt_kind ?? "label";
 }
