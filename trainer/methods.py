@@ -16,6 +16,7 @@ from trainer.rewards.base import IntrinsicReward
 from trainer.rewards.none import NoIntrinsicReward
 from trainer.rewards.normalisation import NORMALISATIONS as RANKING_NORMALISATIONS
 from trainer.rewards.retrieval import RetrievalReward
+from trainer.rewards.sampling import DEFAULT_SAMPLING as DEFAULT_CLASSIFICATION_SAMPLING
 from trainer.rewards.sampling import SAMPLINGS as CLASSIFICATION_SAMPLINGS
 from trainer.rewards.thread_priority import PRIORITIES
 
@@ -208,9 +209,10 @@ REWARD_OPTIONS = (
            title="η (classification threshold)", gt=0, lt=1),
     Option("threshold", bool, True, "classification: reward P(y=1|c) itself instead of "
            "1[P > eta]", launchable=True, title="Threshold at η (off: reward P(y=1|c))"),
-    Option("class_sampling", str, "captions", "classification: how a training batch is drawn: "
-           "captions (uniformly over the labelled captions, the authors'), mixed (half of it by "
-           "each caption's occurrences in the experience), occurrences (all of it so)",
+    Option("class_sampling", str, DEFAULT_CLASSIFICATION_SAMPLING, "classification: how a "
+           "training batch is drawn: mixed (half of it uniformly over the labelled captions, half "
+           "by each caption's occurrences in the experience), captions (all of it uniformly, the "
+           "authors'), occurrences (all of it by occurrence)",
            tuple(CLASSIFICATION_SAMPLINGS), launchable=True, title="Training batches drawn over"),
     Option("nu_quantile", float, 0.5, "ranking: reward z above this standard-normal quantile "
            "(0.5: nu = 0); motif: above this quantile of z over the model's unique training "

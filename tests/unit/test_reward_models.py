@@ -14,6 +14,7 @@ import pytest
 import torch
 
 from bench.corpus import corpus_captions
+from trainer.methods import REWARD_OPTIONS
 from trainer.rewards import reward_model
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.classification import ClassificationReward, classification_reward
@@ -763,8 +764,14 @@ def test_classification_occurrences_survive_a_resume_and_validation_stays_unifor
     resumed.close()
 
 
-def test_the_authors_sampling_keeps_no_experience() -> None:
-    method = ClassificationReward(background=False)
+def test_the_default_sampling_is_mixed_and_the_authors_keeps_no_experience() -> None:
+    # The departure (docs/trainer.md): the run's and the class's default alike.
+    (option,) = (o for o in REWARD_OPTIONS if o.name == "class_sampling")
+    assert option.default == "mixed"
+    default = ClassificationReward(background=False)
+    assert default.by_occurrence == 0.5 and default.counts_experience
+    default.close()
+    method = ClassificationReward(background=False, sampling="captions")
     method.add_labels({"It's a wall.": 0.0})
     method.rewards(["It's a wall."], np.array([5]))
     assert method._experience == {} and not method._splits[0].seen.data.any()

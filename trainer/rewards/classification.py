@@ -5,12 +5,12 @@
     r_int(c) = 1[P(y = 1 | c) > eta]           eta = 0.5 in the paper
     r_int(c) = P(y = 1 | c)                    threshold=False (the appendix's "no eta" ablation)
 
-Adam, lr 1e-4, batch 256, drawn uniformly over the labelled captions (the authors' shuffled
-loader over one row per caption; ``sampling="captions"``). Drawn so, the blank message (the
-caption the agent sees most) is one row in thousands, and a model that learns "short is helpful"
-from the rule's short positives pays it (docs/rewards.md); ``sampling="mixed"`` draws half of
-each batch by the caption's occurrences in the learner's batches (the experience), as ranking's
-pairs keep the captions' natural frequency.
+Adam, lr 1e-4, batch 256, half of it drawn uniformly over the labelled captions (the authors'
+shuffled loader over one row per caption, which ``sampling="captions"`` is alone) and half by
+the captions' occurrences in the learner's batches (the experience; ``sampling="mixed"``, the
+default), as ranking's pairs keep the captions' natural frequency. Drawn uniformly, the blank
+message (the caption the agent sees most) is one row in thousands, and a model that learns
+"short is helpful" from the rule's short positives pays it (docs/rewards.md).
 
 Every caption, labelled or not, is rewarded by the model (as in the reference code); the hash
 table says what still needs annotating and keeps the labels in the checkpoint, from which the
@@ -27,7 +27,7 @@ import torch
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.composite import MESSAGE_BYTES
 from trainer.rewards.reward_model import GrowingTensor, OnlineRewardModel, is_held_out
-from trainer.rewards.sampling import SAMPLINGS
+from trainer.rewards.sampling import DEFAULT_SAMPLING, SAMPLINGS
 
 
 def classification_reward(logits: torch.Tensor, eta: float, threshold: bool) -> np.ndarray:
@@ -70,7 +70,7 @@ class ClassificationReward(OnlineRewardModel):
         eta: float = 0.5,
         threshold: bool = True,
         lr: float = 1e-4,
-        sampling: str = "captions",
+        sampling: str = DEFAULT_SAMPLING,
         **kwargs: Any,
     ) -> None:
         """sampling: one of SAMPLINGS. kwargs: continuous_after, updates_per_arrival,

@@ -1692,8 +1692,8 @@ export interface components {
             beta?: number | null;
             /**
              * Training batches drawn over
-             * @description classification: how a training batch is drawn: captions (uniformly over the labelled captions, the authors'), mixed (half of it by each caption's occurrences in the experience), occurrences (all of it so)
-             * @default captions
+             * @description classification: how a training batch is drawn: mixed (half of it uniformly over the labelled captions, half by each caption's occurrences in the experience), captions (all of it uniformly, the authors'), occurrences (all of it by occurrence)
+             * @default mixed
              * @enum {string}
              */
             class_sampling?: "captions" | "mixed" | "occurrences";
