@@ -28,7 +28,8 @@ from oni_core.clocks import clock_epoch
 
 _SOURCE = Path(__file__).with_name("nethack_clock.c")
 _ORIGINAL = Path(nle_nethack.DLPATH)
-# Applied to the copy, in this order: patchelf renames only unversioned references.
+# Their libc symbol versions are cleared first: renamed, the references would still ask for
+# GLIBC_2.2.5, which our library does not define.
 _RENAMES = {"time": "oni_nethack_time", "localtime": "gmtime"}
 
 _lock = threading.Lock()
@@ -54,7 +55,7 @@ def use_clock(clock: str) -> None:
         # The same path as the copy's DT_NEEDED entry: the loader hands back the library the
         # NetHack copies use, so this sets their clock.
         shim = ctypes.CDLL(str(directory / "libonitime.so"))
-        shim.oni_nethack_clock_set(ctypes.c_longlong(epoch), ctypes.c_int(1))
+        shim.oni_nethack_clock_set(ctypes.c_longlong(epoch))
         nle_nethack.DLPATH = str(directory / "libnethack.so")
 
 

@@ -6,18 +6,13 @@
  * state, shared by every NetHack copy a process loads: one clock per process. */
 #include <time.h>
 
-static time_t pinned_epoch = 0;
-static int pinned = 0;
+static time_t epoch = 0;
 
-/* epoch: seconds since 1970 (UTC); pin 0: the host's clock again. */
-void oni_nethack_clock_set(long long epoch, int pin) {
-    pinned_epoch = (time_t)epoch;
-    pinned = pin;
-}
+/* Seconds since 1970 (UTC), set before the process's NetHack copies start. */
+void oni_nethack_clock_set(long long seconds) { epoch = (time_t)seconds; }
 
 time_t oni_nethack_time(time_t *out) {
-    time_t now = pinned ? pinned_epoch : time(NULL);
     if (out != NULL)
-        *out = now;
-    return now;
+        *out = epoch;
+    return epoch;
 }
