@@ -48,7 +48,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from oni_core.clocks import HOST
+from oni_core.clocks import HOST, clock_of_run
 from oni_core.run_layout import METRICS_FILE, RUN_CONFIG, TRACES_DIR
 from trainer.labels import ScriptedLabelSource
 from trainer.methods import METHODS
@@ -244,8 +244,7 @@ def clock_line(args: argparse.Namespace) -> None:
     """The day NetHack's clock showed in each run: runs on different days are different
     experiments (docs/trainer.md, "NetHack's clock")."""
     runs = [f"{m}-s{s}" for s in args.seeds for m in args.methods]
-    # A run made before --nethack-clock existed read the host's.
-    clocks = {r: _config(args.out / r).get("oni_nethack_clock", HOST) for r in runs
+    clocks = {r: clock_of_run(_config(args.out / r)) for r in runs
               if (args.out / r / RUN_CONFIG).exists()}  # fmt: skip
     if len(set(clocks.values())) > 1:
         given = ", ".join(f"{run} {clock}" for run, clock in clocks.items())

@@ -6,6 +6,7 @@ NetHack reads the date for the phase of the moon (full: Luck +1; new: a cockatri
 stones more readily), Friday the 13th (Luck -1) and the hour (night, midnight)."""
 
 import datetime
+from collections.abc import Mapping
 
 HOST = "host"  # the host's clock and time zone, as the authors ran: the date of the day
 # Noon UTC (neither night nor midnight) of a day with each of NetHack's date conditions, by its
@@ -19,6 +20,12 @@ CLOCK_DATES: dict[str, datetime.date] = {
 }
 CLOCKS = (*CLOCK_DATES, HOST)
 DEFAULT_CLOCK = "plain"
+
+
+def clock_of_run(config: Mapping[str, object]) -> str:
+    """The clock a run's Sample Factory config (config.json) played on: a run made before
+    ``--nethack-clock`` existed read the host's."""
+    return str(config.get("oni_nethack_clock", HOST))
 
 
 def clock_epoch(clock: str) -> int | None:

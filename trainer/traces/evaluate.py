@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from oni_core.clocks import HOST
+from oni_core.clocks import clock_of_run
 from oni_core.run_layout import EXPERIMENT, RUN_CONFIG, TRACES_DIR, TTYREC_DIR, checkpoint_glob
 from oni_core.tasks import TASKS
 from trainer.envs.factory import make_env
@@ -100,8 +100,7 @@ class Player:
         self.cfg.train_dir = str(run_dir)  # where the run is now, if it was moved
         self.cfg.device = "cpu"  # evaluation plays on the CPU, its reward model with it
         self.checkpoint = checkpoint or _checkpoints(run_dir)[-1]
-        # The run's own: a run made before --nethack-clock existed played on the host's.
-        self.clock: str = self.cfg.get("oni_nethack_clock", HOST)
+        self.clock = clock_of_run(self.cfg)
         state = torch.load(self.checkpoint, map_location="cpu", weights_only=False)
         spaces = SampleFactoryNetHack(make_env(self.cfg.oni_task, clock=self.clock))
         self.model = create_actor_critic(self.cfg, spaces.observation_space, spaces.action_space)
