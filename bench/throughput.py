@@ -1,18 +1,21 @@
 """Training throughput of every reward method against `none` (scripted labels), in one run.
 
-    OMP_NUM_THREADS=1 .venv/bin/python bench/throughput.py --steps 40000 --repeats 3
+    OMP_NUM_THREADS=1 .venv/bin/python bench/throughput.py --steps 40000 --repeats 5 --beta 0
 
 Each configuration trains from scratch in its own directory for the same number of env steps.
-Configurations run interleaved, ``--repeats`` times, each repeat in an order rotated by one, and
-the table gives medians, so that a drift of the machine's load hits every row alike. env steps/s
-is the steady-state rate: env steps per second between the trainer's train records after the
-first ``--warmup`` fraction of the run (start-up and the first batches are not what a long run
-sees). Beside the ratio of the medians, the table gives two views that a noisy machine moves
-less: the median of each repeat's own ratio (its runs ran next to each other), and the CPU
-seconds the trainer's processes spent per env step over the whole run, which a busy neighbour
-does not inflate as it inflates wall time (the hypervisor's steal is shown too). The CPU view
-counts the feedback thread's work even where it used cycles that would have gone idle, so it
-bounds a method's cost from above.
+All the configurations of a repeat train at once and share the machine by turns of ``--slice``
+seconds (bench/time_sliced.py): each runs alone on every core in its turn, so a host whose speed
+wanders (this VM's by ±15% from minute to minute) slows every row alike, where runs made one
+after another differed by more than the few percent under test. The first row, ``none``, is
+there twice: the second copy's ratio to the first is the resolution of the table on that day.
+``--repeats`` repeats, each in an order rotated by one; the table gives medians. env steps/s is
+the steady-state rate: env steps per second of the trainer's own turns between its train
+records after the first ``--warmup`` fraction of the run (start-up and the first batches are not
+what a long run sees), up to when the first trainer of the repeat finished. Beside the ratio of
+the medians, the table gives the median of each repeat's own ratio, and the CPU seconds the
+trainer's processes spent per env step over the whole run (the hypervisor's steal is shown too).
+The CPU view counts the feedback thread's work even where it used cycles that would have gone
+idle, so it bounds a method's cost from above.
 
 Labels are scripted (``trainer.labels.ScriptedLabelSource``: a caption matching its rule is 1;
 pairs prefer the matching caption), so new labels arrive with every batch: the reward
@@ -40,16 +43,17 @@ import argparse
 import contextlib
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 from bench.corpus import corpus_counts
+from bench.time_sliced import TimeSliced
 from oni_core.run_layout import METRICS_FILE
 from trainer.labels import ScriptedLabelSource
 from trainer.methods import METHODS
@@ -89,7 +93,7 @@ class Result:
         return statistics.median(getattr(run, name) for run in self.runs)
 
 
-def train(out: Path, cfg: Config, args: argparse.Namespace) -> Measured:
+def command(out: Path, cfg: Config, args: argparse.Namespace) -> list[str]:
     beta = [] if args.beta == "paper" else ["--beta", args.beta]
     floor = [] if args.rm_floor is None else ["--rm-floor", str(args.rm_floor)]
     cmd = [
@@ -101,37 +105,67 @@ def train(out: Path, cfg: Config, args: argparse.Namespace) -> Measured:
     ]  # fmt: skip
     if args.continuous_after is not None:
         cmd += ["--continuous-after", str(args.continuous_after)]
+    return cmd
+
+
+def run_repeat(
+    tmp: Path, repeat: int, rows: list[tuple[int, Config]], args: argparse.Namespace
+) -> dict[Config, Measured]:
+    """Every row of one repeat, trained at once by turns (bench/time_sliced.py)."""
+    outs = {f"{repeat}-{i}": (Path(tmp) / f"{repeat}-{i}", cfg) for i, cfg in rows}
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     with spinning(args.busy):
-        # Measured before the spinners are reaped: only the trainer's processes count.
-        cpu_before, stat_before = _children_cpu_s(), _cpu_stat()
-        done = subprocess.run(cmd, env=env, timeout=args.timeout, capture_output=True, text=True)
-        cpu_s, stat_after = _children_cpu_s() - cpu_before, _cpu_stat()
-    if done.returncode != 0:
-        sys.exit(f"{cfg} failed ({done.returncode}):\n{done.stderr[-3000:]}")
+        stat_before = _cpu_stat()
+        sliced = TimeSliced(
+            {name: command(out, cfg, args) for name, (out, cfg) in outs.items()},
+            Path(tmp) / "logs", env, slice_s=args.slice, timeout_s=args.timeout,
+        )  # fmt: skip
+        runs = sliced.run()
+        spent = [after - before for before, after in zip(stat_before, _cpu_stat(), strict=True)]
+    for name, run in runs.items():
+        if run.returncode != 0:
+            sys.exit(f"{outs[name][1]} failed ({run.returncode}):\n{run.log.read_text()[-3000:]}")
+    steal = spent[_STEAL] / max(sum(spent), 1)
+    trains = {name: _train_records(out) for name, (out, _) in outs.items()}
+    # Rates are taken while every row still ran: the first to finish ends the comparison.
+    until = min(records[-1]["wall_time"] for records in trains.values())
+    return {
+        cfg: measure(trains[name], cfg, args, partial(sliced.running_s, name), until,
+                     runs[name].cpu_s, steal)
+        for name, (_, cfg) in outs.items()
+    }  # fmt: skip
+
+
+def _train_records(out: Path) -> list[dict]:
     records = [json.loads(line) for line in (out / METRICS_FILE).read_text().splitlines()]
-    trains = [r for r in records if r["kind"] == "train"]
-    steady = [r for r in trains if r["env_step"] >= args.warmup * args.steps]
+    return [r for r in records if r["kind"] == "train"]
+
+
+def measure(
+    trains: list[dict],
+    cfg: Config,
+    args: argparse.Namespace,
+    running_s: Callable[[float], float],
+    until: float,
+    cpu_s: float,
+    steal: float,
+) -> Measured:
+    steady = [
+        r for r in trains if r["env_step"] >= args.warmup * args.steps and r["wall_time"] <= until
+    ]
     if len(steady) < 2:
         sys.exit(f"{cfg}: fewer than two train records after the warm-up; raise --steps")
-    first, last = steady[0], steady[-1]
-    spent = [after - before for before, after in zip(stat_before, stat_after, strict=True)]
+    first, last, final = steady[0], steady[-1], trains[-1]
+    seconds = running_s(last["wall_time"]) - running_s(first["wall_time"])
     return Measured(
-        fps=(last["env_step"] - first["env_step"]) / (last["wall_time"] - first["wall_time"]),
-        rm_steps_per_1k=last.get("oni_rm_updates", 0.0) / last["env_step"] * 1000,
+        fps=(last["env_step"] - first["env_step"]) / seconds,
+        rm_steps_per_1k=final.get("oni_rm_updates", 0.0) / final["env_step"] * 1000,
         rm_steps_per_update=statistics.mean(r.get("oni_rm_steps_per_update", 0.0) for r in steady),
-        floor_steps_per_1k=last.get("oni_rm_floor_updates", 0.0) / last["env_step"] * 1000,
-        reward_ms=statistics.mean(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000,
-        cpu_s_per_1k=cpu_s / last["env_step"] * 1000,
-        steal=spent[_STEAL] / max(sum(spent), 1),
+        floor_steps_per_1k=final.get("oni_rm_floor_updates", 0.0) / final["env_step"] * 1000,
+        reward_ms=statistics.median(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000,
+        cpu_s_per_1k=cpu_s / final["env_step"] * 1000,
+        steal=steal,
     )
-
-
-def _children_cpu_s() -> float:
-    """User and system CPU seconds of every child process reaped so far (the trainer's rollout
-    workers and annotator are reaped by it, and so counted in it)."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
 
 
 _STEAL = 7  # the 8th of the aggregate "cpu" line's fields (proc(5))
@@ -173,7 +207,8 @@ def configs(args: argparse.Namespace, motif_model: Path) -> list[Config]:
     if args.compare_traces:
         off = Config(args.preset, "none", extra=("--trace-every", "0"), note="traces off")
         return [off, Config(args.preset, "none", note="traces on")]
-    rows = [Config(args.preset, "none")]
+    # The same configuration twice: its ratio is what the bench resolves on this host today.
+    rows = [Config(args.preset, "none"), Config(args.preset, "none", note="again")]
     for method in (m for m in args.methods if m != "none"):
         if method in RM_METHODS:
             rows += [Config(args.preset, method, p) for p in args.rm_priorities]
@@ -208,7 +243,8 @@ def main() -> None:
     )
     parser.add_argument("--compare-presets", action="store_true")
     parser.add_argument("--compare-traces", action="store_true")
-    parser.add_argument("--timeout", type=float, default=1800)
+    parser.add_argument("--timeout", type=float, default=1800, help="running seconds a run")
+    parser.add_argument("--slice", type=float, default=1.0, help="seconds of each turn")
     parser.add_argument("--device", default="cpu", choices=["cpu", "gpu"])
     args = parser.parse_args()
 
@@ -219,15 +255,17 @@ def main() -> None:
         if any(c.method == "motif" for c in rows):
             fit_motif_model(motif_model)
         for repeat in range(args.repeats):
-            # Each repeat starts one row later, so that no row always runs first (or after the
-            # same neighbour).
+            # Each repeat starts one row later, so that no row always takes the first turn.
             shift = repeat % len(rows)
             numbered = list(enumerate(rows))
-            for i, cfg in numbered[shift:] + numbered[:shift]:
-                print(f"[{repeat + 1}/{args.repeats}] {cfg} ...", file=sys.stderr, flush=True)
-                measured = train(Path(tmp) / f"{repeat}-{i}", cfg, args)
+            order = numbered[shift:] + numbered[:shift]
+            names = ", ".join(_name(cfg) for _, cfg in order)
+            print(f"[{repeat + 1}/{args.repeats}] by turns: {names} ...", file=sys.stderr,
+                  flush=True)  # fmt: skip
+            for cfg, measured in run_repeat(Path(tmp), repeat, order, args).items():
                 results.setdefault(cfg, Result()).runs.append(measured)
-                print(f"    {measured.fps:,.0f} steps/s", file=sys.stderr, flush=True)
+                print(f"    {_name(cfg)}: {measured.fps:,.0f} steps/s", file=sys.stderr,
+                      flush=True)  # fmt: skip
 
     base = results[rows[0]]
     print(f"\n{cpu_model()}, {os.cpu_count()} cores; beta {args.beta}; {args.busy} spinning")
