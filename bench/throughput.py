@@ -83,6 +83,10 @@ class Measured:
     # moves wall time.
     cpu_s_per_1k: float
     steal: float  # the share of the machine's CPU time its hypervisor took during the run
+    # The reward model's threads' CPU seconds per 1,000 env steps: gradient steps (and their
+    # validation), and publishing (the weights' copy and the cache's warm-up).
+    rm_train_cpu_per_1k: float
+    rm_publish_cpu_per_1k: float
 
 
 @dataclass
@@ -165,6 +169,8 @@ def measure(
         reward_ms=statistics.median(r.get("oni_reward_time_s", 0.0) for r in steady) * 1000,
         cpu_s_per_1k=cpu_s / final["env_step"] * 1000,
         steal=steal,
+        rm_train_cpu_per_1k=final.get("oni_rm_train_cpu_s", 0.0) / final["env_step"] * 1000,
+        rm_publish_cpu_per_1k=final.get("oni_rm_publish_cpu_s", 0.0) / final["env_step"] * 1000,
     )
 
 
@@ -276,7 +282,7 @@ def main() -> None:
     )
     columns = ["preset", "method", "rm priority", "env steps/s", "ratio", "paired ratio",
                "CPU s / 1k", "CPU ratio", "steal", "rm steps / 1k", "rm steps / update",
-               "floor steps / 1k"]  # fmt: skip
+               "floor steps / 1k", "rm CPU s / 1k: train + publish"]  # fmt: skip
     print(f"\n| {' | '.join(columns)} | reward ms |\n|{'---|' * (len(columns) + 1)}")
     for cfg in rows:
         result = results[cfg]
@@ -294,6 +300,8 @@ def main() -> None:
             f"| {result.median('rm_steps_per_1k'):.2f} "
             f"| {result.median('rm_steps_per_update'):.2f} "
             f"| {result.median('floor_steps_per_1k'):.2f} "
+            f"| {result.median('rm_train_cpu_per_1k'):.2f} + "
+            f"{result.median('rm_publish_cpu_per_1k'):.2f} "
             f"| {result.median('reward_ms'):.1f} |"
         )
     print("\nSingle runs (env steps/s, CPU s / 1k in brackets, in repeat order):")

@@ -168,9 +168,9 @@ def test_training_makes_epochs_of_shuffled_batches(monkeypatch) -> None:
     seen: list[list[str]] = []
     logits = motif.bradley_terry_logits
 
-    def record(model, a, b):
-        seen.append([by_row[row.numpy().tobytes()][0] for row in a])
-        return logits(model, a, b)
+    def record(model, x, pairs):
+        seen.append([by_row[row.numpy().tobytes()][0] for row in x[pairs[:, 0]]])
+        return logits(model, x, pairs)
 
     monkeypatch.setattr(motif, "bradley_terry_logits", record)
     _, _, metrics = train_motif_model(pairs, epochs=2, batch_size=16, seed=0)

@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from bench.corpus import corpus_captions
 from trainer.methods import REWARD_OPTIONS
@@ -22,7 +23,12 @@ from trainer.rewards.normalisation import RunningMeanStd, ranking_reward
 from trainer.rewards.pace import Pace
 from trainer.rewards.ranking import RankingReward, bradley_terry_logits
 from trainer.rewards.retrieval import RetrievalReward
-from trainer.rewards.reward_model import ScoreCache, is_held_out, score_captions
+from trainer.rewards.reward_model import (
+    OnlineRewardModel,
+    ScoreCache,
+    is_held_out,
+    score_captions,
+)
 
 
 def _wait_for(condition, timeout: float = 30.0) -> None:
@@ -118,9 +124,9 @@ def test_bradley_terry_loss_with_a_tie() -> None:
     def stub(x: torch.Tensor) -> torch.Tensor:
         return (x[:, 0] == 1).float()
 
-    a = torch.tensor([[1], [1], [1]])
-    b = torch.tensor([[2], [2], [2]])
-    d = RankingReward()._logits(stub, (a, b))
+    captions = torch.tensor([[1], [2]])
+    pairs = torch.tensor([[0, 1], [0, 1], [0, 1]])
+    d = RankingReward()._logits(stub, (captions, pairs))
     targets = torch.tensor([1.0, 0.0, 0.5])  # a preferred, b preferred, tie
     losses = torch.nn.functional.binary_cross_entropy_with_logits(d, targets, reduction="none")
     log_p = math.log(1 / (1 + math.exp(-1)))  # log P(a > b) = log sigmoid(1)
@@ -222,6 +228,47 @@ def test_experience_statistics_follow_a_drift_of_every_score_and_running_ones_do
     assert 0 < (before > 0).sum() < len(stream) and (after > 0).all()
 
 
+def _batch_with_repeats(method_name: str) -> tuple[OnlineRewardModel, tuple[torch.Tensor, ...]]:
+    """A training batch of 256 drawn from a stream where a few captions are most of it."""
+    captions = ["", "It's a wall.", *(f"You kill the newt {i}!" for i in range(400))]
+    counts = np.array([5000, 3000, *([1] * 400)])
+    if method_name == "classification":
+        method: OnlineRewardModel = ClassificationReward(background=False, sampling="mixed")
+        method.rewards(captions, counts)
+        method.add_labels({c: float("kill" in c) for c in captions})
+    else:
+        method = RankingReward(background=False)  # the blank or the wall in every pair
+        method.add_pairs([(captions[i % 2], captions[2 + i % 40], 2) for i in range(600)])
+    batch = method._sample(held_out=False, n=256)
+    assert batch is not None
+    return method, batch
+
+
+@pytest.mark.parametrize("method_name", ["classification", "ranking"])
+def test_a_batch_scores_each_distinct_caption_once_with_every_rows_gradient(
+    method_name: str,
+) -> None:
+    method, (captions, rows, targets) = _batch_with_repeats(method_name)
+    assert len(targets) == 256 and len(captions) < 0.6 * 256  # the frequent ones drawn again
+    assert len({bytes(c.tolist()) for c in captions}) == len(captions)
+    model = method.train_model
+
+    def gradient(logits: torch.Tensor) -> list[torch.Tensor]:
+        model.zero_grad()
+        F.binary_cross_entropy_with_logits(logits, targets).backward()
+        return [p.grad.clone() for p in model.parameters()]
+
+    every_row = captions[rows]  # what was drawn, repeats and all, each row scored
+    if rows.dim() == 2:
+        scored = model(every_row[:, 0]) - model(every_row[:, 1])
+    else:
+        scored = model(every_row)
+    expected = gradient(scored)
+    for got, want in zip(gradient(method._logits(model, (captions, rows))), expected, strict=True):
+        torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-7)
+    method.close()
+
+
 def test_experience_statistics_come_with_the_model_and_survive_a_resume() -> None:
     method = _learned_ranking("experience")
     method.rewards(["", "You kill the newt! 7"], np.array([30, 2]))
@@ -233,7 +280,9 @@ def test_experience_statistics_come_with_the_model_and_survive_a_resume() -> Non
     method.rewards(captions)
     statistics = {key: method.stats()[key] for key in ("oni_rm_norm_mean", "oni_rm_norm_std")}
     assert statistics["oni_rm_norm_std"] > 10 * RunningMeanStd().std  # taken of 32 occurrences
-    assert {key: resumed.stats()[key] for key in statistics} == pytest.approx(statistics)
+    # The resumed run scores the experience in batches of other shapes: float sums differ in
+    # their last bits.
+    assert {key: resumed.stats()[key] for key in statistics} == pytest.approx(statistics, rel=1e-5)
     method.close()
     resumed.close()
 
@@ -295,9 +344,9 @@ def test_ranking_validates_on_each_distinct_decided_held_out_pair_once() -> None
     method.update(1)
     stats = method.stats()
     assert stats["oni_rm_val_decided"] == 30
-    a, b = encode_captions([x for x, _, _ in decided]), encode_captions([y for _, y, _ in decided])
+    x = encode_captions([c for pair in decided for c in pair[:2]])
     with torch.inference_mode():
-        logits = bradley_terry_logits(method.train_model, a, b)
+        logits = bradley_terry_logits(method.train_model, x, torch.arange(len(x)).reshape(-1, 2))
     targets = torch.tensor([1.0 if p == 1 else 0.0 for *_, p in decided])
     loss = torch.nn.functional.binary_cross_entropy_with_logits(logits, targets).item()
     assert stats["oni_rm_val_loss"] == pytest.approx(loss, rel=1e-5)  # ties left out
@@ -444,7 +493,7 @@ def test_a_later_label_replaces_the_earlier_one() -> None:
     method.add_labels({"You kill the newt!": 0.0})
     method.close()
     assert method.dataset_size() == 1 and method.table == {"You kill the newt!": 0.0}
-    _, targets = method._sample(held_out=is_held_out("You kill the newt!"), n=4)
+    *_, targets = method._sample(held_out=is_held_out("You kill the newt!"), n=4)
     assert targets.tolist() == [0.0]
 
 
@@ -724,7 +773,8 @@ def _blank_shares(sampling: str, seen_before_labels: bool) -> tuple[float, float
         method.rewards(captions, occurrences)
     train = method._splits[0]
     # A batch is at most one row per training caption: pool 100 of them.
-    x = torch.cat([method._sample(held_out=False, n=256)[0] for _ in range(100)])
+    x = torch.cat([captions[rows] for captions, rows, _ in
+                   (method._sample(held_out=False, n=256) for _ in range(100))])  # fmt: skip
     method.close()
     drawn = float((x == train.x.data[train.rows[""]]).all(dim=1).float().mean())
     return drawn, 1 / train.x.size, 66 / (66 + train.x.size - 1)
@@ -758,7 +808,7 @@ def test_classification_occurrences_survive_a_resume_and_validation_stays_unifor
     _assert_same_models(method.train_model, resumed.train_model)
     held_out = method._splits[1]
     if held_out.x.size:  # validation draws distinct captions, never by occurrence
-        x, _ = method._sample(held_out=True, n=512)
+        x, *_ = method._sample(held_out=True, n=512)
         assert len({bytes(row.tolist()) for row in x}) == len(x) == held_out.x.size
     method.close()
     resumed.close()

@@ -26,7 +26,12 @@ import torch
 
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.composite import MESSAGE_BYTES
-from trainer.rewards.reward_model import GrowingTensor, OnlineRewardModel, is_held_out
+from trainer.rewards.reward_model import (
+    GrowingTensor,
+    OnlineRewardModel,
+    distinct_rows,
+    is_held_out,
+)
 from trainer.rewards.sampling import DEFAULT_SAMPLING, SAMPLINGS
 
 
@@ -126,10 +131,11 @@ class ClassificationReward(OnlineRewardModel):
                 torch.multinomial(weights, k, replacement=True, generator=self._rng),
                 self._draw(size, min(n, size) - k),
             ]) if k else self._draw(size, n)  # fmt: skip
-        return split.x.data[rows], split.y.data[rows]
+        return (*distinct_rows(split.x.data, rows), split.y.data[rows])
 
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
-        return model(inputs[0])
+        captions, rows = inputs
+        return model(captions)[rows]
 
     def _reward(
         self, model: CharCNN, scores: torch.Tensor, occurrences: np.ndarray | None

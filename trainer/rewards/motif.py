@@ -39,7 +39,12 @@ from oni_core.annotations import PairLabelRecord
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.normalisation import RunningMeanStd, ranking_reward
 from trainer.rewards.ranking import PREFERENCE_TARGET, bradley_terry_logits
-from trainer.rewards.reward_model import ScoreCache, held_out_metrics, score_captions
+from trainer.rewards.reward_model import (
+    ScoreCache,
+    distinct_rows,
+    held_out_metrics,
+    score_captions,
+)
 from trainer.rewards.table import LabelTable
 
 FORMAT = "oni-motif-2"
@@ -241,9 +246,8 @@ def train_motif_model(
     losses: list[float] = []
     train_loss = float("nan")
     for step, drawn in zip(range(1, n_steps + 1), batches(), strict=False):
-        a, b = index[drawn].unbind(1)
         loss = F.binary_cross_entropy_with_logits(
-            bradley_terry_logits(model, x[a], x[b]), targets[drawn]
+            bradley_terry_logits(model, *distinct_rows(x, index[drawn])), targets[drawn]
         )
         optimizer.zero_grad(set_to_none=True)
         loss.backward()

@@ -51,6 +51,7 @@ from trainer.rewards.normalisation import NORMALISATIONS, RunningMeanStd, rankin
 from trainer.rewards.reward_model import (
     GrowingTensor,
     OnlineRewardModel,
+    distinct_rows,
     is_held_out,
     score_captions,
 )
@@ -59,10 +60,11 @@ from trainer.rewards.reward_model import (
 PREFERENCE_TARGET = {0: 0.5, 1: 1.0, 2: 0.0}
 
 
-def bradley_terry_logits(model: CharCNN, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """r(a) - r(b) for encoded caption pairs: the logit of P(a > b)."""
-    r = model(torch.cat([a, b]))  # one forward pass for both sides
-    return r[: len(a)] - r[len(a) :]
+def bradley_terry_logits(model: CharCNN, x: torch.Tensor, pairs: torch.Tensor) -> torch.Tensor:
+    """r(a) - r(b) for each row (a, b) of ``pairs``, row indices of the encoded captions ``x``:
+    the logit of P(a > b). One forward pass scores every caption once."""
+    r = model(x)
+    return r[pairs[:, 0]] - r[pairs[:, 1]]
 
 
 class _Pairs:
@@ -219,8 +221,7 @@ class RankingReward(OnlineRewardModel):
         if split.pairs.size == 0:
             return None
         drawn = self._draw(split.pairs.size, n, replace=not held_out)
-        pairs = split.pairs.data[drawn]
-        return self._x.data[pairs[:, 0]], self._x.data[pairs[:, 1]], split.targets.data[drawn]
+        return (*distinct_rows(self._x.data, split.pairs.data[drawn]), split.targets.data[drawn])
 
     def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         return bradley_terry_logits(model, *inputs)

@@ -76,6 +76,17 @@ def model_device(model: torch.nn.Module) -> torch.device:
     return next(model.parameters()).device
 
 
+def distinct_rows(x: torch.Tensor, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """x[rows] as (distinct, inverse), distinct[inverse] == x[rows]: the rows of a batch drawn
+    with replacement, each once. Batches drawn by the captions' occurrences repeat the frequent
+    ones (a ranking batch of 512 captions from the corpus held 49 distinct, a mixed
+    classification batch of 256 held 153), and the model scores each caption once: the loss and
+    its gradient are those of scoring every row, at 0.28x (ranking) and 0.63x (classification)
+    of the step's time (docs/benchmarks.md)."""
+    distinct, inverse = rows.unique(return_inverse=True)
+    return x[distinct], inverse
+
+
 def score_captions(model: CharCNN, x: torch.Tensor) -> torch.Tensor:
     """(N,) scores f(c) of (N, 256) encoded captions, on the CPU, computed on the model's device
     without autograd, in bounded chunks."""
@@ -298,6 +309,11 @@ class OnlineRewardModel(LabelTable):
         self._floor_thread: threading.Thread | None = None
         self._error: BaseException | None = None
         self._floor_updates = 0  # steps the floor thread took
+        # CPU seconds of the threads that trained (steps and validation) and that published
+        # (copy, cache warm-up, a subclass's preparation): what the reward model costs the
+        # machine, whichever thread paid.
+        self._cpu_s = {"train": 0.0, "publish": 0.0}
+        self._cpu_lock = threading.Lock()
         self._train_losses: list[float] = []
         self._metrics: dict[str, float] = {}
         self._last_sparsity = 0.0
@@ -368,6 +384,8 @@ class OnlineRewardModel(LabelTable):
             **self._metrics,
             "oni_rm_updates": float(self.updates),
             "oni_rm_floor_updates": float(self._floor_updates),
+            "oni_rm_train_cpu_s": self._cpu_s["train"],
+            "oni_rm_publish_cpu_s": self._cpu_s["publish"],
             "oni_reward_sparsity": self._last_sparsity,
         }
 
@@ -431,6 +449,7 @@ class OnlineRewardModel(LabelTable):
         meanwhile is dropped and computed again from the new ones."""
         trained = 0
         scratch: CharCNN | None = None
+        cpu = time.thread_time()
         while trained < steps and not self._stopping.is_set() and not give_way():
             with self._data_lock:
                 batch = self._sample(held_out=False, n=self.batch_size)
@@ -464,14 +483,21 @@ class OnlineRewardModel(LabelTable):
             trained += 1
             if losses is not None:
                 self._validate(scratch, losses)  # the weights just stepped, outside the lock
+        self._spent("train", cpu)
         if trained:
             self._publish()
         return trained
+
+    def _spent(self, kind: str, since: float) -> None:
+        """Add this thread's CPU time since ``since`` (``time.thread_time()``) to ``kind``."""
+        with self._cpu_lock:
+            self._cpu_s[kind] += time.thread_time() - since
 
     def _publish(self) -> None:
         """Make the current training weights the ones rewards() uses. Both threads publish;
         a copy older than the one already published (its thread was descheduled while warming)
         is dropped, so the inference model never steps back."""
+        cpu = time.thread_time()
         with self._model_lock:
             model = copy.deepcopy(self.train_model).eval()
             version = self.updates
@@ -480,6 +506,7 @@ class OnlineRewardModel(LabelTable):
             if version > self._published_version:
                 self._published_version = version
                 self.inference_model = model
+        self._spent("publish", cpu)
 
     def _training_state(self) -> dict[str, Any]:
         """Copies of what a resumed run needs to take the same next step (model lock held, or
