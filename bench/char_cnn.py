@@ -7,8 +7,11 @@ per-map constant); CharCNN.full_width_features is the plain stack over all 256 b
 one process, interleaved (this machine is shared: read the ratios): scoring N captions the
 agent sees for the first time (the learner's cache misses; drawn uniformly from the real
 caption corpus's unique captions, so long rare ones weigh as they do among new captions), and
-one training step of classification (256 captions) and of ranking (256 pairs, 512 captions
-drawn by their corpus counts, as a run's pairs are).
+one training step of classification (256 captions, half uniformly over the unique captions and
+half by their corpus counts: the default mixed sampling) and of ranking (256 pairs, 512 captions
+drawn by their corpus counts, as a run's pairs are). A training step is also timed as the
+reward models take it, each distinct caption of the batch scored once
+(``reward_model.distinct_rows``; the last column, against the captions' bytes column).
 """
 
 import argparse
@@ -22,6 +25,7 @@ import torch.nn.functional as F
 
 from bench.corpus import corpus_counts
 from trainer.rewards.char_cnn import CharCNN, encode_captions
+from trainer.rewards.reward_model import distinct_rows
 
 
 def _scores(model: CharCNN, x: torch.Tensor, full: bool) -> torch.Tensor:
@@ -34,8 +38,21 @@ def _score(model: CharCNN, x: torch.Tensor, full: bool) -> None:
         _scores(model, x, full)
 
 
-def _step(model: CharCNN, optimizer: torch.optim.Optimizer, x: torch.Tensor, full: bool) -> None:
-    loss = F.binary_cross_entropy_with_logits(_scores(model, x, full), torch.ones(len(x)))
+def _step(
+    model: CharCNN,
+    optimizer: torch.optim.Optimizer,
+    store: torch.Tensor,
+    rows: torch.Tensor,
+    full: bool,
+    distinct: bool,
+) -> None:
+    """One gradient step on the captions ``store[rows]``: every row scored, or each distinct."""
+    if distinct:
+        captions, inverse = distinct_rows(store, rows)
+        scores = _scores(model, captions, full)[inverse]
+    else:
+        scores = _scores(model, store[rows], full)
+    loss = F.binary_cross_entropy_with_logits(scores, torch.ones(len(rows)))
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     optimizer.step()
@@ -58,46 +75,56 @@ def main() -> None:
     torch.set_num_threads(1)
     counts = corpus_counts()
     unique = list(counts)
+    store = encode_captions(unique)
     rng = np.random.default_rng(0)
-    occurrences = np.array(list(counts.values()), dtype=np.float64)
+    by_count = np.array(list(counts.values()), dtype=np.float64)
+    by_count /= by_count.sum()
     cases: dict[str, tuple[torch.Tensor, bool]] = {
         f"score {n} new captions": (
-            encode_captions([unique[i] for i in rng.choice(len(unique), n, replace=False)]),
+            torch.from_numpy(rng.choice(len(unique), n, replace=False)),
             False,
         )
         for n in (1, 5, 20, 50)
     }
-    cases["train step, classification (256)"] = (
-        encode_captions([unique[i] for i in rng.choice(len(unique), 256)]),
+    cases["train step, classification (256, mixed)"] = (
+        torch.from_numpy(np.concatenate([
+            rng.choice(len(unique), 128), rng.choice(len(unique), 128, p=by_count)
+        ])),
         True,
-    )
+    )  # fmt: skip
     cases["train step, ranking (256 pairs)"] = (
-        encode_captions(
-            [unique[i] for i in rng.choice(len(unique), 512, p=occurrences / occurrences.sum())]
-        ),
+        torch.from_numpy(rng.choice(len(unique), 512, p=by_count)),
         True,
     )
     model = CharCNN()
     optimizer = torch.optim.SGD(model.parameters(), lr=0.0)  # the step's cost, weights kept
-    timings: dict[tuple[str, bool], list[float]] = {}
+    forms = [(True, False), (False, False), (False, True)]  # (full width, distinct captions)
+    timings: dict[tuple[str, bool, bool], list[float]] = {}
     for _ in range(args.repeats):
-        for name, (x, train) in cases.items():
-            for full in (True, False):
+        for name, (rows, train) in cases.items():
+            for full, distinct in forms if train else forms[:2]:
 
-                def call(x: torch.Tensor = x, train: bool = train, full: bool = full) -> None:
+                def call(rows: torch.Tensor = rows, train: bool = train, full: bool = full,
+                         distinct: bool = distinct) -> None:  # fmt: skip
                     if train:
-                        _step(model, optimizer, x, full)
+                        _step(model, optimizer, store, rows, full, distinct)
                     else:
-                        _score(model, x, full)
+                        _score(model, store[rows], full)
 
-                timings.setdefault((name, full), []).append(_median_ms(call, args.calls))
-    print("| case | longest caption (bytes) | full width ms | captions' bytes ms | ratio |")
-    print("|---|---|---|---|---|")
-    for name, (x, _) in cases.items():
-        full = statistics.median(timings[name, True])
-        prefix = statistics.median(timings[name, False])
-        longest = int((x != 0).sum(1).max())
-        print(f"| {name} | {longest} | {full:.2f} | {prefix:.2f} | {prefix / full:.2f} |")
+                timings.setdefault((name, full, distinct), []).append(_median_ms(call, args.calls))
+    print("| case | longest caption (bytes) | distinct captions | full width ms "
+          "| captions' bytes ms | ratio | distinct captions ms | ratio |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
+    for name, (rows, train) in cases.items():
+        full_ms = statistics.median(timings[name, True, False])
+        prefix_ms = statistics.median(timings[name, False, False])
+        longest = int((store[rows] != 0).sum(1).max())
+        once = ""
+        if train:
+            once_ms = statistics.median(timings[name, False, True])
+            once = f"{once_ms:.2f} | {once_ms / prefix_ms:.2f}"
+        print(f"| {name} | {longest} | {len(rows.unique())} | {full_ms:.2f} | {prefix_ms:.2f} "
+              f"| {prefix_ms / full_ms:.2f} | {once or ' | '} |")  # fmt: skip
 
 
 if __name__ == "__main__":

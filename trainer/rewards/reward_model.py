@@ -79,10 +79,10 @@ def model_device(model: torch.nn.Module) -> torch.device:
 def distinct_rows(x: torch.Tensor, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """x[rows] as (distinct, inverse), distinct[inverse] == x[rows]: the rows of a batch drawn
     with replacement, each once. Batches drawn by the captions' occurrences repeat the frequent
-    ones (a ranking batch of 512 captions from the corpus held 49 distinct, a mixed
-    classification batch of 256 held 153), and the model scores each caption once: the loss and
-    its gradient are those of scoring every row, at 0.28x (ranking) and 0.63x (classification)
-    of the step's time (docs/benchmarks.md)."""
+    ones (a ranking batch of 512 captions drawn by their corpus counts held 51 distinct, a mixed
+    classification batch of 256 held 152), and the model scores each caption once: the loss and
+    its gradient are those of scoring every row, in 0.15x (ranking) and 0.63x (classification)
+    of the step's time (bench/char_cnn.py)."""
     distinct, inverse = rows.unique(return_inverse=True)
     return x[distinct], inverse
 
