@@ -248,23 +248,26 @@ def _batch_with_repeats(method_name: str) -> tuple[OnlineRewardModel, tuple[torc
 def test_a_batch_scores_each_distinct_caption_once_with_every_rows_gradient(
     method_name: str,
 ) -> None:
+    """Distinct captions (distinct_rows), in chunks of TRAIN_CHUNK on the CPU (_gradient): the
+    loss and gradient of scoring every row drawn at once."""
     method, (captions, rows, targets) = _batch_with_repeats(method_name)
     assert len(targets) == 256 and len(captions) < 0.6 * 256  # the frequent ones drawn again
     assert len({bytes(c.tolist()) for c in captions}) == len(captions)
+    assert len(captions) > 2 * reward_model.TRAIN_CHUNK  # several chunks
     model = method.train_model
-
-    def gradient(logits: torch.Tensor) -> list[torch.Tensor]:
-        model.zero_grad()
-        F.binary_cross_entropy_with_logits(logits, targets).backward()
-        return [p.grad.clone() for p in model.parameters()]
 
     every_row = captions[rows]  # what was drawn, repeats and all, each row scored
     if rows.dim() == 2:
         scored = model(every_row[:, 0]) - model(every_row[:, 1])
     else:
         scored = model(every_row)
-    expected = gradient(scored)
-    for got, want in zip(gradient(method._logits(model, (captions, rows))), expected, strict=True):
+    model.zero_grad()
+    loss = F.binary_cross_entropy_with_logits(scored, targets)
+    loss.backward()
+    expected = [p.grad.clone() for p in model.parameters()]
+
+    assert method._gradient(model, captions, rows, targets) == pytest.approx(loss.item(), rel=1e-5)
+    for got, want in zip((p.grad for p in model.parameters()), expected, strict=True):
         torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-7)
     method.close()
 
@@ -557,15 +560,15 @@ def test_the_floor_never_waits_for_a_feedback_thread_stuck_mid_step() -> None:
     # gradient step; here it blocks there until released. The floor thread must step regardless.
     method = ClassificationReward(continuous_after=10, updates_per_arrival=1, priority="normal")
     stuck, release = threading.Event(), threading.Event()
-    logits = method._logits
+    gradient = method._gradient
 
-    def slow_in_the_feedback_thread(model, inputs):  # type: ignore[no-untyped-def]
+    def slow_in_the_feedback_thread(*args):  # type: ignore[no-untyped-def]
         if threading.current_thread() is method._thread:
             stuck.set()
             release.wait(30)
-        return logits(model, inputs)
+        return gradient(*args)
 
-    method._logits = slow_in_the_feedback_thread  # type: ignore[method-assign]
+    method._gradient = slow_in_the_feedback_thread  # type: ignore[method-assign]
     try:
         method.add_labels(_labels("You kill the newt", 1.0))
         method.appo_update()

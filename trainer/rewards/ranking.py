@@ -60,11 +60,15 @@ from trainer.rewards.reward_model import (
 PREFERENCE_TARGET = {0: 0.5, 1: 1.0, 2: 0.0}
 
 
+def bradley_terry(scores: torch.Tensor, pairs: torch.Tensor) -> torch.Tensor:
+    """r(a) - r(b) for each row (a, b) of ``pairs``, indices of the captions whose ``scores``
+    r(c) are given: the logit of P(a > b)."""
+    return scores[pairs[:, 0]] - scores[pairs[:, 1]]
+
+
 def bradley_terry_logits(model: CharCNN, x: torch.Tensor, pairs: torch.Tensor) -> torch.Tensor:
-    """r(a) - r(b) for each row (a, b) of ``pairs``, row indices of the encoded captions ``x``:
-    the logit of P(a > b). One forward pass scores every caption once."""
-    r = model(x)
-    return r[pairs[:, 0]] - r[pairs[:, 1]]
+    """bradley_terry of the encoded captions ``x``, each scored once by ``model``."""
+    return bradley_terry(model(x), pairs)
 
 
 class _Pairs:
@@ -223,8 +227,8 @@ class RankingReward(OnlineRewardModel):
         drawn = self._draw(split.pairs.size, n, replace=not held_out)
         return (*distinct_rows(self._x.data, split.pairs.data[drawn]), split.targets.data[drawn])
 
-    def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
-        return bradley_terry_logits(model, *inputs)
+    def _logits_of(self, scores: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        return bradley_terry(scores, index)
 
     def _reward(
         self, model: CharCNN, scores: torch.Tensor, occurrences: np.ndarray | None

@@ -59,6 +59,14 @@ from trainer.rewards.thread_priority import (
 HELD_OUT_EVERY = 10
 # Bounds the activation memory of one rewards() forward pass (about 64 MB per chunk).
 INFERENCE_CHUNK = 1024
+# On the CPU a training step runs on this many captions at a time, so that what its layers read
+# and write stays near the core (~2 MB of activations a chunk, against ~10 MB for a step over
+# 152 captions at once). The feedback thread runs on idle cycles, and on those compute is free
+# but memory traffic is not: beside a reward-free trainer, a process in the idle class
+# multiplying 256x256 matrices (in cache) cost it no FPS, one streaming 16 MB through ReLU cost
+# it 17-20%. Chunks of 16 cost FPS less still and a classification step 2x the compute
+# (docs/benchmarks.md).
+TRAIN_CHUNK = 32
 
 
 def is_held_out(*captions: str) -> bool:
@@ -85,6 +93,12 @@ def distinct_rows(x: torch.Tensor, rows: torch.Tensor) -> tuple[torch.Tensor, to
     of the step's time (bench/char_cnn.py)."""
     distinct, inverse = rows.unique(return_inverse=True)
     return x[distinct], inverse
+
+
+def train_chunks(captions: torch.Tensor) -> list[torch.Tensor]:
+    """Row indices of ``captions`` in chunks of TRAIN_CHUNK, shortest captions first: a chunk's
+    forward costs what its longest caption needs (CharCNN.features)."""
+    return list((captions != 0).sum(1).argsort().split(TRAIN_CHUNK))
 
 
 def score_captions(model: CharCNN, x: torch.Tensor) -> torch.Tensor:
@@ -338,8 +352,14 @@ class OnlineRewardModel(LabelTable):
         _data_lock held."""
         raise NotImplementedError
 
-    def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
+    def _logits_of(self, scores: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        """The loss's logits from the scores f(c) of a batch's distinct captions and the
+        batch's ``index`` into them (distinct_rows)."""
         raise NotImplementedError
+
+    def _logits(self, model: CharCNN, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        captions, index = inputs
+        return self._logits_of(model(captions), index)
 
     def _reward(
         self, model: CharCNN, scores: torch.Tensor, occurrences: np.ndarray | None
@@ -461,10 +481,7 @@ class OnlineRewardModel(LabelTable):
                 else:
                     scratch.load_state_dict(self.train_model.state_dict())
                 version = self.updates
-            *inputs, targets = self._to_model(batch)
-            loss = F.binary_cross_entropy_with_logits(self._logits(scratch, tuple(inputs)), targets)
-            scratch.zero_grad(set_to_none=True)
-            loss.backward()
+            loss = self._gradient(scratch, *self._to_model(batch))
             with self._model_lock:
                 if self.updates != version:
                     continue  # stale: the other thread stepped these weights meanwhile
@@ -474,7 +491,7 @@ class OnlineRewardModel(LabelTable):
                     param.grad = computed.grad
                 self.optimizer.step()
                 self.updates += 1
-                self._train_losses.append(loss.item())
+                self._train_losses.append(loss)
                 losses = None
                 if self.updates % self.val_every == 0:
                     losses, self._train_losses = self._train_losses, []
@@ -487,6 +504,34 @@ class OnlineRewardModel(LabelTable):
         if trained:
             self._publish()
         return trained
+
+    def _gradient(
+        self, model: CharCNN, captions: torch.Tensor, index: torch.Tensor, targets: torch.Tensor
+    ) -> float:
+        """The batch's loss, its gradient left in ``model``'s ``.grad``. On the CPU, in two passes
+        of TRAIN_CHUNK captions at a time, shortest first (a chunk's cost follows its longest
+        caption): the scores without the graph, the loss's gradient with respect to them, then
+        each chunk's forward again and its backward from that gradient. The chain rule makes the
+        sum over chunks the gradient of the whole batch; the second forward costs compute, which
+        the idle cycles have, and saves memory traffic, which they do not (TRAIN_CHUNK)."""
+        model.zero_grad(set_to_none=True)
+        if model_device(model).type != "cpu":
+            logits = self._logits(model, (captions, index))
+            loss = F.binary_cross_entropy_with_logits(logits, targets)
+            loss.backward()
+            return loss.item()
+        chunks = train_chunks(captions)
+        with torch.no_grad():
+            scores = torch.empty(len(captions))
+            for rows in chunks:
+                scores[rows] = model(captions[rows])
+        scores.requires_grad_()
+        loss = F.binary_cross_entropy_with_logits(self._logits_of(scores, index), targets)
+        loss.backward()
+        assert scores.grad is not None
+        for rows in chunks:
+            model(captions[rows]).backward(scores.grad[rows])
+        return loss.item()
 
     def _spent(self, kind: str, since: float) -> None:
         """Add this thread's CPU time since ``since`` (``time.thread_time()``) to ``kind``."""
