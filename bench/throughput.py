@@ -21,8 +21,10 @@ Labels are scripted (``trainer.labels.ScriptedLabelSource``: a caption matching 
 pairs prefer the matching caption), so new labels arrive with every batch: the reward
 model's busiest case. "rm steps / 1k" (reward-model gradient steps per 1,000 env steps) shows
 what the reward model got in return; a ratio near 1 from a starved reward model would mean
-nothing. "reward ms" is the learner's time in the intrinsic reward per batch (the budget: at
-most 2% of the learner's time); "rm steps / update" the same per APPO update (the paper's
+nothing. "reward ms" is the learner's time in the intrinsic reward per batch, the median over
+the train records (a turn may end inside one; the budget: at most 2% of the learner's time);
+"rm CPU s / 1k" the reward model's threads' CPU seconds per 1,000 env steps, training and
+publishing; "rm steps / update" the same per APPO update (the paper's
 continuous phase takes one); "floor steps / 1k" the part of them the floor thread took at normal
 priority because the feedback thread's cycles did not deliver them (trainer/rewards/pace.py).
 ``--busy N`` keeps N more processes spinning at normal priority through every run, a machine

@@ -10,7 +10,9 @@ sees what it would alone: every core, and idle cycles whenever its own threads l
 process sharing the machine concurrently would take those).
 
 ``running_s(name, t)`` converts a wall-clock time (``time.time()``) into the seconds that process
-had run by then, which is what rates must be divided by.
+had run by then, which is what rates must be divided by. A descendant that starts a session of
+its own leaves the group and would run through the others' turns: the trainers the throughput
+bench starts (scripted labels, no LLM server) keep theirs.
 """
 
 import contextlib
