@@ -246,10 +246,11 @@ def _batch_with_repeats(method_name: str) -> tuple[OnlineRewardModel, tuple[torc
 
 @pytest.mark.parametrize("method_name", ["classification", "ranking"])
 def test_a_batch_scores_each_distinct_caption_once_with_every_rows_gradient(
-    method_name: str,
+    method_name: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Distinct captions (distinct_rows), in chunks of TRAIN_CHUNK on the CPU (_gradient): the
     loss and gradient of scoring every row drawn at once."""
+    monkeypatch.setattr(reward_model, "TRAIN_CHUNK", 8)
     method, (captions, rows, targets) = _batch_with_repeats(method_name)
     assert len(targets) == 256 and len(captions) < 0.6 * 256  # the frequent ones drawn again
     assert len({bytes(c.tolist()) for c in captions}) == len(captions)
