@@ -118,13 +118,13 @@ def run_repeat(
     tmp: Path, repeat: int, rows: list[tuple[int, Config]], args: argparse.Namespace
 ) -> dict[Config, Measured]:
     """Every row of one repeat, trained at once by turns (bench/time_sliced.py)."""
-    outs = {f"{repeat}-{i}": (Path(tmp) / f"{repeat}-{i}", cfg) for i, cfg in rows}
+    outs = {f"{repeat}-{i}": (tmp / f"{repeat}-{i}", cfg) for i, cfg in rows}
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     with spinning(args.busy):
         stat_before = _cpu_stat()
         sliced = TimeSliced(
             {name: command(out, cfg, args) for name, (out, cfg) in outs.items()},
-            Path(tmp) / "logs", env, slice_s=args.slice, timeout_s=args.timeout,
+            tmp / "logs", env, slice_s=args.slice, timeout_s=args.timeout,
         )  # fmt: skip
         runs = sliced.run()
         spent = [after - before for before, after in zip(stat_before, _cpu_stat(), strict=True)]
