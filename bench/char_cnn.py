@@ -11,7 +11,9 @@ one training step of classification (256 captions, half uniformly over the uniqu
 half by their corpus counts: the default mixed sampling) and of ranking (256 pairs, 512 captions
 drawn by their corpus counts, as a run's pairs are). A training step is also timed as the
 reward models take it, each distinct caption of the batch scored once
-(``reward_model.distinct_rows``; the last column, against the captions' bytes column).
+(``reward_model.distinct_rows``; against the captions' bytes column), and as they take it on the
+CPU (the last column, against the distinct captions' one): the reward model's own ``_gradient``,
+its convolutions in chunks of ``TRAIN_CHUNK`` captions and its head once.
 """
 
 import argparse
@@ -24,8 +26,11 @@ import torch
 import torch.nn.functional as F
 
 from bench.corpus import corpus_counts
+from trainer.rewards import reward_model
 from trainer.rewards.char_cnn import CharCNN, encode_captions
-from trainer.rewards.reward_model import distinct_rows
+from trainer.rewards.classification import ClassificationReward
+from trainer.rewards.ranking import RankingReward
+from trainer.rewards.reward_model import OnlineRewardModel, distinct_rows
 
 
 def _scores(model: CharCNN, x: torch.Tensor, full: bool) -> torch.Tensor:
@@ -43,18 +48,25 @@ def _step(
     optimizer: torch.optim.Optimizer,
     store: torch.Tensor,
     rows: torch.Tensor,
-    full: bool,
-    distinct: bool,
+    how: str,
+    method: OnlineRewardModel,
 ) -> None:
-    """One gradient step on the captions ``store[rows]``: every row scored, or each distinct."""
-    if distinct:
+    """One gradient step on the captions ``store[rows]``, ``how``: every row scored (over the
+    full width or the captions' bytes), each distinct caption once, or by ``method``'s own
+    ``_gradient`` (rows of pairs as ranking draws them)."""
+    if how == "chunks":
         captions, inverse = distinct_rows(store, rows)
-        scores = _scores(model, captions, full)[inverse]
+        index = inverse.reshape(-1, 2) if isinstance(method, RankingReward) else inverse
+        method._gradient(model, captions, index, torch.ones(len(index)))
     else:
-        scores = _scores(model, store[rows], full)
-    loss = F.binary_cross_entropy_with_logits(scores, torch.ones(len(rows)))
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
+        if how == "distinct":
+            captions, inverse = distinct_rows(store, rows)
+            scores = _scores(model, captions, full=False)[inverse]
+        else:
+            scores = _scores(model, store[rows], full=how == "full")
+        loss = F.binary_cross_entropy_with_logits(scores, torch.ones(len(rows)))
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
     optimizer.step()
 
 
@@ -79,10 +91,11 @@ def main() -> None:
     rng = np.random.default_rng(0)
     by_count = np.array(list(counts.values()), dtype=np.float64)
     by_count /= by_count.sum()
-    cases: dict[str, tuple[torch.Tensor, bool]] = {
+    # Each case's rows, and for a training step the reward model whose own step it times.
+    cases: dict[str, tuple[torch.Tensor, OnlineRewardModel | None]] = {
         f"score {n} new captions": (
             torch.from_numpy(rng.choice(len(unique), n, replace=False)),
-            False,
+            None,
         )
         for n in (1, 5, 20, 50)
     }
@@ -90,41 +103,43 @@ def main() -> None:
         torch.from_numpy(np.concatenate([
             rng.choice(len(unique), 128), rng.choice(len(unique), 128, p=by_count)
         ])),
-        True,
+        ClassificationReward(background=False),
     )  # fmt: skip
     cases["train step, ranking (256 pairs)"] = (
         torch.from_numpy(rng.choice(len(unique), 512, p=by_count)),
-        True,
+        RankingReward(background=False),
     )
     model = CharCNN()
     optimizer = torch.optim.SGD(model.parameters(), lr=0.0)  # the step's cost, weights kept
-    forms = [(True, False), (False, False), (False, True)]  # (full width, distinct captions)
-    timings: dict[tuple[str, bool, bool], list[float]] = {}
+    forms = ["full", "bytes", "distinct", "chunks"]
+    timings: dict[tuple[str, str], list[float]] = {}
     for _ in range(args.repeats):
-        for name, (rows, train) in cases.items():
-            for full, distinct in forms if train else forms[:2]:
+        for name, (rows, method) in cases.items():
+            for how in forms if method else forms[:2]:
 
-                def call(rows: torch.Tensor = rows, train: bool = train, full: bool = full,
-                         distinct: bool = distinct) -> None:  # fmt: skip
-                    if train:
-                        _step(model, optimizer, store, rows, full, distinct)
+                def call(rows: torch.Tensor = rows, method: OnlineRewardModel | None = method,
+                         how: str = how) -> None:  # fmt: skip
+                    if method:
+                        _step(model, optimizer, store, rows, how, method)
                     else:
-                        _score(model, store[rows], full)
+                        _score(model, store[rows], full=how == "full")
 
-                timings.setdefault((name, full, distinct), []).append(_median_ms(call, args.calls))
-    print("| case | longest caption (bytes) | distinct captions | full width ms "
-          "| captions' bytes ms | ratio | distinct captions ms | ratio |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
-    for name, (rows, train) in cases.items():
-        full_ms = statistics.median(timings[name, True, False])
-        prefix_ms = statistics.median(timings[name, False, False])
+                timings.setdefault((name, how), []).append(_median_ms(call, args.calls))
+    print(f"| case | longest caption (bytes) | distinct captions | full width ms "
+          f"| captions' bytes ms | ratio | distinct captions ms | ratio "
+          f"| chunks of {reward_model.TRAIN_CHUNK} ms | ratio |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, (rows, method) in cases.items():
+        ms = {how: statistics.median(t) for (case, how), t in timings.items() if case == name}
         longest = int((store[rows] != 0).sum(1).max())
-        once = ""
-        if train:
-            once_ms = statistics.median(timings[name, False, True])
-            once = f"{once_ms:.2f} | {once_ms / prefix_ms:.2f}"
-        print(f"| {name} | {longest} | {len(rows.unique())} | {full_ms:.2f} | {prefix_ms:.2f} "
-              f"| {prefix_ms / full_ms:.2f} | {once or ' | '} |")  # fmt: skip
+        steps = " | | | "
+        if method:
+            steps = (f"{ms['distinct']:.2f} | {ms['distinct'] / ms['bytes']:.2f} "
+                     f"| {ms['chunks']:.2f} | {ms['chunks'] / ms['distinct']:.2f}")  # fmt: skip
+        print(f"| {name} | {longest} | {len(rows.unique())} | {ms['full']:.2f} "
+              f"| {ms['bytes']:.2f} | {ms['bytes'] / ms['full']:.2f} | {steps} |")  # fmt: skip
+        if method:
+            method.close()
 
 
 if __name__ == "__main__":

@@ -108,6 +108,10 @@ class CharCNN(nn.Module):
         the two, bench/char_cnn.py times them)."""
         return self.conv(self.embedding(x.long()).transpose(1, 2))
 
+    def head_scores(self, features: torch.Tensor) -> torch.Tensor:
+        """(N, 64, 6) conv features -> (N,) scores f(c)."""
+        return self.head(features).squeeze(1)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(N, 256) bytes -> (N,) scores f(c)."""
-        return self.head(self.features(x)).squeeze(1)
+        return self.head_scores(self.features(x))

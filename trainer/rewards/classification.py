@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from trainer.rewards.char_cnn import CharCNN, encode_captions
 from trainer.rewards.composite import MESSAGE_BYTES
@@ -32,8 +31,6 @@ from trainer.rewards.reward_model import (
     OnlineRewardModel,
     distinct_rows,
     is_held_out,
-    model_device,
-    train_chunks,
 )
 from trainer.rewards.sampling import DEFAULT_SAMPLING, SAMPLINGS
 
@@ -138,27 +135,6 @@ class ClassificationReward(OnlineRewardModel):
 
     def _logits_of(self, scores: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
         return scores[index]
-
-    def _gradient(
-        self, model: CharCNN, captions: torch.Tensor, index: torch.Tensor, targets: torch.Tensor
-    ) -> float:
-        """One pass where OnlineRewardModel's takes two: every row of a caption has its label, so
-        the loss is a sum over the distinct captions, each weighted by its rows, and each chunk's
-        part of it is backpropagated on its own."""
-        if model_device(model).type != "cpu":
-            return super()._gradient(model, captions, index, targets)
-        model.zero_grad(set_to_none=True)
-        weights = torch.bincount(index, minlength=len(captions)) / len(index)
-        labels = torch.empty(len(captions))
-        labels[index] = targets
-        loss = 0.0
-        for rows in train_chunks(captions):
-            part = F.binary_cross_entropy_with_logits(
-                model(captions[rows]), labels[rows], weight=weights[rows], reduction="sum"
-            )
-            part.backward()
-            loss += part.item()
-        return loss
 
     def _reward(
         self, model: CharCNN, scores: torch.Tensor, occurrences: np.ndarray | None

@@ -59,7 +59,7 @@ from trainer.rewards.thread_priority import (
 HELD_OUT_EVERY = 10
 # Bounds the activation memory of one rewards() forward pass (about 64 MB per chunk).
 INFERENCE_CHUNK = 1024
-# On the CPU a training step runs on this many captions at a time, so that what its layers read
+# On the CPU a training step convolves this many captions at a time, so that what its layers read
 # and write stays near the core (~2 MB of activations a chunk, against ~10 MB for a step over
 # 152 captions at once). The feedback thread runs on idle cycles, and on those compute is free
 # but memory traffic is not: beside a reward-free trainer, a process in the idle class
@@ -508,12 +508,15 @@ class OnlineRewardModel(LabelTable):
     def _gradient(
         self, model: CharCNN, captions: torch.Tensor, index: torch.Tensor, targets: torch.Tensor
     ) -> float:
-        """The batch's loss, its gradient left in ``model``'s ``.grad``. On the CPU, in two passes
-        of TRAIN_CHUNK captions at a time, shortest first (a chunk's cost follows its longest
-        caption): the scores without the graph, the loss's gradient with respect to them, then
-        each chunk's forward again and its backward from that gradient. The chain rule makes the
-        sum over chunks the gradient of the whole batch; the second forward costs compute, which
-        the idle cycles have, and saves memory traffic, which they do not (TRAIN_CHUNK)."""
+        """The batch's loss, its gradient left in ``model``'s ``.grad``. On the CPU the
+        convolutions run on TRAIN_CHUNK captions at a time, shortest first (a chunk's cost
+        follows its longest caption), in two passes: the conv features without the graph, the
+        head and the loss once over all of them (which leaves the head's gradient and the loss's
+        gradient with respect to the features), then each chunk's convolutions again and their
+        backward from that gradient. The chain rule makes the sum over chunks the gradient of
+        the whole batch. The second conv forward costs compute, which the idle cycles have; the
+        chunks save memory traffic, which they do not, and the head, most of the weights,
+        runs once a step rather than once a chunk (TRAIN_CHUNK)."""
         model.zero_grad(set_to_none=True)
         if model_device(model).type != "cpu":
             logits = self._logits(model, (captions, index))
@@ -522,15 +525,16 @@ class OnlineRewardModel(LabelTable):
             return loss.item()
         chunks = train_chunks(captions)
         with torch.no_grad():
-            scores = torch.empty(len(captions))
-            for rows in chunks:
-                scores[rows] = model(captions[rows])
-        scores.requires_grad_()
+            features = torch.cat([model.features(captions[rows]) for rows in chunks])
+        features.requires_grad_()
+        in_captions_order = torch.cat(chunks).argsort()
+        scores = model.head_scores(features)[in_captions_order]
         loss = F.binary_cross_entropy_with_logits(self._logits_of(scores, index), targets)
         loss.backward()
-        assert scores.grad is not None
-        for rows in chunks:
-            model(captions[rows]).backward(scores.grad[rows])
+        assert features.grad is not None
+        grads = features.grad.split([len(rows) for rows in chunks])
+        for rows, grad in zip(chunks, grads, strict=True):
+            model.features(captions[rows]).backward(grad)
         return loss.item()
 
     def _spent(self, kind: str, since: float) -> None:
