@@ -27,12 +27,14 @@ the train records (a turn may end inside one; the budget: at most 2% of the lear
 publishing; "rm steps / update" the same per APPO update (the paper's
 continuous phase takes one); "floor steps / 1k" the part of them the floor thread took at normal
 priority because the feedback thread's cycles did not deliver them (trainer/rewards/pace.py).
-``--busy N`` keeps N more processes spinning at normal priority through every run, a machine
-kept fully busy, where spare cycles are none and the floor is all the reward model gets. With
-the intrinsic reward in use (``--beta 0.5``, or ``--beta
-paper``: each method's β of the paper for the task, as a run without --beta gets) each row's
-agent learns from another reward and plays differently, which moves FPS too (episode lengths, hence
-NLE resets); ``--beta 0`` removes that difference.
+``--rm-priorities`` and ``--rm-cpu-shares`` give each reward-model method a row per priority
+and per share of the feedback thread (``--rm-cpu-share``: it rests (1/share - 1) times as long
+as each of its sessions took). ``--busy N`` keeps N more processes spinning at normal
+priority through every run, a machine kept fully busy, where spare cycles are none and the
+floor is all the reward model gets. With the intrinsic reward in use (``--beta 0.5``, or
+``--beta paper``: each method's β of the paper for the task, as a run without --beta gets)
+each row's agent learns from another reward and plays differently, which moves FPS too
+(episode lengths, hence NLE resets); ``--beta 0`` removes that difference.
 
 Offline Motif rewards with a model trained beforehand: the bench fits one to scripted pairs of
 the caption corpus first (quality is beside the point; the model's size is what costs).
@@ -69,6 +71,7 @@ class Config:
     preset: str
     method: str
     priority: str = "idle"
+    cpu_share: float | None = None  # the feedback thread's --rm-cpu-share (None: its default)
     extra: tuple[str, ...] = ()
     note: str = ""  # shown beside the method
 
@@ -102,11 +105,12 @@ class Result:
 def command(out: Path, cfg: Config, args: argparse.Namespace) -> list[str]:
     beta = [] if args.beta == "paper" else ["--beta", args.beta]
     floor = [] if args.rm_floor is None else ["--rm-floor", str(args.rm_floor)]
+    share = [] if cfg.cpu_share is None else ["--rm-cpu-share", str(cfg.cpu_share)]
     cmd = [
         sys.executable, "-m", "backend.cli", "train", "--out", str(out),
         "--steps", str(args.steps), "--preset", cfg.preset, "--method", cfg.method,
         "--workers", str(args.workers), *beta, "--label-source", "scripted",
-        "--rm-cpu-share", str(args.rm_cpu_share), "--rm-priority", cfg.priority, *floor,
+        *share, "--rm-priority", cfg.priority, *floor,
         "--device", args.device, "--save-every-sec", "3600", *cfg.extra,
     ]  # fmt: skip
     if args.continuous_after is not None:
@@ -219,7 +223,11 @@ def configs(args: argparse.Namespace, motif_model: Path) -> list[Config]:
     rows = [Config(args.preset, "none"), Config(args.preset, "none", note="again")]
     for method in (m for m in args.methods if m != "none"):
         if method in RM_METHODS:
-            rows += [Config(args.preset, method, p) for p in args.rm_priorities]
+            rows += [
+                Config(args.preset, method, p, s, note="" if s is None else f"share {s}")
+                for p in args.rm_priorities
+                for s in args.rm_cpu_shares
+            ]
         elif method == "motif":
             rows.append(Config(args.preset, method, extra=("--motif-model", str(motif_model))))
         else:
@@ -240,7 +248,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     parser.add_argument("--rm-priorities", nargs="+", default=["idle"], choices=PRIORITIES)
-    parser.add_argument("--rm-cpu-share", type=float, default=1.0)
+    parser.add_argument(
+        "--rm-cpu-shares", nargs="+", type=float, default=[None], help="the trainer's by default"
+    )
     parser.add_argument("--rm-floor", type=float, help="the trainer's (default: its own)")
     parser.add_argument("--busy", type=int, default=0, help="spinning processes beside each run")
     parser.add_argument("--continuous-after", type=int, help="the trainer's, for the 25k rule")

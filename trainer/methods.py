@@ -35,9 +35,23 @@ def reward_model_device(cfg: Any) -> "torch.device":
 def rm_floor(cfg: Any, device: "torch.device") -> float:
     """--rm-floor, or its default: 1 step per APPO update on a GPU (the paper's continuous
     cadence; a step costs the CPU little there), 0.5 on the CPU (trainer/rewards/pace.py)."""
-    if cfg.oni_rm_floor is not None:
-        return float(cfg.oni_rm_floor)
-    return 1.0 if device.type == "cuda" else 0.5
+    return _on_device(cfg.oni_rm_floor, device, cpu=0.5, gpu=1.0)
+
+
+def rm_cpu_share(cfg: Any, device: "torch.device") -> float:
+    """--rm-cpu-share, or its default: 1 on a GPU (the feedback thread only launches kernels
+    there), 0.5 on the CPU. On the CPU the thread trains on idle cycles, whose compute is free
+    but whose memory traffic slows the rollout workers: training on all of them cost a
+    classification run 4% of its FPS, resting as long as it trains 1%, at 0.52 reward-model steps
+    per APPO update, about the paper's rate before its 25k switch (docs/benchmarks.md)."""
+    return _on_device(cfg.oni_rm_cpu_share, device, cpu=0.5, gpu=1.0)
+
+
+def _on_device(value: float | None, device: "torch.device", cpu: float, gpu: float) -> float:
+    """An option's value, or its default where the reward model trains."""
+    if value is not None:
+        return float(value)
+    return gpu if device.type == "cuda" else cpu
 
 
 def _reward_model_kwargs(cfg: Any) -> dict[str, Any]:
@@ -45,7 +59,7 @@ def _reward_model_kwargs(cfg: Any) -> dict[str, Any]:
     device = reward_model_device(cfg)
     return {
         "continuous_after": cfg.oni_continuous_after,
-        "cpu_share": cfg.oni_rm_cpu_share,
+        "cpu_share": rm_cpu_share(cfg, device),
         "priority": cfg.oni_rm_priority,
         "floor": rm_floor(cfg, device),
         "device": device,
@@ -227,8 +241,9 @@ REWARD_OPTIONS = (
     Option("continuous_after", int, 25_000, "labels after which the reward model trains "
            "continuously rather than on arrivals (paper §3.1)", launchable=True,
            title="Continuous training after (labels)", ge=0, le=1_000_000_000),
-    Option("rm_cpu_share", float, 1.0, "most of one core the reward-model feedback thread may "
-           "use (1: no rest between its sessions)", launchable=True,
+    Option("rm_cpu_share", float, None, "most of one core the reward-model feedback thread "
+           "may use (1: no rest between its sessions; default 0.5 on the CPU, 1 on a GPU)",
+           launchable=True,
            title="Reward-model CPU share", gt=0, le=1),
     Option("rm_priority", str, "idle", "scheduling of the reward-model feedback thread, which "
            "runs the paper's schedule: idle (only spare cycles), low (nice 19), normal, paper "

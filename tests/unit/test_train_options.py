@@ -118,20 +118,23 @@ def test_reward_models_train_and_score_on_the_policy_device(
 
 
 @pytest.mark.parametrize(
-    ("args", "device", "floor"),
+    ("args", "device", "floor", "share"),
     [
-        ((), "cuda", 1.0),  # the paper's continuous cadence, where a step costs the CPU little
-        ((), "cpu", 0.5),
-        (("--rm-floor", "0.25"), "cuda", 0.25),
-        (("--rm-floor", "0"), "cpu", 0.0),
+        # A GPU: the paper's continuous cadence, where a step costs the CPU little.
+        ((), "cuda", 1.0, 1.0),
+        # The CPU: the feedback thread rests as long as it trains (idle cycles' memory traffic).
+        ((), "cpu", 0.5, 0.5),
+        (("--rm-floor", "0.25", "--rm-cpu-share", "0.75"), "cuda", 0.25, 0.75),
+        (("--rm-floor", "0", "--rm-cpu-share", "1"), "cpu", 0.0, 1.0),
     ],
 )
-def test_the_reward_model_floor_follows_the_device_unless_set(
-    tmp_path: Path, args: tuple[str, ...], device: str, floor: float
+def test_the_reward_models_floor_and_cpu_share_follow_the_device_unless_set(
+    tmp_path: Path, args: tuple[str, ...], device: str, floor: float, share: float
 ) -> None:
     import torch
 
-    from trainer.methods import rm_floor
+    from trainer.methods import rm_cpu_share, rm_floor
 
     cfg = _cfg(tmp_path, "--method", "classification", *args)
     assert rm_floor(cfg, torch.device(device)) == floor
+    assert rm_cpu_share(cfg, torch.device(device)) == share

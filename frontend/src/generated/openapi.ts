@@ -1815,10 +1815,9 @@ export interface components {
             reward_free?: boolean;
             /**
              * Reward-model CPU share
-             * @description most of one core the reward-model feedback thread may use (1: no rest between its sessions)
-             * @default 1
+             * @description most of one core the reward-model feedback thread may use (1: no rest between its sessions; default 0.5 on the CPU, 1 on a GPU)
              */
-            rm_cpu_share?: number;
+            rm_cpu_share?: number | null;
             /**
              * Reward-model steps per update, at least
              * @description fewest reward-model steps per APPO update (never more than the paper's schedule), taken at normal priority when the feedback thread's cycles do not deliver them (default 1 on a GPU, 0.5 on the CPU; 0: no floor)
