@@ -41,9 +41,10 @@ def rm_floor(cfg: Any, device: "torch.device") -> float:
 def rm_cpu_share(cfg: Any, device: "torch.device") -> float:
     """--rm-cpu-share, or its default: 1 on a GPU (the feedback thread only launches kernels
     there), 0.5 on the CPU. On the CPU the thread trains on idle cycles, whose compute is free
-    but whose memory traffic slows the rollout workers: training on all of them cost a
-    classification run 4% of its FPS, resting as long as it trains 1%, at 0.52 reward-model steps
-    per APPO update, about the paper's rate before its 25k switch (docs/benchmarks.md)."""
+    but whose memory traffic slows the rollout workers: by turns, training on all of them cost a
+    classification run 4% of its FPS, resting as long as it trains 1-2% in the same repeats, at
+    0.52 reward-model steps per APPO update, about the paper's rate before its 25k switch
+    (docs/benchmarks.md)."""
     return _on_device(cfg.oni_rm_cpu_share, device, cpu=0.5, gpu=1.0)
 
 
