@@ -35,7 +35,7 @@ from trainer.rewards.reward_model import OnlineRewardModel, distinct_rows
 
 def _scores(model: CharCNN, x: torch.Tensor, full: bool) -> torch.Tensor:
     features = model.full_width_features(x) if full else model.features(x)
-    return model.head(features).squeeze(1)
+    return model.head_scores(features)
 
 
 def _score(model: CharCNN, x: torch.Tensor, full: bool) -> None:

@@ -94,7 +94,7 @@ def test_char_cnn_runs_only_over_caption_bytes_and_equals_the_full_width_stack(
     x = encode_captions(captions)
 
     def full_width(m: CharCNN) -> torch.Tensor:
-        return m.head(m.full_width_features(x)).squeeze(1)
+        return m.head_scores(m.full_width_features(x))
 
     reference = copy.deepcopy(model)
     torch.testing.assert_close(model(x), full_width(reference), rtol=1e-5, atol=1e-6)

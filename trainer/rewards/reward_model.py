@@ -64,8 +64,8 @@ INFERENCE_CHUNK = 1024
 # 152 captions at once). The feedback thread runs on idle cycles, and on those compute is free
 # but memory traffic is not: beside a reward-free trainer, a process in the idle class
 # multiplying 256x256 matrices (in cache) cost it no FPS, one streaming 16 MB through ReLU cost
-# it 17-20%. Chunks of 16 cost FPS less still and a classification step 2x the compute
-# (docs/benchmarks.md).
+# it 17-20%. With the whole model run per chunk (938d5f8), chunks of 16 cost FPS less still and a
+# classification step 2x the compute (docs/benchmarks.md).
 TRAIN_CHUNK = 32
 
 
